@@ -1,0 +1,133 @@
+#pragma once
+// A simulation: several robots, each with its own model and integrator, advanced together on a
+// common clock. Samples are recorded at exact multiples of sample_dt (k * sample_dt, never a running
+// sum); command times are integration stops with a solver re-init. A simulation is not thread-safe:
+// one caller (one strand) at a time. It may spread the robots of one advance over a ThreadPool;
+// results are bit-identical whatever the number of threads.
+#include <array>
+#include <cstddef>
+#include <functional>
+#include <stdexcept>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "twomr/sim/integrator.hpp"
+#include "twomr/sim/robot.hpp"
+
+namespace twomr::sim {
+
+class ThreadPool;
+
+struct Command {
+  double t_s = 0;   // holds from this sim time until the next command
+  Vec3 value{};     // wheel-shaft torque (N m) or armature voltage (V), per the robot's drive
+};
+
+struct RobotSpec {
+  std::string id;
+  std::string preset = "paper";
+  std::map<std::string, double> params;  // overrides of the preset, by model.md names
+  Pose pose{0, 0, 0};
+  Drive drive = Drive::torque;
+  ModelKind model = ModelKind::bond_graph;
+  std::vector<Command> commands;  // any order in the spec; sorted on creation
+};
+
+struct SimulationConfig {
+  std::string name;
+  double sample_dt_s = 0.01;
+  SolverOptions solver;
+  std::vector<RobotSpec> robots;
+  bool record_trajectory = true;  // false keeps only the current state (large batch benchmarks)
+};
+
+struct RobotState {
+  std::string id;
+  double t_s = 0;
+  RobotObservation obs;
+};
+
+// Columnar, one sample per sample_dt; protocol.md "trajectory".
+struct Trajectory {
+  std::string id;
+  std::vector<double> t_s, x_m, y_m, theta_rad, vx_m_s, vy_m_s, omega_rad_s;
+  std::array<std::vector<double>, 3> wheel_speed_rad_s;
+  std::size_t size() const { return t_s.size(); }
+};
+
+class UnknownRobot : public std::invalid_argument {
+ public:
+  explicit UnknownRobot(const std::string& id)
+      : std::invalid_argument("unknown robot '" + id + "'"), id_(id) {}
+  const std::string& id() const { return id_; }
+
+ private:
+  std::string id_;
+};
+
+class Simulation {
+ public:
+  // Validates everything (ids unique and non-empty, params, commands, sample_dt, solver);
+  // throws InputError naming the field, e.g. "robots[1].params.m" or "robots[0].id".
+  explicit Simulation(SimulationConfig config);
+  ~Simulation();
+  Simulation(const Simulation&) = delete;
+  Simulation& operator=(const Simulation&) = delete;
+
+  const std::string& name() const;
+  double t() const;               // current sim time (s)
+  double sample_dt() const;
+  const SolverOptions& solver() const;
+  const std::vector<std::string>& robot_ids() const;
+  bool has_robot(const std::string& id) const;
+  const RobotSpec& robot_spec(const std::string& id) const;  // throws UnknownRobot
+  Drive drive(const std::string& id) const;                   // throws UnknownRobot
+
+  // Schedules a command holding from at_s (>= t(), else InputError("at")); one at the current time
+  // applies at once. A later command at the same time replaces the earlier one.
+  void command(const std::string& robot_id, double at_s, const Vec3& value);
+
+  // Advances every robot to exactly t_end_s (> t()), recording samples on the way.
+  // On a SolverError every robot is put back at the last sample time all of them reached, the
+  // trajectory is cut there, and the error is rethrown with that time.
+  void advance_to(double t_end_s, ThreadPool* pool = nullptr);
+  void step(double dt_s, ThreadPool* pool = nullptr) { advance_to(t() + dt_s, pool); }
+  // The next sample time strictly after t (k * sample_dt).
+  double next_sample_time(double t_s) const;
+
+  std::vector<RobotState> states() const;
+  RobotState state(const std::string& robot_id) const;  // throws UnknownRobot
+  // Samples with t >= since_s, every stride-th one (stride >= 1).
+  Trajectory trajectory(const std::string& robot_id, double since_s = 0, std::size_t stride = 1) const;
+  std::vector<Trajectory> trajectories(double since_s = 0, std::size_t stride = 1) const;
+  IntegratorStats stats(const std::string& robot_id) const;
+
+ private:
+  struct Robot;
+  SimulationConfig config_;
+  std::vector<std::string> ids_;
+  std::vector<std::unique_ptr<Robot>> robots_;
+  double t_s_ = 0;
+};
+
+// A scenario file (protocol.md "scenario"): a simulation config plus a duration.
+struct Scenario {
+  SimulationConfig config;
+  double duration_s = 0;
+};
+
+struct ScenarioResult {
+  std::string name;
+  double t_s = 0;
+  std::vector<RobotState> final_states;
+  std::vector<Trajectory> trajectories;
+};
+
+// Runs to the end; progress(fraction) is called now and then from the calling thread if given.
+ScenarioResult run_scenario(const Scenario& scenario, ThreadPool* pool = nullptr,
+                            const std::function<void(double)>& progress = {});
+
+}  // namespace twomr::sim
