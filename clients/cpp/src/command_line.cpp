@@ -1,0 +1,150 @@
+#include "twomr/clients/command_line.hpp"
+
+#include <charconv>
+#include <cmath>
+#include <string_view>
+
+namespace twomr::clients {
+namespace {
+
+using json = nlohmann::json;
+
+template <typename Integer>
+Integer ParseInteger(std::string_view option, const std::string& text, Integer low, Integer high) {
+  Integer value{};
+  const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
+  if (error != std::errc() || end != text.data() + text.size() || value < low || value > high) {
+    throw UsageError(std::string(option) + " expects an integer in [" + std::to_string(low) + ", " +
+                     std::to_string(high) + "], got '" + text + "'");
+  }
+  return value;
+}
+
+double ParseSeconds(std::string_view option, const std::string& text) {
+  std::size_t used = 0;
+  double value = 0;
+  try {
+    value = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != text.size() || !std::isfinite(value) || value < 0) {
+    throw UsageError(std::string(option) + " expects a number of seconds >= 0, got '" + text + "'");
+  }
+  return value;
+}
+
+}  // namespace
+
+std::string UsageText() {
+  return R"(usage:
+  twomr-client [OPTIONS] call METHOD [PARAMS_JSON]
+  twomr-client [OPTIONS] scenario FILE.json [--png OUT.png] [--json OUT.json]
+                                            [--width PX] [--height PX]
+
+Talks JSON-RPC 2.0 to twomr-server (one JSON message per line over TCP).
+
+  call      sends METHOD with PARAMS_JSON (an object or array; omitted: no params) and prints
+            the result as JSON on stdout.
+  scenario  sends scenario.run with the scenario in FILE.json and trajectory: true (and
+            render: {width, height} when --png is given); writes the result JSON to --json
+            (default: stdout, without the image) and the decoded picture to --png.
+
+options:
+  --host H          server address (default 127.0.0.1)
+  --port P          server port (default 7878)
+  --token-file F    send auth with the first line of F before anything else
+  --timeout S       seconds to wait for connecting and for each answer (default 120; 0: forever)
+  --width PX, --height PX   picture size for --png (default 800 x 800)
+  -h, --help        this text
+
+exit status: 0 success, 1 the server answered with a JSON-RPC error (printed on stderr with
+code, message and data), 2 bad command line or input file, 3 connection or I/O failure.
+)";
+}
+
+Options ParseCommandLine(const std::vector<std::string>& args) {
+  Options options;
+  std::vector<std::string> positional;
+  bool saw_size = false;
+
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    std::string arg = args[i];
+    std::optional<std::string> inline_value;
+    // "--port=7878" is accepted as well as "--port 7878".
+    if (arg.starts_with("--")) {
+      if (const auto equals = arg.find('='); equals != std::string::npos) {
+        inline_value = arg.substr(equals + 1);
+        arg.resize(equals);
+      }
+    }
+    auto value = [&]() -> std::string {
+      if (inline_value) return *inline_value;
+      if (i + 1 >= args.size()) throw UsageError(arg + " needs a value");
+      return args[++i];
+    };
+
+    if (arg == "-h" || arg == "--help") {
+      options.mode = Mode::kHelp;
+      return options;
+    } else if (arg == "--host") {
+      options.host = value();
+      if (options.host.empty()) throw UsageError("--host must not be empty");
+    } else if (arg == "--port") {
+      options.port = ParseInteger<std::uint16_t>("--port", value(), 1, 65535);
+    } else if (arg == "--token-file") {
+      options.token_file = value();
+    } else if (arg == "--timeout") {
+      options.timeout_s = ParseSeconds("--timeout", value());
+    } else if (arg == "--png") {
+      options.png_path = value();
+    } else if (arg == "--json") {
+      options.json_path = value();
+    } else if (arg == "--width") {
+      options.width_px = ParseInteger<int>("--width", value(), 1, 1 << 20);
+      saw_size = true;
+    } else if (arg == "--height") {
+      options.height_px = ParseInteger<int>("--height", value(), 1, 1 << 20);
+      saw_size = true;
+    } else if (arg.size() > 1 && arg[0] == '-') {
+      // PARAMS_JSON is an object or array, so nothing valid starts with '-'.
+      throw UsageError("unknown option '" + arg + "'");
+    } else {
+      positional.push_back(args[i]);
+    }
+  }
+
+  if (positional.empty()) throw UsageError("missing command (call or scenario)");
+  const std::string& command = positional[0];
+  if (command == "call") {
+    if (positional.size() < 2) throw UsageError("call needs a METHOD");
+    if (positional.size() > 3) throw UsageError("call takes METHOD and at most one PARAMS_JSON");
+    options.mode = Mode::kCall;
+    options.method = positional[1];
+    if (positional.size() == 3) {
+      try {
+        options.params = json::parse(positional[2]);
+      } catch (const json::exception& error) {
+        throw UsageError("PARAMS_JSON for " + options.method + " is not valid JSON: " +
+                         error.what());
+      }
+      // JSON-RPC 2.0: params is structured (object or array) or absent.
+      if (!options.params->is_object() && !options.params->is_array()) {
+        throw UsageError("PARAMS_JSON for " + options.method +
+                         " must be a JSON object or array, got " + options.params->dump());
+      }
+    }
+    if (options.png_path || options.json_path || saw_size) {
+      throw UsageError("--png, --json, --width and --height only apply to scenario");
+    }
+  } else if (command == "scenario") {
+    if (positional.size() != 2) throw UsageError("scenario takes exactly one FILE.json");
+    options.mode = Mode::kScenario;
+    options.scenario_file = positional[1];
+  } else {
+    throw UsageError("unknown command '" + command + "' (expected call or scenario)");
+  }
+  return options;
+}
+
+}  // namespace twomr::clients
