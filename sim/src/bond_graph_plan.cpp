@@ -1,0 +1,617 @@
+// Compilation of a causal bond graph into a flat evaluation plan.
+//
+// Every effort and flow becomes a slot of one value array; variables that a junction makes equal
+// (the efforts at a 0-junction, the flows at a 1-junction) share one slot, so junctions cost only
+// their sum. Each slot is written by exactly one operation, and the operations are sorted so that
+// each reads only slots already written. The same plan runs on doubles (rhs) and on dual numbers
+// (one Jacobian column per pass, forward-mode differentiation).
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <numbers>
+#include <numeric>
+
+#include "bond_graph_internal.hpp"
+#include "twomr/sim/bond_graph.hpp"
+
+namespace twomr::sim {
+namespace {
+
+// Forward-mode dual number: value and derivative along one direction.
+struct Dual {
+  double v = 0;
+  double d = 0;
+};
+inline Dual operator+(Dual a, Dual b) { return {a.v + b.v, a.d + b.d}; }
+inline Dual operator*(Dual a, Dual b) { return {a.v * b.v, a.d * b.v + a.v * b.d}; }
+inline Dual operator*(double c, Dual a) { return {c * a.v, c * a.d}; }
+inline Dual operator/(Dual a, Dual b) { return {a.v / b.v, (a.d * b.v - a.v * b.d) / (b.v * b.v)}; }
+inline double value_of(double a) { return a; }
+inline double value_of(Dual a) { return a.v; }
+
+enum class Code : std::uint8_t { constant, state, scale, sum, signal, mul, div, law };
+enum class Source : std::uint8_t { time, input, state, slot };
+
+struct Term {
+  std::uint32_t slot;
+  double coefficient;
+};
+
+struct Operation {
+  Code code = Code::constant;
+  std::uint32_t out = 0;
+  std::uint32_t a = 0;      // input slot / state index / signal source index
+  std::uint32_t m = 0;      // modulus slot (mul, div); law index (law)
+  std::uint32_t begin = 0;  // terms of a sum
+  std::uint32_t end = 0;
+  double c = 1;             // coefficient; signal gain
+  double offset = 0;        // signal offset
+  Source source = Source::slot;
+  Signal::Function function = Signal::Function::linear;
+};
+
+struct Law {
+  ResistorLaw::Kind kind;
+  double saturation = 0;
+  double sharpness = 0;
+  std::shared_ptr<const detail::CustomLaw> custom;
+};
+
+struct Derivative {
+  std::uint32_t state;
+  std::uint32_t slot;
+  double sign;
+};
+
+struct PowerTerm {
+  std::uint32_t effort_slot;
+  std::uint32_t flow_slot;
+  double sign;
+};
+
+template <class T>
+T apply_function(Signal::Function f, T x) {
+  if constexpr (std::is_same_v<T, double>) {
+    switch (f) {
+      case Signal::Function::linear: return x;
+      case Signal::Function::sin: return std::sin(x);
+      case Signal::Function::cos: return std::cos(x);
+    }
+    return x;
+  } else {
+    switch (f) {
+      case Signal::Function::linear: return x;
+      case Signal::Function::sin: return {std::sin(x.v), std::cos(x.v) * x.d};
+      case Signal::Function::cos: return {std::cos(x.v), -std::sin(x.v) * x.d};
+    }
+    return x;
+  }
+}
+
+// e = phi(f) and its derivative for the nonlinear laws.
+inline void law_value(const Law& law, double f, double& phi, double& dphi) {
+  switch (law.kind) {
+    case ResistorLaw::Kind::atan: {
+      const double kf = law.sharpness * f;
+      phi = law.saturation * (2.0 / std::numbers::pi) * std::atan(kf);
+      dphi = law.saturation * (2.0 / std::numbers::pi) * law.sharpness / (1.0 + kf * kf);
+      return;
+    }
+    case ResistorLaw::Kind::tanh: {
+      const double th = std::tanh(law.sharpness * f);
+      phi = law.saturation * th;
+      dphi = law.saturation * law.sharpness * (1.0 - th * th);
+      return;
+    }
+    case ResistorLaw::Kind::custom:
+      phi = law.custom->phi(f);
+      dphi = law.custom->dphi_df(f);
+      return;
+    case ResistorLaw::Kind::linear:
+      break;
+  }
+  phi = 0;
+  dphi = 0;
+}
+
+}  // namespace
+
+struct CompiledBondGraph::Impl {
+  BondGraph graph;
+  std::vector<EffortSetter> causality;
+  CompileOptions options;
+
+  std::vector<Operation> ops;
+  std::vector<Term> terms;
+  std::vector<Law> laws;
+  std::vector<Derivative> derivatives;
+  std::vector<PowerTerm> supplied, dissipated;
+  std::vector<std::uint32_t> effort_slot, flow_slot;  // per bond
+  std::vector<std::string> state_names;
+  std::vector<std::size_t> state_element;  // element index per dynamic state
+  std::vector<double> stored_energy_weight;  // 1/(2*I) or 1/(2*C) per dynamic state, 0 for FI
+  std::size_t dynamic_states = 0;
+  std::optional<std::size_t> supplied_index, dissipated_index;
+  std::vector<double> inputs;
+  std::size_t slot_count = 0;
+
+  std::vector<double> values;
+  std::vector<Dual> dual_values, dual_x;
+  double last_supplied = 0, last_dissipated = 0;
+
+  template <class T>
+  void run(double t, const T* x, T* v, T* xdot, T& supplied_power, T& dissipated_power) const;
+  void compile();
+};
+
+template <class T>
+void CompiledBondGraph::Impl::run(double t, const T* x, T* v, T* xdot, T& supplied_power,
+                                  T& dissipated_power) const {
+  for (const Operation& op : ops) {
+    switch (op.code) {
+      case Code::constant: v[op.out] = T{op.c}; break;
+      case Code::state: v[op.out] = op.c * x[op.a]; break;
+      case Code::scale: v[op.out] = op.c * v[op.a]; break;
+      case Code::sum: {
+        T acc{};
+        for (std::uint32_t k = op.begin; k < op.end; ++k) acc = acc + terms[k].coefficient * v[terms[k].slot];
+        v[op.out] = acc;
+        break;
+      }
+      case Code::signal: {
+        T s{};
+        switch (op.source) {
+          case Source::time: s = T{t}; break;
+          case Source::input: s = T{inputs[op.a]}; break;
+          case Source::state: s = x[op.a]; break;
+          case Source::slot: s = v[op.a]; break;
+        }
+        v[op.out] = op.c * apply_function(op.function, s) + T{op.offset};
+        break;
+      }
+      case Code::mul: v[op.out] = op.c * (v[op.m] * v[op.a]); break;
+      case Code::div: v[op.out] = op.c * (v[op.a] / v[op.m]); break;
+      case Code::law: {
+        // s*e = phi(s*f): op.c carries s.
+        const T f = op.c * v[op.a];
+        double phi = 0, dphi = 0;
+        law_value(laws[op.m], value_of(f), phi, dphi);
+        if constexpr (std::is_same_v<T, double>) {
+          v[op.out] = op.c * phi;
+        } else {
+          v[op.out] = op.c * Dual{phi, dphi * f.d};
+        }
+        break;
+      }
+    }
+  }
+  for (const Derivative& d : derivatives) xdot[d.state] = d.sign * v[d.slot];
+  T sup{}, dis{};
+  for (const PowerTerm& p : supplied) sup = sup + p.sign * (v[p.effort_slot] * v[p.flow_slot]);
+  for (const PowerTerm& p : dissipated) dis = dis + p.sign * (v[p.effort_slot] * v[p.flow_slot]);
+  supplied_power = sup;
+  dissipated_power = dis;
+  if (supplied_index) xdot[*supplied_index] = sup;
+  if (dissipated_index) xdot[*dissipated_index] = dis;
+}
+
+namespace {
+
+struct UnionFind {
+  std::vector<std::uint32_t> parent;
+  explicit UnionFind(std::size_t n) : parent(n) { std::iota(parent.begin(), parent.end(), 0u); }
+  std::uint32_t find(std::uint32_t a) {
+    while (parent[a] != a) a = parent[a] = parent[parent[a]];
+    return a;
+  }
+  void unite(std::uint32_t a, std::uint32_t b) { parent[find(a)] = find(b); }
+};
+
+// An operation before scheduling, with the element that owns it and the slots it reads.
+struct PendingOp {
+  Operation op;
+  std::vector<Term> terms;
+  std::vector<std::uint32_t> reads;
+  std::size_t element;
+};
+
+}  // namespace
+
+void CompiledBondGraph::Impl::compile() {
+  const auto& elements = graph.elements();
+  const auto& bonds = graph.bonds();
+  const std::size_t B = bonds.size();
+
+  // Variables: effort of bond b is b, flow is B + b. Junctions make some of them one slot.
+  UnionFind uf(2 * B);
+  for (std::size_t k = 0; k < elements.size(); ++k) {
+    const ElementKind kind = elements[k].kind;
+    if (kind != ElementKind::Zero && kind != ElementKind::One) continue;
+    const auto& attached = graph.bonds_of(k);
+    const std::uint32_t offset = kind == ElementKind::Zero ? 0 : static_cast<std::uint32_t>(B);
+    for (std::size_t n = 1; n < attached.size(); ++n) {
+      uf.unite(offset + static_cast<std::uint32_t>(attached[n]), offset + static_cast<std::uint32_t>(attached[0]));
+    }
+  }
+  std::vector<std::uint32_t> slot_of_root(2 * B, UINT32_MAX);
+  slot_count = 0;
+  auto slot = [&](std::uint32_t variable) {
+    const std::uint32_t root = uf.find(variable);
+    if (slot_of_root[root] == UINT32_MAX) slot_of_root[root] = static_cast<std::uint32_t>(slot_count++);
+    return slot_of_root[root];
+  };
+  effort_slot.resize(B);
+  flow_slot.resize(B);
+  for (std::size_t b = 0; b < B; ++b) {
+    effort_slot[b] = slot(static_cast<std::uint32_t>(b));
+    flow_slot[b] = slot(static_cast<std::uint32_t>(B + b));
+  }
+
+  // States, in element order.
+  std::vector<std::int64_t> state_of_element(elements.size(), -1);
+  for (std::size_t k = 0; k < elements.size(); ++k) {
+    const ElementKind kind = elements[k].kind;
+    if (kind == ElementKind::I || kind == ElementKind::C || kind == ElementKind::FI) {
+      state_of_element[k] = static_cast<std::int64_t>(state_names.size());
+      state_names.push_back(elements[k].name);
+      state_element.push_back(k);
+      stored_energy_weight.push_back(kind == ElementKind::FI ? 0.0 : 0.5 / elements[k].value);
+    }
+  }
+  dynamic_states = state_names.size();
+  if (options.track_energy) {
+    supplied_index = state_names.size();
+    state_names.push_back("energy.supplied");
+    dissipated_index = state_names.size();
+    state_names.push_back("energy.dissipated");
+  }
+  inputs.assign(graph.inputs().size(), 0.0);
+
+  std::vector<PendingOp> pending;
+  auto emit = [&](std::size_t element, Operation op, std::vector<std::uint32_t> reads, std::vector<Term> t = {}) {
+    pending.push_back(PendingOp{op, std::move(t), std::move(reads), element});
+  };
+  auto is_to = [&](std::size_t b, std::size_t k) { return bonds[b].to == elements[k].name; };
+  // k computes the effort of bond b under the assigned causality.
+  auto sets_effort = [&](std::size_t b, std::size_t k) {
+    return (causality[b] == EffortSetter::to) == is_to(b, k);
+  };
+  auto signal_op = [&](std::size_t k, const Signal& s, std::uint32_t out) {
+    Operation op;
+    op.code = Code::signal;
+    op.out = out;
+    op.c = s.gain;
+    op.offset = s.offset;
+    op.function = s.function;
+    std::vector<std::uint32_t> reads;
+    switch (s.source) {
+      case Signal::Source::time: op.source = Source::time; break;
+      case Signal::Source::input: {
+        op.source = Source::input;
+        const auto& names = graph.inputs();
+        op.a = static_cast<std::uint32_t>(std::find(names.begin(), names.end(), s.name) - names.begin());
+        break;
+      }
+      case Signal::Source::state:
+        op.source = Source::state;
+        op.a = static_cast<std::uint32_t>(state_of_element[*graph.element_index(s.name)]);
+        break;
+      case Signal::Source::effort:
+      case Signal::Source::flow: {
+        op.source = Source::slot;
+        const std::size_t b = *graph.bond_index(s.name);
+        op.a = s.source == Signal::Source::effort ? effort_slot[b] : flow_slot[b];
+        reads.push_back(op.a);
+        break;
+      }
+    }
+    emit(k, op, reads);
+  };
+  auto simple = [](Code code, std::uint32_t out, std::uint32_t a, double c) {
+    Operation op;
+    op.code = code;
+    op.out = out;
+    op.a = a;
+    op.c = c;
+    return op;
+  };
+
+  for (std::size_t k = 0; k < elements.size(); ++k) {
+    const Element& e = elements[k];
+    const auto& attached = graph.bonds_of(k);
+    switch (e.kind) {
+      case ElementKind::Se:
+      case ElementKind::MSe:
+      case ElementKind::Sf:
+      case ElementKind::MSf: {
+        const std::size_t b = attached[0];
+        const bool effort = e.kind == ElementKind::Se || e.kind == ElementKind::MSe;
+        const std::uint32_t out = effort ? effort_slot[b] : flow_slot[b];
+        if (e.kind == ElementKind::Se || e.kind == ElementKind::Sf) {
+          emit(k, simple(Code::constant, out, 0, e.value), {});
+        } else {
+          signal_op(k, e.signal, out);
+        }
+        supplied.push_back({effort_slot[b], flow_slot[b], is_to(b, k) ? -1.0 : 1.0});
+        break;
+      }
+      case ElementKind::I:
+      case ElementKind::C:
+      case ElementKind::FI: {
+        const std::size_t b = attached[0];
+        const auto state = static_cast<std::uint32_t>(state_of_element[k]);
+        const double s = is_to(b, k) ? 1.0 : -1.0;
+        if (e.kind == ElementKind::I) {
+          emit(k, simple(Code::state, flow_slot[b], state, 1.0 / e.value), {});
+          derivatives.push_back({state, effort_slot[b], s});
+        } else if (e.kind == ElementKind::C) {
+          emit(k, simple(Code::state, effort_slot[b], state, 1.0 / e.value), {});
+          derivatives.push_back({state, flow_slot[b], s});
+        } else {
+          emit(k, simple(Code::constant, effort_slot[b], 0, 0.0), {});
+          derivatives.push_back({state, flow_slot[b], s});
+        }
+        break;
+      }
+      case ElementKind::R: {
+        const std::size_t b = attached[0];
+        const double s = is_to(b, k) ? 1.0 : -1.0;
+        dissipated.push_back({effort_slot[b], flow_slot[b], s});
+        if (sets_effort(b, k)) {
+          if (e.law.kind == ResistorLaw::Kind::linear) {
+            emit(k, simple(Code::scale, effort_slot[b], flow_slot[b], e.law.resistance), {flow_slot[b]});
+          } else {
+            Law law{e.law.kind, e.law.saturation, e.law.sharpness, nullptr};
+            if (e.law.kind == ResistorLaw::Kind::custom) law.custom = detail::find_resistor_law(e.law.custom_name);
+            Operation op = simple(Code::law, effort_slot[b], flow_slot[b], s);
+            op.m = static_cast<std::uint32_t>(laws.size());
+            laws.push_back(law);
+            emit(k, op, {flow_slot[b]});
+          }
+        } else {
+          if (e.law.resistance == 0) {
+            throw CausalityError(CausalityError::Kind::conflict, {e.name}, "",
+                                 "resistor '" + e.name + "' has zero resistance but is in effort-in causality "
+                                 "(its flow would be effort/0)");
+          }
+          emit(k, simple(Code::scale, flow_slot[b], effort_slot[b], 1.0 / e.law.resistance), {effort_slot[b]});
+        }
+        break;
+      }
+      case ElementKind::TF:
+      case ElementKind::MTF:
+      case ElementKind::GY:
+      case ElementKind::MGY: {
+        const std::size_t in = is_to(attached[0], k) ? attached[0] : attached[1];
+        const std::size_t out = in == attached[0] ? attached[1] : attached[0];
+        const bool modulated = e.kind == ElementKind::MTF || e.kind == ElementKind::MGY;
+        std::uint32_t mod = 0;
+        if (modulated) {
+          mod = static_cast<std::uint32_t>(slot_count++);
+          signal_op(k, e.signal, mod);
+        }
+        // y = n*x, or y = x/n, with n constant or from the modulus slot.
+        auto times = [&](std::uint32_t y, std::uint32_t x) {
+          if (!modulated) {
+            emit(k, simple(Code::scale, y, x, e.value), {x});
+          } else {
+            Operation op = simple(Code::mul, y, x, 1.0);
+            op.m = mod;
+            emit(k, op, {x, mod});
+          }
+        };
+        auto divided = [&](std::uint32_t y, std::uint32_t x) {
+          if (!modulated) {
+            emit(k, simple(Code::scale, y, x, 1.0 / e.value), {x});
+          } else {
+            Operation op = simple(Code::div, y, x, 1.0);
+            op.m = mod;
+            emit(k, op, {x, mod});
+          }
+        };
+        if (e.kind == ElementKind::TF || e.kind == ElementKind::MTF) {
+          // e_in = n e_out, f_out = n f_in
+          if (sets_effort(out, k)) {
+            divided(effort_slot[out], effort_slot[in]);
+            divided(flow_slot[in], flow_slot[out]);
+          } else {
+            times(effort_slot[in], effort_slot[out]);
+            times(flow_slot[out], flow_slot[in]);
+          }
+        } else {
+          // e_in = r f_out, e_out = r f_in
+          if (sets_effort(in, k)) {
+            times(effort_slot[in], flow_slot[out]);
+            times(effort_slot[out], flow_slot[in]);
+          } else {
+            divided(flow_slot[out], effort_slot[in]);
+            divided(flow_slot[in], effort_slot[out]);
+          }
+        }
+        break;
+      }
+      case ElementKind::Zero:
+      case ElementKind::One: {
+        // The junction computes the "other" variable of its deciding bond: the flow of the bond
+        // that brings the effort into a 0-junction, the effort of the bond that brings the flow
+        // into a 1-junction, from sum(s * variable) = 0.
+        const bool zero = e.kind == ElementKind::Zero;
+        std::size_t decider = attached[0];
+        for (std::size_t b : attached) {
+          if (sets_effort(b, k) != zero) decider = b;
+        }
+        const double s0 = is_to(decider, k) ? 1.0 : -1.0;
+        std::vector<Term> sum_terms;
+        std::vector<std::uint32_t> reads;
+        for (std::size_t b : attached) {
+          if (b == decider) continue;
+          const double s = is_to(b, k) ? 1.0 : -1.0;
+          const std::uint32_t var = zero ? flow_slot[b] : effort_slot[b];
+          sum_terms.push_back({var, -s0 * s});
+          reads.push_back(var);
+        }
+        Operation op;
+        op.code = Code::sum;
+        op.out = zero ? flow_slot[decider] : effort_slot[decider];
+        emit(k, op, reads, std::move(sum_terms));
+        break;
+      }
+    }
+  }
+
+  // Schedule: each slot has one writer; an operation is ready once all it reads is written.
+  std::vector<std::int64_t> writer(slot_count, -1);
+  for (std::size_t n = 0; n < pending.size(); ++n) {
+    const std::uint32_t out = pending[n].op.out;
+    if (writer[out] != -1) {
+      const auto& a = elements[pending[static_cast<std::size_t>(writer[out])].element].name;
+      const auto& b = elements[pending[n].element].name;
+      throw CausalityError(CausalityError::Kind::conflict, {a, b}, "",
+                           "'" + a + "' and '" + b + "' both compute the same variable");
+    }
+    writer[out] = static_cast<std::int64_t>(n);
+  }
+  std::vector<std::vector<std::size_t>> readers(slot_count);
+  std::vector<std::size_t> missing(pending.size(), 0);
+  for (std::size_t n = 0; n < pending.size(); ++n) {
+    for (std::uint32_t r : pending[n].reads) {
+      if (writer[r] == -1) {
+        throw CausalityError(CausalityError::Kind::conflict, {elements[pending[n].element].name}, "",
+                             "'" + elements[pending[n].element].name + "' reads a variable nothing computes");
+      }
+      readers[r].push_back(n);
+      ++missing[n];
+    }
+  }
+  std::vector<std::size_t> ready;
+  for (std::size_t n = 0; n < pending.size(); ++n) {
+    if (missing[n] == 0) ready.push_back(n);
+  }
+  std::vector<bool> done(pending.size(), false);
+  for (std::size_t head = 0; head < ready.size(); ++head) {
+    const std::size_t n = ready[head];
+    done[n] = true;
+    PendingOp& p = pending[n];
+    p.op.begin = static_cast<std::uint32_t>(terms.size());
+    terms.insert(terms.end(), p.terms.begin(), p.terms.end());
+    p.op.end = static_cast<std::uint32_t>(terms.size());
+    ops.push_back(p.op);
+    for (std::size_t r : readers[p.op.out]) {
+      if (--missing[r] == 0) ready.push_back(r);
+    }
+  }
+  if (ops.size() != pending.size()) {
+    std::vector<std::string> involved;
+    std::string list;
+    for (std::size_t n = 0; n < pending.size(); ++n) {
+      if (done[n]) continue;
+      const std::string& name = elements[pending[n].element].name;
+      if (std::find(involved.begin(), involved.end(), name) == involved.end()) {
+        involved.push_back(name);
+        list += (list.empty() ? "'" : ", '") + name + "'";
+      }
+    }
+    std::string junction;
+    for (const auto& name : involved) {
+      const ElementKind kind = graph.element(name).kind;
+      if (kind == ElementKind::Zero || kind == ElementKind::One) {
+        junction = name;
+        break;
+      }
+    }
+    throw CausalityError(CausalityError::Kind::algebraic_loop, involved, junction,
+                         "algebraic loop through a modulating signal among " + list);
+  }
+  values.assign(slot_count, 0.0);
+  dual_values.assign(slot_count, Dual{});
+  dual_x.assign(state_names.size(), Dual{});
+}
+
+CompiledBondGraph::CompiledBondGraph(BondGraph graph, CompileOptions options) : impl_(std::make_unique<Impl>()) {
+  impl_->causality = assign_causality(graph);
+  impl_->graph = std::move(graph);
+  impl_->options = options;
+  impl_->compile();
+}
+
+CompiledBondGraph::~CompiledBondGraph() = default;
+
+const BondGraph& CompiledBondGraph::graph() const { return impl_->graph; }
+const std::vector<EffortSetter>& CompiledBondGraph::causality() const { return impl_->causality; }
+std::size_t CompiledBondGraph::operation_count() const { return impl_->ops.size(); }
+std::size_t CompiledBondGraph::state_size() const { return impl_->state_names.size(); }
+std::vector<std::string> CompiledBondGraph::state_names() const { return impl_->state_names; }
+
+std::size_t CompiledBondGraph::state_index(const std::string& element_name) const {
+  const auto& names = impl_->state_names;
+  auto it = std::find(names.begin(), names.end(), element_name);
+  if (it == names.end()) throw InputError("states." + element_name, "no state named '" + element_name + "'");
+  return static_cast<std::size_t>(it - names.begin());
+}
+
+std::vector<double> CompiledBondGraph::initial_state() const {
+  std::vector<double> x(state_size(), 0.0);
+  for (std::size_t i = 0; i < impl_->dynamic_states; ++i) {
+    x[i] = impl_->graph.elements()[impl_->state_element[i]].initial;
+  }
+  return x;
+}
+
+std::optional<std::size_t> CompiledBondGraph::supplied_energy_index() const { return impl_->supplied_index; }
+std::optional<std::size_t> CompiledBondGraph::dissipated_energy_index() const { return impl_->dissipated_index; }
+
+std::size_t CompiledBondGraph::input_index(const std::string& name) const {
+  const auto& names = impl_->graph.inputs();
+  auto it = std::find(names.begin(), names.end(), name);
+  if (it == names.end()) throw InputError("inputs." + name, "no input named '" + name + "'");
+  return static_cast<std::size_t>(it - names.begin());
+}
+
+void CompiledBondGraph::set_input(std::size_t index, double value) { impl_->inputs.at(index) = value; }
+double CompiledBondGraph::input(std::size_t index) const { return impl_->inputs.at(index); }
+
+void CompiledBondGraph::rhs(double t, std::span<const double> x, std::span<double> xdot) {
+  impl_->run<double>(t, x.data(), impl_->values.data(), xdot.data(), impl_->last_supplied, impl_->last_dissipated);
+}
+
+void CompiledBondGraph::jacobian(double t, std::span<const double> x, std::span<double> jac) {
+  Impl& m = *impl_;
+  const std::size_t n = m.state_names.size();
+  std::fill(jac.begin(), jac.end(), 0.0);
+  for (std::size_t i = 0; i < n; ++i) m.dual_x[i] = Dual{x[i], 0.0};
+  // Nothing depends on the energy states, so only the dynamic columns are non-zero.
+  thread_local std::vector<Dual> dxdot;
+  dxdot.resize(n);
+  for (std::size_t j = 0; j < m.dynamic_states; ++j) {
+    m.dual_x[j].d = 1.0;
+    Dual sup{}, dis{};
+    m.run<Dual>(t, m.dual_x.data(), m.dual_values.data(), dxdot.data(), sup, dis);
+    for (std::size_t i = 0; i < n; ++i) jac[i + j * n] = dxdot[i].d;
+    m.dual_x[j].d = 0.0;
+  }
+}
+
+void CompiledBondGraph::evaluate(double t, std::span<const double> x) {
+  thread_local std::vector<double> scratch;
+  scratch.resize(state_size());
+  rhs(t, x, scratch);
+}
+
+std::size_t CompiledBondGraph::bond_index(const std::string& name) const {
+  auto b = impl_->graph.bond_index(name);
+  if (!b) throw InputError("bonds." + name, "no bond named '" + name + "'");
+  return *b;
+}
+
+double CompiledBondGraph::effort(std::size_t bond) const { return impl_->values[impl_->effort_slot.at(bond)]; }
+double CompiledBondGraph::flow(std::size_t bond) const { return impl_->values[impl_->flow_slot.at(bond)]; }
+double CompiledBondGraph::supplied_power() const { return impl_->last_supplied; }
+double CompiledBondGraph::dissipated_power() const { return impl_->last_dissipated; }
+
+double CompiledBondGraph::stored_energy(std::span<const double> x) const {
+  double e = 0;
+  for (std::size_t i = 0; i < impl_->dynamic_states; ++i) e += impl_->stored_energy_weight[i] * x[i] * x[i];
+  return e;
+}
+
+}  // namespace twomr::sim
