@@ -6,6 +6,7 @@
 // results are bit-identical whatever the number of threads.
 #include <array>
 #include <cstddef>
+#include <cstdint>
 #include <functional>
 #include <stdexcept>
 #include <map>
@@ -107,10 +108,20 @@ class Simulation {
 
  private:
   struct Robot;
+  Robot& robot(const std::string& id) const;  // throws UnknownRobot
+  // Times within round-off of a sample boundary are that boundary, so that t + dt lands on it.
+  double snap_to_sample(double t_s) const;
+  double time_tolerance(double t_s) const;
+  // Takes every robot to t_b_s (the next sample time or the end of an advance) in lockstep.
+  void advance_interval(double t_b_s, bool is_sample, ThreadPool* pool);
+  void roll_back_to_last_sample();
+
   SimulationConfig config_;
   std::vector<std::string> ids_;
   std::vector<std::unique_ptr<Robot>> robots_;
+  std::map<std::string, std::size_t> index_;  // robot id -> position in robots_
   double t_s_ = 0;
+  std::int64_t last_sample_ = 0;  // k of the last sample all robots reached (at k * sample_dt)
 };
 
 // A scenario file (protocol.md "scenario"): a simulation config plus a duration.
