@@ -1,1 +1,5 @@
-# filled in by the protocol work
+# twomr_protocol: NDJSON framing, JSON-RPC 2.0 envelopes, typed requests and results. No I/O.
+file(GLOB twomr_protocol_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+add_library(twomr_protocol ${twomr_protocol_sources})
+target_include_directories(twomr_protocol PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(twomr_protocol PUBLIC twomr_sim nlohmann_json::nlohmann_json)

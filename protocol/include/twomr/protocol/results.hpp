@@ -1,0 +1,73 @@
+#pragma once
+// Results and notification params of protocol.md "Methods", built from twomr_sim's types with its
+// to_json functions, so the server never spells a result shape itself.
+#include <cstddef>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "twomr/protocol/errors.hpp"
+#include "twomr/sim/simulation.hpp"
+
+namespace twomr::protocol {
+
+struct LimitsInfo {
+  std::size_t max_message_bytes = 0;
+  std::size_t max_simulations = 0;
+  std::size_t max_robots = 0;
+  double max_step_s = 0;
+  int max_image_px = 0;
+  std::size_t max_connections = 0;
+};
+
+struct ServerInfo {
+  std::string name = "twomr-server";
+  std::string version;
+  int protocol = 1;
+  double uptime_s = 0;
+  std::size_t simulations = 0;
+  std::size_t robots = 0;
+  std::size_t threads = 0;
+  LimitsInfo limits;
+  std::vector<std::string> methods;  // extension: the methods this server answers
+};
+
+struct SimulationSummary {
+  std::string sim;
+  std::string name;
+  double t_s = 0;
+  std::vector<std::string> robots;
+  bool running = false;
+};
+
+nlohmann::json server_info_result(const ServerInfo& info);
+nlohmann::json presets_result();  // {presets: {name: {param: value}}}
+nlohmann::json sim_created_result(const std::string& sim, double t_s, const std::vector<std::string>& robots);
+nlohmann::json sim_list_result(const std::vector<SimulationSummary>& simulations);
+nlohmann::json empty_result();                                   // {}
+nlohmann::json time_result(double t_s);                          // {t}
+nlohmann::json running_result(double t_s, bool running);         // {t, running}
+nlohmann::json states_result(double t_s, const std::vector<sim::RobotState>& states);  // {t, robots}
+nlohmann::json trajectories_result(const std::vector<sim::Trajectory>& trajectories);   // {robots}
+nlohmann::json subscription_result(const std::string& subscription);                   // {subscription}
+nlohmann::json png_result(int width_px, int height_px, const std::string& png_bytes);   // base64 inside
+
+// scenario.run: {sim?, t, robots, trajectories?, png?}; png_bytes is raw PNG (encoded here).
+nlohmann::json scenario_result(const std::optional<std::string>& sim, double t_s,
+                               const std::vector<sim::RobotState>& states,
+                               const std::vector<sim::Trajectory>* trajectories,
+                               const std::string* png_bytes);
+
+// Notification params.
+nlohmann::json state_notification(const std::string& sim, const std::string& subscription, double t_s,
+                                  const std::vector<sim::RobotState>& states);
+enum class FinishReason { done, paused, destroyed, error };
+const char* to_string(FinishReason reason);
+nlohmann::json finished_notification(const std::string& sim, double t_s, FinishReason reason,
+                                     const RpcError* error = nullptr);
+
+std::string base64_encode(const std::string& bytes);
+
+}  // namespace twomr::protocol

@@ -1,0 +1,141 @@
+#include "twomr/protocol/results.hpp"
+
+#include "twomr/sim/json.hpp"
+
+namespace twomr::protocol {
+
+using nlohmann::json;
+
+json server_info_result(const ServerInfo& info) {
+  return json{
+      {"name", info.name},
+      {"version", info.version},
+      {"protocol", info.protocol},
+      {"uptime_s", info.uptime_s},
+      {"simulations", info.simulations},
+      {"robots", info.robots},
+      {"threads", info.threads},
+      {"limits",
+       {{"max_message_bytes", info.limits.max_message_bytes},
+        {"max_simulations", info.limits.max_simulations},
+        {"max_robots", info.limits.max_robots},
+        {"max_step_s", info.limits.max_step_s},
+        {"max_image_px", info.limits.max_image_px},
+        {"max_connections", info.limits.max_connections}}},
+      {"methods", info.methods},
+  };
+}
+
+json presets_result() {
+  json presets = json::object();
+  for (const auto& [name, params] : sim::presets()) presets[name] = sim::to_json(params);
+  return json{{"presets", std::move(presets)}};
+}
+
+json sim_created_result(const std::string& sim, double t_s, const std::vector<std::string>& robots) {
+  return json{{"sim", sim}, {"t", t_s}, {"robots", robots}};
+}
+
+json sim_list_result(const std::vector<SimulationSummary>& simulations) {
+  json list = json::array();
+  for (const auto& s : simulations) {
+    list.push_back(json{{"sim", s.sim}, {"name", s.name}, {"t", s.t_s}, {"robots", s.robots}, {"running", s.running}});
+  }
+  return json{{"simulations", std::move(list)}};
+}
+
+json empty_result() { return json::object(); }
+
+json time_result(double t_s) { return json{{"t", t_s}}; }
+
+json running_result(double t_s, bool running) { return json{{"t", t_s}, {"running", running}}; }
+
+namespace {
+json state_array(const std::vector<sim::RobotState>& states) {
+  json robots = json::array();
+  for (const auto& state : states) robots.push_back(sim::to_json(state));
+  return robots;
+}
+}  // namespace
+
+json states_result(double t_s, const std::vector<sim::RobotState>& states) {
+  return json{{"t", t_s}, {"robots", state_array(states)}};
+}
+
+json trajectories_result(const std::vector<sim::Trajectory>& trajectories) {
+  json robots = json::array();
+  for (const auto& trajectory : trajectories) robots.push_back(sim::to_json(trajectory));
+  return json{{"robots", std::move(robots)}};
+}
+
+json subscription_result(const std::string& subscription) { return json{{"subscription", subscription}}; }
+
+json png_result(int width_px, int height_px, const std::string& png_bytes) {
+  return json{{"format", "png"}, {"width", width_px}, {"height", height_px}, {"png", base64_encode(png_bytes)}};
+}
+
+json scenario_result(const std::optional<std::string>& sim, double t_s, const std::vector<sim::RobotState>& states,
+                     const std::vector<sim::Trajectory>* trajectories, const std::string* png_bytes) {
+  json out = json::object();
+  if (sim) out["sim"] = *sim;
+  out["t"] = t_s;
+  out["robots"] = state_array(states);
+  if (trajectories) out["trajectories"] = trajectories_result(*trajectories).at("robots");
+  if (png_bytes) out["png"] = base64_encode(*png_bytes);
+  return out;
+}
+
+json state_notification(const std::string& sim, const std::string& subscription, double t_s,
+                        const std::vector<sim::RobotState>& states) {
+  return json{{"sim", sim}, {"subscription", subscription}, {"t", t_s}, {"robots", state_array(states)}};
+}
+
+const char* to_string(FinishReason reason) {
+  switch (reason) {
+    case FinishReason::done: return "done";
+    case FinishReason::paused: return "paused";
+    case FinishReason::destroyed: return "destroyed";
+    case FinishReason::error: return "error";
+  }
+  return "error";
+}
+
+json finished_notification(const std::string& sim, double t_s, FinishReason reason, const RpcError* error) {
+  json out{{"sim", sim}, {"t", t_s}, {"reason", to_string(reason)}};
+  if (error) {
+    json e{{"code", static_cast<int>(error->code())}, {"message", error->what()}};
+    if (!error->data().is_null()) e["data"] = error->data();
+    out["error"] = std::move(e);
+  }
+  return out;
+}
+
+std::string base64_encode(const std::string& bytes) {
+  static constexpr char kAlphabet[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  out.reserve((bytes.size() + 2) / 3 * 4);
+  std::size_t i = 0;
+  for (; i + 2 < bytes.size(); i += 3) {
+    const unsigned n = (static_cast<unsigned char>(bytes[i]) << 16) | (static_cast<unsigned char>(bytes[i + 1]) << 8) |
+                       static_cast<unsigned char>(bytes[i + 2]);
+    out += kAlphabet[(n >> 18) & 63];
+    out += kAlphabet[(n >> 12) & 63];
+    out += kAlphabet[(n >> 6) & 63];
+    out += kAlphabet[n & 63];
+  }
+  if (i + 1 == bytes.size()) {
+    const unsigned n = static_cast<unsigned char>(bytes[i]) << 16;
+    out += kAlphabet[(n >> 18) & 63];
+    out += kAlphabet[(n >> 12) & 63];
+    out += "==";
+  } else if (i + 2 == bytes.size()) {
+    const unsigned n = (static_cast<unsigned char>(bytes[i]) << 16) | (static_cast<unsigned char>(bytes[i + 1]) << 8);
+    out += kAlphabet[(n >> 18) & 63];
+    out += kAlphabet[(n >> 12) & 63];
+    out += kAlphabet[(n >> 6) & 63];
+    out += '=';
+  }
+  return out;
+}
+
+}  // namespace twomr::protocol
