@@ -30,12 +30,6 @@ std::string DecodeBase64(std::string_view text) {
     throw std::invalid_argument("base64: misplaced padding at offset " +
                                 std::to_string(data_length));
   }
-  // A final group of one character carries only 6 bits: no encoder produces it.
-  if (data_length % 4 == 1) {
-    throw std::invalid_argument("base64: truncated input (length " +
-                                std::to_string(text.size()) + ")");
-  }
-
   std::string bytes;
   bytes.reserve(data_length / 4 * 3 + 2);
   std::uint32_t accumulator = 0;
@@ -51,6 +45,11 @@ std::string DecodeBase64(std::string_view text) {
       bits -= 8;
       bytes.push_back(static_cast<char>((accumulator >> bits) & 0xFFu));
     }
+  }
+  // A final group of one character carries only 6 bits: no encoder produces it.
+  if (data_length % 4 == 1) {
+    throw std::invalid_argument("base64: truncated input (length " +
+                                std::to_string(text.size()) + ")");
   }
   return bytes;
 }

@@ -45,6 +45,10 @@ std::string Pretty(const json& value) {
   return value.dump(2, ' ', false, json::error_handler_t::replace);
 }
 
+std::string Compact(const json& value) {
+  return value.dump(-1, ' ', false, json::error_handler_t::replace);
+}
+
 json ReadScenarioFile(const std::string& path) {
   std::ifstream file(path, std::ios::binary);
   if (!file) throw InputFileError("cannot read scenario file '" + path + "'");
@@ -150,10 +154,10 @@ int main(int argc, char** argv) {
   try {
     return Run(options);
   } catch (const twomr::clients::RpcError& error) {
-    std::cerr << "twomr-client: server error " << error.code() << ": " << error.rpc_message()
-              << "\n";
-    if (!error.data().is_null()) std::cerr << "data: " << error.data().dump() << "\n";
-    std::cerr << Pretty(json{{"error", error.ToJson()}}) << "\n";
+    // A line for people, then the error object on one line for scripts.
+    std::cerr << "twomr-client: server error " << error.code() << ": " << error.rpc_message();
+    if (!error.data().is_null()) std::cerr << " (data: " << Compact(error.data()) << ")";
+    std::cerr << "\n" << Compact(error.ToJson()) << "\n";
     return kExitRpcError;
   } catch (const InputFileError& error) {
     std::cerr << "twomr-client: " << error.what() << "\n";

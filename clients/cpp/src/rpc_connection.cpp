@@ -11,6 +11,7 @@
 #include <cstring>
 #include <fstream>
 #include <memory>
+#include <sstream>
 #include <utility>
 
 namespace twomr::clients {
@@ -174,8 +175,10 @@ std::string RpcConnection::ReadLine(std::optional<Clock::time_point> deadline) {
                            std::to_string(kMaxResponseBytes) + " bytes");
     }
     if (!WaitFor(socket_.get(), POLLIN, deadline)) {
-      throw TransportError("timed out after " + std::to_string(timeout_.count() / 1000.0) +
-                           " s waiting for " + endpoint_ + " (see --timeout)");
+      std::ostringstream message;
+      message << "no answer from " << endpoint_ << " within " << timeout_.count() / 1000.0
+              << " s (see --timeout)";
+      throw TransportError(message.str());
     }
     char chunk[65536];
     const ssize_t received = ::recv(socket_.get(), chunk, sizeof chunk, 0);
