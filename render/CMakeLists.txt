@@ -1,1 +1,15 @@
-# filled in by the render work
+# twomr_render: off-screen top-view pictures of trajectories (OpenGL through OSMesa, FreeType
+# text, libpng). Independent of twomr_sim: the server converts trajectories to RobotTrack.
+set(TWOMR_RENDER_FONT "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf" CACHE FILEPATH
+    "TrueType font for labels in rendered pictures (Debian: fonts-dejavu-core)")
+
+file(GLOB twomr_render_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+add_library(twomr_render ${twomr_render_sources})
+target_include_directories(twomr_render
+  PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_compile_definitions(twomr_render PRIVATE TWOMR_RENDER_DEFAULT_FONT="${TWOMR_RENDER_FONT}")
+# libOSMesa also provides the gl* entry points the renderer calls.
+target_link_libraries(twomr_render
+  PUBLIC Threads::Threads
+  PRIVATE PkgConfig::OSMESA PNG::PNG Freetype::Freetype)

@@ -1,0 +1,177 @@
+#include "mesh.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+namespace twomr::render::detail {
+namespace {
+
+Point operator+(Point a, Point b) { return {a.x + b.x, a.y + b.y}; }
+Point operator-(Point a, Point b) { return {a.x - b.x, a.y - b.y}; }
+Point operator*(Point a, double s) { return {a.x * s, a.y * s}; }
+double Dot(Point a, Point b) { return a.x * b.x + a.y * b.y; }
+double Length(Point a) { return std::hypot(a.x, a.y); }
+Point Normalised(Point a) {
+  const double length = Length(a);
+  return length > 0 ? a * (1.0 / length) : Point{1, 0};
+}
+Point LeftNormal(Point direction) { return {-direction.y, direction.x}; }
+
+// Liang-Barsky: the part [t0, t1] of a->b inside the rectangle, or false if none.
+bool ClipSegment(Point a, Point b, const std::array<double, 4>& clip, double* t0, double* t1) {
+  const double dx = b.x - a.x, dy = b.y - a.y;
+  const double p[4] = {-dx, dx, -dy, dy};
+  const double q[4] = {a.x - clip[0], clip[2] - a.x, a.y - clip[1], clip[3] - a.y};
+  double lo = 0, hi = 1;
+  for (int k = 0; k < 4; ++k) {
+    if (p[k] == 0) {
+      if (q[k] < 0) return false;
+      continue;
+    }
+    const double t = q[k] / p[k];
+    if (p[k] < 0) {
+      lo = std::max(lo, t);
+    } else {
+      hi = std::min(hi, t);
+    }
+    if (lo > hi) return false;
+  }
+  *t0 = lo;
+  *t1 = hi;
+  return true;
+}
+
+// Points closer than this (supersampled px) to the previous kept one add nothing visible.
+constexpr double kMinStep_px = 0.5;
+
+}  // namespace
+
+int CircleSegments(double radius_px) {
+  const double pieces = std::ceil(2 * std::numbers::pi * std::max(radius_px, 0.0) / 2.0);
+  return std::clamp(static_cast<int>(pieces), 8, 128);
+}
+
+void Mesh::vertex(Point p, Rgba c) {
+  vertices_.push_back(Vertex{static_cast<float>(p.x), static_cast<float>(p.y), c.r, c.g, c.b, c.a});
+}
+
+void Mesh::triangle(Point a, Point b, Point c, Rgba colour) {
+  vertex(a, colour);
+  vertex(b, colour);
+  vertex(c, colour);
+}
+
+void Mesh::quad(Point a, Point b, Point c, Point d, Rgba colour) {
+  triangle(a, b, c, colour);
+  triangle(a, c, d, colour);
+}
+
+void Mesh::rect(double x0, double y0, double x1, double y1, Rgba colour) {
+  if (!(x1 > x0) || !(y1 > y0)) return;
+  quad({x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}, colour);
+}
+
+void Mesh::oriented_rect(Point centre, Point axis, double half_along, double half_across,
+                         Rgba colour) {
+  const Point along = Normalised(axis) * half_along;
+  const Point across = LeftNormal(Normalised(axis)) * half_across;
+  quad(centre - along - across, centre + along - across, centre + along + across,
+       centre - along + across, colour);
+}
+
+void Mesh::disc(Point centre, double radius, Rgba colour) {
+  if (!(radius > 0)) return;
+  const int n = CircleSegments(radius);
+  Point previous{centre.x + radius, centre.y};
+  for (int k = 1; k <= n; ++k) {
+    const double angle = 2 * std::numbers::pi * k / n;
+    const Point next{centre.x + radius * std::cos(angle), centre.y + radius * std::sin(angle)};
+    triangle(centre, previous, next, colour);
+    previous = next;
+  }
+}
+
+void Mesh::ring(Point centre, double radius, double width, Rgba colour) {
+  if (!(radius > 0) || !(width > 0)) return;
+  const double outer = radius + 0.5 * width, inner = std::max(0.0, radius - 0.5 * width);
+  const int n = CircleSegments(outer);
+  for (int k = 0; k < n; ++k) {
+    const double a0 = 2 * std::numbers::pi * k / n, a1 = 2 * std::numbers::pi * (k + 1) / n;
+    const Point c0{std::cos(a0), std::sin(a0)}, c1{std::cos(a1), std::sin(a1)};
+    quad(centre + c0 * inner, centre + c0 * outer, centre + c1 * outer, centre + c1 * inner,
+         colour);
+  }
+}
+
+void Mesh::segment(Point a, Point b, double width, Rgba colour) {
+  const Point d = b - a;
+  if (!(Length(d) > 0) || !(width > 0)) return;
+  oriented_rect((a + b) * 0.5, d, 0.5 * Length(d), 0.5 * width, colour);
+}
+
+void Mesh::polyline(std::span<const Point> points, double width, Rgba colour,
+                    const std::array<double, 4>& clip) {
+  if (points.size() < 2 || !(width > 0)) return;
+  std::vector<Point> run;
+  Point pending{};
+  bool has_pending = false;
+  const auto flush = [&] {
+    if (has_pending && (run.empty() || Length(pending - run.back()) > 1e-6)) run.push_back(pending);
+    has_pending = false;
+    if (run.size() >= 2) stroke_run(run, width, colour);
+    run.clear();
+  };
+  const auto add = [&](Point q) {
+    if (run.empty() || Length(q - run.back()) >= kMinStep_px) {
+      run.push_back(q);
+      has_pending = false;
+    } else {
+      pending = q;
+      has_pending = true;
+    }
+  };
+  for (std::size_t i = 0; i + 1 < points.size(); ++i) {
+    const Point a = points[i], b = points[i + 1];
+    double t0 = 0, t1 = 1;
+    if (!ClipSegment(a, b, clip, &t0, &t1)) {
+      flush();
+      continue;
+    }
+    if (t0 > 0) flush();
+    if (run.empty() && !has_pending) add(a + (b - a) * t0);
+    add(a + (b - a) * t1);
+    if (t1 < 1) flush();
+  }
+  flush();
+}
+
+void Mesh::stroke_run(std::span<const Point> run, double width, Rgba colour) {
+  const double half = 0.5 * width;
+  const std::size_t segments = run.size() - 1;
+  std::vector<Point> direction(segments);
+  for (std::size_t j = 0; j < segments; ++j) direction[j] = Normalised(run[j + 1] - run[j]);
+  Point normal = LeftNormal(direction[0]);
+  Point left = run[0] + normal * half, right = run[0] - normal * half;
+  for (std::size_t i = 1; i < segments; ++i) {
+    const Point n_in = LeftNormal(direction[i - 1]), n_out = LeftNormal(direction[i]);
+    if (Dot(direction[i - 1], direction[i]) >= 0.5) {
+      // Turn of at most 60 degrees: a mitre, at most 1.155 half-widths long.
+      const Point mitre = Normalised(n_in + n_out);
+      const double length = half / std::max(Dot(mitre, n_out), 0.5);
+      const Point next_left = run[i] + mitre * length, next_right = run[i] - mitre * length;
+      quad(left, right, next_right, next_left, colour);
+      left = next_left;
+      right = next_right;
+    } else {
+      quad(left, right, run[i] - n_in * half, run[i] + n_in * half, colour);
+      disc(run[i], half, colour);
+      left = run[i] + n_out * half;
+      right = run[i] - n_out * half;
+    }
+  }
+  const Point n_last = LeftNormal(direction[segments - 1]);
+  quad(left, right, run[segments] - n_last * half, run[segments] + n_last * half, colour);
+}
+
+}  // namespace twomr::render::detail

@@ -1,0 +1,141 @@
+// Backend choice for off-screen OpenGL contexts, and the OSMesa backend.
+//
+// OSMesa renders into a buffer the caller owns; with llvmpipe, contexts on different threads are
+// independent (each has its own rasteriser scene), which is what lets the renderer keep one
+// context per thread. OSMESA_Y_UP is left at its default (rows bottom-up), matching what
+// glReadPixels gives an EGL backend, so the renderer's read-back code serves both.
+
+#include "twomr/render/offscreen_context.hpp"
+
+#include <GL/osmesa.h>
+
+#include <algorithm>
+#include <string>
+
+#include "twomr/render/errors.hpp"
+
+namespace twomr::render {
+namespace {
+
+std::string GlErrorName(GLenum code) {
+  switch (code) {
+    case GL_INVALID_ENUM: return "GL_INVALID_ENUM";
+    case GL_INVALID_VALUE: return "GL_INVALID_VALUE";
+    case GL_INVALID_OPERATION: return "GL_INVALID_OPERATION";
+    case GL_STACK_OVERFLOW: return "GL_STACK_OVERFLOW";
+    case GL_STACK_UNDERFLOW: return "GL_STACK_UNDERFLOW";
+    case GL_OUT_OF_MEMORY: return "GL_OUT_OF_MEMORY";
+    default: return "GL error " + std::to_string(code);
+  }
+}
+
+// The one owner of an OSMesaContext.
+class OsmesaHandle {
+ public:
+  OsmesaHandle() {
+    // No depth or stencil buffer: the picture is 2-D and drawn in painter's order, and each
+    // would cost 4 bytes per pixel per thread.
+    context_ = OSMesaCreateContextExt(OSMESA_RGBA, 0, 0, 0, nullptr);
+    if (context_ == nullptr) throw BackendError("osmesa", "OSMesaCreateContextExt failed");
+  }
+  ~OsmesaHandle() {
+    // Unbind first so the thread's GL dispatch never points at a destroyed context.
+    if (OSMesaGetCurrentContext() == context_) OSMesaMakeCurrent(nullptr, nullptr, 0, 0, 0);
+    OSMesaDestroyContext(context_);
+  }
+  OsmesaHandle(const OsmesaHandle&) = delete;
+  OsmesaHandle& operator=(const OsmesaHandle&) = delete;
+  OSMesaContext get() const { return context_; }
+
+ private:
+  OSMesaContext context_ = nullptr;
+};
+
+class OsmesaContext final : public OffscreenContext {
+ public:
+  OsmesaContext(int width_px, int height_px) {
+    GLint max_width = 0, max_height = 0;
+    // OSMesaGetIntegerv needs a current context; bind a tiny buffer first.
+    bind(1, 1);
+    OSMesaGetIntegerv(OSMESA_MAX_WIDTH, &max_width);
+    OSMesaGetIntegerv(OSMESA_MAX_HEIGHT, &max_height);
+    max_size_px_ = std::min(max_width, max_height);
+    GLint max_viewport[2] = {0, 0};
+    glGetIntegerv(GL_MAX_VIEWPORT_DIMS, max_viewport);
+    if (max_viewport[0] > 0) max_size_px_ = std::min<int>(max_size_px_, max_viewport[0]);
+    if (max_viewport[1] > 0) max_size_px_ = std::min<int>(max_size_px_, max_viewport[1]);
+    if (const auto* name = glGetString(GL_RENDERER)) {
+      renderer_name_ = reinterpret_cast<const char*>(name);
+    }
+    bind(width_px, height_px);
+  }
+
+  void bind(int width_px, int height_px) override {
+    if (width_px <= 0 || height_px <= 0 ||
+        (max_size_px_ > 0 && (width_px > max_size_px_ || height_px > max_size_px_))) {
+      throw BackendError("osmesa", "buffer size " + std::to_string(width_px) + "x" +
+                                       std::to_string(height_px) + " not supported");
+    }
+    const auto bytes = static_cast<std::size_t>(width_px) * static_cast<std::size_t>(height_px) * 4;
+    if (buffer_.size() != bytes) buffer_.assign(bytes, 0);
+    if (!OSMesaMakeCurrent(context_.get(), buffer_.data(), GL_UNSIGNED_BYTE, width_px, height_px)) {
+      throw BackendError("osmesa", "OSMesaMakeCurrent failed");
+    }
+    width_px_ = width_px;
+    height_px_ = height_px;
+    while (glGetError() != GL_NO_ERROR) {
+    }  // errors of an earlier, failed render must not be blamed on this one
+  }
+
+  RgbaView finish_and_read() override {
+    glFinish();
+    if (const GLenum error = glGetError(); error != GL_NO_ERROR) {
+      throw BackendError("opengl", "OpenGL reported " + GlErrorName(error));
+    }
+    return RgbaView{buffer_.data(), width_px_, height_px_,
+                    static_cast<std::size_t>(width_px_) * 4};
+  }
+
+  int width_px() const override { return width_px_; }
+  int height_px() const override { return height_px_; }
+  OffscreenBackend backend() const override { return OffscreenBackend::osmesa; }
+  std::string_view renderer_name() const override { return renderer_name_; }
+  int max_size_px() const override { return max_size_px_; }
+
+ private:
+  // Declared before context_ so that the buffer outlives the context that draws into it.
+  std::vector<std::uint8_t> buffer_;  // the colour buffer OSMesa draws into, RGBA, bottom-up
+  OsmesaHandle context_;
+  int width_px_ = 0;
+  int height_px_ = 0;
+  int max_size_px_ = 0;
+  std::string renderer_name_ = "OSMesa";
+};
+
+}  // namespace
+
+std::vector<OffscreenBackend> available_backends() { return {OffscreenBackend::osmesa}; }
+
+std::string_view backend_name(OffscreenBackend backend) {
+  switch (backend) {
+    case OffscreenBackend::automatic: return "automatic";
+    case OffscreenBackend::osmesa: return "osmesa";
+    case OffscreenBackend::egl_surfaceless: return "egl-surfaceless";
+  }
+  return "unknown";
+}
+
+std::unique_ptr<OffscreenContext> make_offscreen_context(int width_px, int height_px,
+                                                         OffscreenBackend backend) {
+  switch (backend) {
+    case OffscreenBackend::automatic:
+    case OffscreenBackend::osmesa:
+      return std::make_unique<OsmesaContext>(width_px, height_px);
+    case OffscreenBackend::egl_surfaceless:
+      break;
+  }
+  throw BackendError("backend", "off-screen backend '" + std::string(backend_name(backend)) +
+                                    "' is not built into twomr_render");
+}
+
+}  // namespace twomr::render

@@ -1,0 +1,405 @@
+// The renderer: plan (CPU) -> triangles (CPU) -> OpenGL rasterisation of each tile at
+// `supersample` x the final resolution -> box filter down to RGB -> FreeType text -> PNG.
+//
+// Why supersampling rather than GL_LINE_SMOOTH: the result is plain coverage averaging, the same
+// on every rasteriser and free of the seams smooth lines leave where strips join; llvmpipe fills
+// a 1600 x 1600 buffer in a few milliseconds, which keeps an 800 x 800 picture well under budget.
+
+#include "twomr/render/renderer.hpp"
+
+#include <GL/gl.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <new>
+#include <numbers>
+
+#include "font.hpp"
+#include "mesh.hpp"
+#include "plan.hpp"
+#include "twomr/render/errors.hpp"
+
+namespace twomr::render {
+namespace {
+
+using detail::Mesh;
+using detail::Opaque;
+using detail::Plan;
+using detail::Point;
+using detail::Rgba;
+using detail::WithAlpha;
+
+// Okabe & Ito (2008) without yellow-on-white first, then Paul Tol's "muted" scheme: colour-blind
+// safe within each set; past 8 robots no palette keeps every pair distinguishable for everyone.
+constexpr Rgb kPalette[] = {
+    {0x00, 0x72, 0xB2}, {0xD5, 0x5E, 0x00}, {0x00, 0x9E, 0x73}, {0xCC, 0x79, 0xA7},
+    {0xE6, 0x9F, 0x00}, {0x56, 0xB4, 0xE9}, {0x00, 0x00, 0x00}, {0xF0, 0xE4, 0x42},
+    {0x33, 0x22, 0x88}, {0x88, 0xCC, 0xEE}, {0x44, 0xAA, 0x99}, {0x11, 0x77, 0x33},
+    {0x99, 0x99, 0x33}, {0xDD, 0xCC, 0x77}, {0xCC, 0x66, 0x77}, {0x88, 0x22, 0x55},
+    {0xAA, 0x44, 0x99},
+};
+
+// Wheel i of model.md section 1 sits at body angle alpha_i.
+constexpr double kWheelAngles_rad[3] = {std::numbers::pi / 2, 7 * std::numbers::pi / 6,
+                                        11 * std::numbers::pi / 6};
+
+using Clock = std::chrono::steady_clock;
+double MillisecondsSince(Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+// The calling thread's context, created on first use (each render binds it at its tile size).
+OffscreenContext& ContextForThread(OffscreenBackend backend) {
+  struct Cache {
+    std::unique_ptr<OffscreenContext> context;
+    OffscreenBackend backend = OffscreenBackend::automatic;
+  };
+  thread_local Cache cache;
+  if (cache.context == nullptr || cache.backend != backend) {
+    cache.context.reset();
+    cache.context = make_offscreen_context(1, 1, backend);
+    cache.backend = backend;
+  }
+  return *cache.context;
+}
+
+struct Layers {
+  Mesh plot;    // clipped to the plot rectangle
+  Mesh chrome;  // frame and ticks, outside the plot
+};
+
+// World -> supersampled pixels, clamped so that absurd but finite inputs stay finite floats
+// after clipping.
+Point ToSupersampled(const WorldToPixel& to_pixel, double x_m, double y_m, double k) {
+  const auto p = to_pixel(x_m, y_m);
+  constexpr double kFar = 1e12;
+  return {std::clamp(p[0] * k, -kFar, kFar), std::clamp(p[1] * k, -kFar, kFar)};
+}
+
+void AddFootprint(Mesh& mesh, const RobotTrack& track, Point centre, double px_per_m,
+                  double u_px, Rgb colour) {
+  const double theta = track.theta_rad.back();
+  const double body_px = track.body_radius_m * px_per_m;
+  const double wheel_px = track.wheel_radius_m * px_per_m;
+  const double distance_px = track.wheel_distance_m * px_per_m;
+  const double outline_px = 1.5 * u_px;
+  // Image y points down, so a world angle a is the image direction (cos a, -sin a).
+  const auto direction = [](double angle) { return Point{std::cos(angle), -std::sin(angle)}; };
+  if (body_px > 0) mesh.disc(centre, body_px, WithAlpha(colour, 48));
+  if (wheel_px > 0) {
+    for (double alpha : kWheelAngles_rad) {
+      const Point radial = direction(theta + alpha);
+      const Point wheel_centre{centre.x + distance_px * radial.x, centre.y + distance_px * radial.y};
+      // Axle radial, so the wheel's long side (2 r_w) lies along the drive direction.
+      const Point drive = direction(theta + alpha + std::numbers::pi / 2);
+      mesh.oriented_rect(wheel_centre, drive, wheel_px,
+                         0.5 * detail::WheelWidthPerRadius() * wheel_px, Opaque(style::wheel));
+    }
+  }
+  const double reach_px = body_px > 0 ? body_px : std::max(distance_px, 3 * u_px);
+  if (body_px > 0) mesh.ring(centre, body_px, outline_px, Opaque(colour));
+  const Point heading = direction(theta);
+  mesh.segment(centre, {centre.x + reach_px * heading.x, centre.y + reach_px * heading.y},
+               outline_px, Opaque(colour));
+  mesh.disc(centre, std::max(1.5 * u_px, outline_px), Opaque(colour));
+}
+
+void AddStartMarker(Mesh& mesh, Point at, double u_px, Rgb colour) {
+  const double outer = 4.5 * u_px, inner = 3.25 * u_px;
+  mesh.rect(at.x - outer, at.y - outer, at.x + outer, at.y + outer, Opaque(style::frame));
+  mesh.rect(at.x - inner, at.y - inner, at.x + inner, at.y + inner, Opaque(colour));
+}
+
+void AddBox(Mesh& mesh, const PixelRect& r, double k, std::uint8_t fill_alpha) {
+  const double x0 = std::round(r.x0_px) * k, y0 = std::round(r.y0_px) * k;
+  const double x1 = std::round(r.x1_px) * k, y1 = std::round(r.y1_px) * k;
+  mesh.rect(x0, y0, x1, y1, WithAlpha(style::background, fill_alpha));
+  const Rgba edge = Opaque(style::grid);
+  mesh.rect(x0, y0, x1, y0 + k, edge);
+  mesh.rect(x0, y1 - k, x1, y1, edge);
+  mesh.rect(x0, y0 + k, x0 + k, y1 - k, edge);
+  mesh.rect(x1 - k, y0 + k, x1, y1 - k, edge);
+}
+
+Layers BuildLayers(const Plan& plan, std::span<const RobotTrack> tracks, int k_int) {
+  const double k = k_int;
+  const Layout& layout = plan.layout;
+  const PixelRect& plot = layout.plot;
+  const double u = plan.unit_px * k;  // supersampled pixels per line-width unit
+  Layers layers;
+  Mesh& mesh = layers.plot;
+
+  for (const auto& g : plan.grid_x) {
+    mesh.rect(g.pixel * k, plot.y0_px * k, (g.pixel + 1) * k, plot.y1_px * k, Opaque(style::grid));
+  }
+  for (const auto& g : plan.grid_y) {
+    mesh.rect(plot.x0_px * k, g.pixel * k, plot.x1_px * k, (g.pixel + 1) * k, Opaque(style::grid));
+  }
+
+  const double path_width = layout.path_width_px * k;
+  const double margin = path_width + 16 * u;
+  const std::array<double, 4> clip = {plot.x0_px * k - margin, plot.y0_px * k - margin,
+                                      plot.x1_px * k + margin, plot.y1_px * k + margin};
+  const auto inside_clip = [&](Point p, double reach) {
+    return p.x + reach >= clip[0] && p.x - reach <= clip[2] && p.y + reach >= clip[1] &&
+           p.y - reach <= clip[3];
+  };
+  std::vector<Point> points;
+  for (std::size_t index : layout.drawn) {
+    const RobotTrack& t = tracks[index];
+    points.clear();
+    for (std::size_t s = 0; s < t.x_m.size(); ++s) {
+      points.push_back(ToSupersampled(layout.to_pixel, t.x_m[s], t.y_m[s], k));
+    }
+    mesh.polyline(points, path_width, Opaque(robot_colour(index)), clip);
+  }
+  for (std::size_t index : layout.drawn) {
+    const RobotTrack& t = tracks[index];
+    if (t.x_m.empty()) continue;
+    const Point start = ToSupersampled(layout.to_pixel, t.x_m.front(), t.y_m.front(), k);
+    if (inside_clip(start, 0)) AddStartMarker(mesh, start, u, robot_colour(index));
+  }
+  for (std::size_t d = 0; d < layout.drawn.size(); ++d) {
+    const std::size_t index = layout.drawn[d];
+    const RobotTrack& t = tracks[index];
+    if (t.x_m.empty()) continue;
+    const double px_per_m = layout.to_pixel.scale_px_per_m * k * plan.footprint_scale[d];
+    const Point centre = ToSupersampled(layout.to_pixel, t.x_m.back(), t.y_m.back(), k);
+    if (!inside_clip(centre, detail::FootprintExtent(t) * px_per_m)) continue;
+    AddFootprint(mesh, t, centre, px_per_m, u, robot_colour(index));
+  }
+
+  if (!plan.legend_rows.empty()) {
+    AddBox(mesh, layout.legend, k, 235);
+    for (const auto& row : plan.legend_rows) {
+      const Point a{row.swatch_x0_px * k, row.centre_y_px * k};
+      const Point b{row.swatch_x1_px * k, row.centre_y_px * k};
+      const Point mid{0.5 * (a.x + b.x), a.y};
+      switch (row.kind) {
+        case detail::LegendRow::Kind::robot:
+          mesh.segment(a, b, path_width, Opaque(robot_colour(row.track)));
+          break;
+        case detail::LegendRow::Kind::start_marker:
+          AddStartMarker(mesh, mid, u, style::background);
+          break;
+        case detail::LegendRow::Kind::footprint_marker: {
+          const double r = 0.3 * (b.x - a.x);
+          mesh.ring(mid, r, 1.5 * u, Opaque(style::frame));
+          mesh.segment(mid, {mid.x + r, mid.y}, 1.5 * u, Opaque(style::frame));
+          break;
+        }
+        case detail::LegendRow::Kind::more:
+          break;
+      }
+    }
+  }
+  if (layout.scale_bar_m > 0) {
+    AddBox(mesh, layout.scale_bar, k, 220);
+    const double x0 = plan.scale_bar_x0_px * k, x1 = plan.scale_bar_x1_px * k;
+    const double y = plan.scale_bar_y_px * k;
+    const double half = 1.5 * u, tick = 4 * u;
+    const Rgba ink = Opaque(style::text);
+    mesh.rect(x0, y - half, x1, y + half, ink);
+    mesh.rect(x0, y - tick, x0 + 2 * half, y + half, ink);
+    mesh.rect(x1 - 2 * half, y - tick, x1, y + half, ink);
+  }
+
+  // Frame on the pixels just outside the plot, ticks outside the frame.
+  Mesh& chrome = layers.chrome;
+  const Rgba frame = Opaque(style::frame);
+  const double x0 = plot.x0_px * k, y0 = plot.y0_px * k, x1 = plot.x1_px * k, y1 = plot.y1_px * k;
+  chrome.rect(x0 - k, y0 - k, x1 + k, y0, frame);
+  chrome.rect(x0 - k, y1, x1 + k, y1 + k, frame);
+  chrome.rect(x0 - k, y0, x0, y1, frame);
+  chrome.rect(x1, y0, x1 + k, y1, frame);
+  const double tick = plan.tick_length_px * k;
+  if (tick > 0) {
+    for (const auto& g : plan.grid_x) chrome.rect(g.pixel * k, y1 + k, (g.pixel + 1) * k, y1 + k + tick, frame);
+    for (const auto& g : plan.grid_y) chrome.rect(x0 - k - tick, g.pixel * k, x0 - k, (g.pixel + 1) * k, frame);
+  }
+  return layers;
+}
+
+void DrawMesh(const Mesh& mesh) {
+  const auto& v = mesh.vertices();
+  if (v.empty()) return;
+  glVertexPointer(2, GL_FLOAT, sizeof(detail::Vertex), &v[0].x);
+  glColorPointer(4, GL_UNSIGNED_BYTE, sizeof(detail::Vertex), &v[0].r);
+  glDrawArrays(GL_TRIANGLES, 0, static_cast<GLsizei>(v.size()));
+}
+
+// Draws one tile whose top-left is (tile_x0, tile_y0) in supersampled image pixels.
+void DrawTile(const Layers& layers, const PixelRect& plot, int k, int tile_x0, int tile_y0,
+              int tile_w, int tile_h) {
+  glViewport(0, 0, tile_w, tile_h);
+  glMatrixMode(GL_PROJECTION);
+  glLoadIdentity();
+  // Image y grows downwards: the tile's top row maps to the top of the viewport.
+  glOrtho(tile_x0, tile_x0 + tile_w, tile_y0 + tile_h, tile_y0, -1, 1);
+  glMatrixMode(GL_MODELVIEW);
+  glLoadIdentity();
+  glDisable(GL_DEPTH_TEST);
+  glDisable(GL_CULL_FACE);
+  glDisable(GL_LIGHTING);
+  glDisable(GL_TEXTURE_2D);
+  glDisable(GL_DITHER);
+  glShadeModel(GL_FLAT);
+  glEnable(GL_BLEND);
+  glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
+  glClearColor(style::background.r / 255.0f, style::background.g / 255.0f,
+               style::background.b / 255.0f, 1.0f);
+  glDisable(GL_SCISSOR_TEST);
+  glClear(GL_COLOR_BUFFER_BIT);
+  glEnableClientState(GL_VERTEX_ARRAY);
+  glEnableClientState(GL_COLOR_ARRAY);
+
+  const int px0 = static_cast<int>(plot.x0_px) * k, py0 = static_cast<int>(plot.y0_px) * k;
+  const int px1 = static_cast<int>(plot.x1_px) * k, py1 = static_cast<int>(plot.y1_px) * k;
+  glEnable(GL_SCISSOR_TEST);
+  // Scissor boxes are in window coordinates, whose y runs up from the viewport's bottom row.
+  glScissor(px0 - tile_x0, (tile_y0 + tile_h) - py1, std::max(0, px1 - px0),
+            std::max(0, py1 - py0));
+  DrawMesh(layers.plot);
+  glDisable(GL_SCISSOR_TEST);
+  DrawMesh(layers.chrome);
+
+  glDisableClientState(GL_COLOR_ARRAY);
+  glDisableClientState(GL_VERTEX_ARRAY);
+}
+
+// Box-filters a tile (bottom-up RGBA, k x k samples per output pixel) into the RGB image.
+void Downsample(const RgbaView& view, int k, int tile_x0, int tile_y0, Image& image) {
+  const int out_x0 = tile_x0 / k, out_y0 = tile_y0 / k;
+  const int out_x1 = std::min(image.width_px, (tile_x0 + view.width_px) / k);
+  const int out_y1 = std::min(image.height_px, (tile_y0 + view.height_px) / k);
+  const int samples = k * k;
+  const int half = samples / 2;
+  for (int y = out_y0; y < out_y1; ++y) {
+    std::uint8_t* out = image.pixels.data() + (static_cast<std::size_t>(y) * image.width_px + out_x0) * 3;
+    for (int x = out_x0; x < out_x1; ++x) {
+      int sum[3] = {0, 0, 0};
+      for (int dy = 0; dy < k; ++dy) {
+        const int tile_row = y * k + dy - tile_y0;
+        const int buffer_row = view.height_px - 1 - tile_row;
+        const std::uint8_t* in = view.data + static_cast<std::size_t>(buffer_row) * view.row_stride_bytes +
+                                 static_cast<std::size_t>(x * k - tile_x0) * 4;
+        for (int dx = 0; dx < k; ++dx, in += 4) {
+          sum[0] += in[0];
+          sum[1] += in[1];
+          sum[2] += in[2];
+        }
+      }
+      for (int c = 0; c < 3; ++c) out[c] = static_cast<std::uint8_t>((sum[c] + half) / samples);
+      out += 3;
+    }
+  }
+}
+
+void DrawTexts(const Plan& plan, const std::string& font_path, Image& image) {
+  if (plan.texts.empty()) return;
+  detail::Font& font = detail::Font::for_thread(font_path);
+  for (const detail::TextItem& item : plan.texts) {
+    const detail::TextMask mask = font.rasterize(item.text, item.size_px);
+    if (item.rotate_ccw) {
+      detail::BlendMask(image, mask, item.x_px, item.y_px - mask.origin_x_px, item.colour, true);
+    } else {
+      detail::BlendMask(image, mask, item.x_px - mask.origin_x_px, item.y_px, item.colour, false);
+    }
+  }
+}
+
+std::string ResolvedFont(const RenderOptions& options) {
+  return options.font_path.empty() ? default_font_path() : options.font_path;
+}
+
+}  // namespace
+
+Rgb robot_colour(std::size_t track_index) {
+  return kPalette[track_index % (sizeof kPalette / sizeof kPalette[0])];
+}
+
+std::size_t palette_size() { return sizeof kPalette / sizeof kPalette[0]; }
+
+std::string default_font_path() { return TWOMR_RENDER_DEFAULT_FONT; }
+
+Renderer::Renderer(RenderOptions options) : options_(std::move(options)) {
+  if (options_.font_path.empty()) options_.font_path = default_font_path();
+  if (options_.supersample < 1 || options_.supersample > 4) {
+    throw InvalidRequest("supersample", "supersample must be 1..4");
+  }
+  if (options_.max_tile_px < 64) throw InvalidRequest("max_tile_px", "max_tile_px must be >= 64");
+  if (options_.png.compression_level < 0 || options_.png.compression_level > 9) {
+    throw InvalidRequest("compression_level", "zlib compression level must be 0..9");
+  }
+}
+
+Layout Renderer::layout(const RenderRequest& request, std::span<const RobotTrack> tracks) const {
+  return detail::MakePlan(request, tracks, options_).layout;
+}
+
+Image Renderer::render_image(const RenderRequest& request, std::span<const RobotTrack> tracks,
+                             RenderTimings* timings) const {
+  RenderTimings local;
+  RenderTimings& t = timings != nullptr ? *timings : local;
+  t = RenderTimings{};
+  try {
+    auto start = Clock::now();
+    const Plan plan = detail::MakePlan(request, tracks, options_);
+    const int k = options_.supersample;
+    const Layers layers = BuildLayers(plan, tracks, k);
+    t.geometry_ms = MillisecondsSince(start);
+
+    Image image;
+    image.width_px = request.width_px;
+    image.height_px = request.height_px;
+    image.channels = 3;
+    image.pixels.assign(static_cast<std::size_t>(image.width_px) * image.height_px * 3, 0);
+
+    const int full_w = image.width_px * k, full_h = image.height_px * k;
+    start = Clock::now();
+    OffscreenContext* context = &ContextForThread(options_.backend);
+    const int max_tile = std::max(k, (std::min(options_.max_tile_px, context->max_size_px()) / k) * k);
+    const int tiles_x = (full_w + max_tile - 1) / max_tile, tiles_y = (full_h + max_tile - 1) / max_tile;
+    const int tile_w = ((full_w + tiles_x - 1) / tiles_x + k - 1) / k * k;
+    const int tile_h = ((full_h + tiles_y - 1) / tiles_y + k - 1) / k * k;
+    context->bind(tile_w, tile_h);
+    t.draw_ms += MillisecondsSince(start);
+    for (int ty = 0; ty < tiles_y; ++ty) {
+      for (int tx = 0; tx < tiles_x; ++tx) {
+        start = Clock::now();
+        DrawTile(layers, plan.layout.plot, k, tx * tile_w, ty * tile_h, tile_w, tile_h);
+        const RgbaView view = context->finish_and_read();
+        t.draw_ms += MillisecondsSince(start);
+        start = Clock::now();
+        Downsample(view, k, tx * tile_w, ty * tile_h, image);
+        t.readback_ms += MillisecondsSince(start);
+        ++t.tiles;
+      }
+    }
+    start = Clock::now();
+    DrawTexts(plan, ResolvedFont(options_), image);
+    t.text_ms = MillisecondsSince(start);
+    return image;
+  } catch (const std::bad_alloc&) {
+    throw BackendError("memory", "out of memory while rendering");
+  }
+}
+
+std::vector<std::uint8_t> Renderer::render_png(const RenderRequest& request,
+                                               std::span<const RobotTrack> tracks,
+                                               RenderTimings* timings) const {
+  RenderTimings local;
+  RenderTimings& t = timings != nullptr ? *timings : local;
+  Image image = render_image(request, tracks, &t);
+  const auto start = Clock::now();
+  try {
+    std::vector<std::uint8_t> png = encode_png(image, options_.png);
+    t.encode_ms = MillisecondsSince(start);
+    return png;
+  } catch (const std::bad_alloc&) {
+    throw BackendError("memory", "out of memory while encoding PNG");
+  }
+}
+
+}  // namespace twomr::render
