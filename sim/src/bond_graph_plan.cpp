@@ -9,7 +9,9 @@
 #include <cmath>
 #include <cstdint>
 #include <numbers>
+#include <map>
 #include <numeric>
+#include <tuple>
 
 #include "bond_graph_internal.hpp"
 #include "twomr/sim/bond_graph.hpp"
@@ -268,6 +270,7 @@ void CompiledBondGraph::Impl::compile() {
   inputs.assign(graph.inputs().size(), 0.0);
 
   std::vector<PendingOp> pending;
+  std::map<std::tuple<int, std::string, int, double, double>, std::uint32_t> modulus_slots;
   auto emit = [&](std::size_t element, Operation op, std::vector<std::uint32_t> reads, std::vector<Term> t = {}) {
     pending.push_back(PendingOp{op, std::move(t), std::move(reads), element});
   };
@@ -386,16 +389,33 @@ void CompiledBondGraph::Impl::compile() {
         const std::size_t out = in == attached[0] ? attached[1] : attached[0];
         const bool modulated = e.kind == ElementKind::MTF || e.kind == ElementKind::MGY;
         std::uint32_t mod = 0;
+        // The gain of a modulus without offset is applied in the multiplication, so that moduli
+        // that differ only by gain (cos(theta) and -cos(theta) in a rotation) share one
+        // evaluation of the function.
+        double gain = 1.0;
         if (modulated) {
-          mod = static_cast<std::uint32_t>(slot_count++);
-          signal_op(k, e.signal, mod);
+          Signal base = e.signal;
+          if (base.offset == 0 && base.gain != 0) {
+            gain = base.gain;
+            base.gain = 1.0;
+          }
+          const auto key = std::make_tuple(static_cast<int>(base.source), base.name, static_cast<int>(base.function),
+                                           base.gain, base.offset);
+          auto cached = modulus_slots.find(key);
+          if (cached != modulus_slots.end()) {
+            mod = cached->second;
+          } else {
+            mod = static_cast<std::uint32_t>(slot_count++);
+            modulus_slots.emplace(key, mod);
+            signal_op(k, base, mod);
+          }
         }
         // y = n*x, or y = x/n, with n constant or from the modulus slot.
         auto times = [&](std::uint32_t y, std::uint32_t x) {
           if (!modulated) {
             emit(k, simple(Code::scale, y, x, e.value), {x});
           } else {
-            Operation op = simple(Code::mul, y, x, 1.0);
+            Operation op = simple(Code::mul, y, x, gain);
             op.m = mod;
             emit(k, op, {x, mod});
           }
@@ -404,7 +424,7 @@ void CompiledBondGraph::Impl::compile() {
           if (!modulated) {
             emit(k, simple(Code::scale, y, x, 1.0 / e.value), {x});
           } else {
-            Operation op = simple(Code::div, y, x, 1.0);
+            Operation op = simple(Code::div, y, x, 1.0 / gain);
             op.m = mod;
             emit(k, op, {x, mod});
           }
