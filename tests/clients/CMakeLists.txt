@@ -8,7 +8,8 @@
 # port 0 and reads the port from its ready line, so they run in parallel without clashing.
 add_executable(twomr_clients_tests base64_test.cpp command_line_test.cpp)
 target_link_libraries(twomr_clients_tests PRIVATE twomr_clients GTest::gtest_main)
-gtest_discover_tests(twomr_clients_tests DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(twomr_clients_tests TEST_PREFIX clients. DISCOVERY_TIMEOUT 60
+  PROPERTIES LABELS clients)
 
 if(NOT TARGET twomr-server)
   message(STATUS "twomr clients: no twomr-server target yet, live client tests not registered")
@@ -21,7 +22,8 @@ target_compile_definitions(twomr_clients_live_tests
   PRIVATE TWOMR_SERVER_PATH="$<TARGET_FILE:twomr-server>")
 # The tests start the server binary: building them builds it.
 add_dependencies(twomr_clients_live_tests twomr-server)
-gtest_discover_tests(twomr_clients_live_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
+gtest_discover_tests(twomr_clients_live_tests TEST_PREFIX clients.live. DISCOVERY_TIMEOUT 60
+  PROPERTIES TIMEOUT 120 LABELS "clients;live")
 
 find_package(Python3 COMPONENTS Interpreter)
 if(NOT Python3_Interpreter_FOUND)
