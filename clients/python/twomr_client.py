@@ -526,6 +526,9 @@ class Client:
                 self.ignored_messages += 1
             return
         request_id = message["id"]
+        if not isinstance(request_id, (int, str, type(None))):
+            self.ignored_messages += 1  # we only send integer ids
+            return
         if request_id is None:
             self._dispatch_id_null_error(message, top_level)
             return
