@@ -1,0 +1,125 @@
+// One robot, the paper's circle experiment (model.md section 6): torque drive, wheel torques
+// [0, 1, 1] N m, 2 s of sim time, integrated sample by sample at sample_dt 0.01 s with the default
+// solver settings (CVODE BDF, rtol 1e-6, atol 1e-9, analytic Jacobian).
+//
+//   BM_CircleIntegrator/<model>   the Integrator alone, tout = k * 0.01 s
+//   BM_CircleIntegratorFD/<model> the same with CVODE's difference-quotient Jacobian
+//   BM_CircleIntegratorNoSampleStops/bond_graph  one advance to 2 s (what the sample stops cost)
+//   BM_CircleSimulation           a Simulation (bond graph, trajectory recorded): what the server runs
+//
+// Counters are per run: steps, rhs and Jacobian evaluations; the real-time factor is 2 s divided by
+// the time of one run (scripts/bench-sim.sh computes it from the medians).
+// --final prints the final observation of each model as JSON (to compare with the SciPy baseline).
+#include <benchmark/benchmark.h>
+
+#include <cstdio>
+#include <cstring>
+
+#include "bench_support.hpp"
+#include "twomr/sim/simulation.hpp"
+
+namespace {
+
+using twomr::sim::ModelKind;
+namespace tb = twomr::bench;
+
+void report(benchmark::State& state, const twomr::sim::IntegratorStats& stats) {
+  state.counters["steps"] = static_cast<double>(stats.steps);
+  state.counters["rhs_evals"] = static_cast<double>(stats.rhs_evals);
+  state.counters["jac_evals"] = static_cast<double>(stats.jacobian_evals);
+  state.counters["sim_s"] = tb::kCircleDuration_s;
+}
+
+// stops: kCircleSamples (tout = k * sample_dt, exactly as Simulation computes it) or 1 (tout = 2 s).
+void run_integrator(benchmark::State& state, ModelKind kind, bool analytic_jacobian, int stops) {
+  auto model = tb::circle_model(kind);
+  twomr::sim::SolverOptions options;
+  options.analytic_jacobian = analytic_jacobian;
+  twomr::sim::IntegratorStats stats;
+  for (auto _ : state) {
+    const std::vector<double> x0 = model->initial_state({0, 0, 0});
+    twomr::sim::Integrator integrator(*model, 0.0, x0, options);
+    for (int k = 1; k <= stops; ++k) {
+      integrator.advance_to(stops == 1 ? tb::kCircleDuration_s : k * tb::kCircleSampleDt_s);
+    }
+    benchmark::DoNotOptimize(integrator.x().data());
+    stats = integrator.stats();
+  }
+  report(state, stats);
+}
+
+void BM_CircleIntegrator(benchmark::State& state, ModelKind kind) {
+  run_integrator(state, kind, true, tb::kCircleSamples);
+}
+void BM_CircleIntegratorFD(benchmark::State& state, ModelKind kind) {
+  run_integrator(state, kind, false, tb::kCircleSamples);
+}
+// No stop at the samples: what the 200 sample stops cost (the server never runs this way, since a
+// stop at every sample is what makes results independent of how a run is split).
+void BM_CircleIntegratorNoSampleStops(benchmark::State& state, ModelKind kind) {
+  run_integrator(state, kind, true, 1);
+}
+
+twomr::sim::SimulationConfig circle_config() {
+  twomr::sim::SimulationConfig config;
+  config.name = "circle";
+  config.sample_dt_s = tb::kCircleSampleDt_s;
+  twomr::sim::RobotSpec robot;
+  robot.id = "r1";
+  robot.commands.push_back({0.0, tb::kCircleTorque_Nm});
+  config.robots.push_back(robot);
+  return config;
+}
+
+void BM_CircleSimulation(benchmark::State& state) {
+  const twomr::sim::SimulationConfig config = circle_config();
+  twomr::sim::IntegratorStats stats;
+  for (auto _ : state) {
+    twomr::sim::Simulation sim(config);
+    sim.advance_to(tb::kCircleDuration_s);
+    benchmark::DoNotOptimize(sim.t());
+    stats = sim.stats("r1");
+  }
+  report(state, stats);
+}
+
+BENCHMARK_CAPTURE(BM_CircleIntegrator, bond_graph, ModelKind::bond_graph)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_CircleIntegrator, newton_euler, ModelKind::newton_euler)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_CircleIntegratorFD, bond_graph, ModelKind::bond_graph)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_CircleIntegratorFD, newton_euler, ModelKind::newton_euler)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_CircleIntegratorNoSampleStops, bond_graph, ModelKind::bond_graph)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_CircleSimulation)->Unit(benchmark::kMicrosecond);
+
+int print_final() {
+  std::printf("{");
+  const char* sep = "";
+  for (ModelKind kind : {ModelKind::bond_graph, ModelKind::newton_euler}) {
+    auto model = tb::circle_model(kind);
+    std::vector<double> x;
+    const twomr::sim::IntegratorStats stats = tb::run_circle(*model, &x);
+    const twomr::sim::RobotObservation o = model->observe(tb::kCircleDuration_s, x);
+    std::printf(
+        "%s\"%s\": {\"pose\": [%.17g, %.17g, %.17g], \"velocity\": [%.17g, %.17g, %.17g], "
+        "\"wheel_speed\": [%.17g, %.17g, %.17g], \"steps\": %lld, \"rhs_evals\": %lld, \"jac_evals\": %lld}",
+        sep, twomr::sim::to_string(kind).c_str(), o.pose[0], o.pose[1], o.pose[2], o.velocity[0],
+        o.velocity[1], o.velocity[2], o.wheel_speed_rad_s[0], o.wheel_speed_rad_s[1], o.wheel_speed_rad_s[2],
+        static_cast<long long>(stats.steps), static_cast<long long>(stats.rhs_evals),
+        static_cast<long long>(stats.jacobian_evals));
+    sep = ", ";
+  }
+  std::printf("}\n");
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--final") == 0) return print_final();
+  }
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -1,0 +1,110 @@
+// Many robots in one Simulation: 1 to 10,000 robots of mixed commands, 10 s of sim time at
+// sample_dt 0.01 s, no trajectory recorded (record_trajectory = false), on 1 and 2 threads.
+//
+// Robot i is a paper-preset bond-graph robot in torque drive at its own pose, with one of four
+// command patterns, all changing at 2.5 s intervals so that every robot re-initialises its solver a
+// few times: circle, straight line, spin, and seeded pseudo-random torques in [-1, 1] N m.
+//
+// Threads: 1 = no pool (the caller integrates every robot); 2 = a ThreadPool with one worker, since
+// the caller of parallel_for works on its own job too.
+//
+// Counters: robot_s_per_s = robots x sim seconds / wall second of the advance (the creation is not
+// timed); x_realtime = sim seconds / wall second for the whole batch (>= 1 is real time or better);
+// rss_kB_per_robot = the growth of VmRSS from before the Simulation is built to after its run,
+// divided by the robot count (meaningful from ~1,000 robots up; small batches are page noise).
+#include <benchmark/benchmark.h>
+
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "bench_support.hpp"
+#include "twomr/sim/simulation.hpp"
+#include "twomr/sim/thread_pool.hpp"
+
+namespace {
+
+namespace ts = twomr::sim;
+
+constexpr double kDuration_s = 10.0;
+constexpr double kCommandInterval_s = 2.5;
+
+// A small deterministic generator (splitmix64) so that the batch is the same on every run.
+double unit_random(std::uint64_t& seed) {
+  std::uint64_t z = (seed += 0x9E3779B97F4A7C15ull);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  z ^= z >> 31;
+  return static_cast<double>(z >> 11) / static_cast<double>(1ull << 53) * 2.0 - 1.0;  // [-1, 1)
+}
+
+ts::SimulationConfig mixed_batch(std::size_t robots) {
+  ts::SimulationConfig config;
+  config.name = "many-robots";
+  config.sample_dt_s = 0.01;
+  config.record_trajectory = false;
+  std::uint64_t seed = 20170101;
+  for (std::size_t i = 0; i < robots; ++i) {
+    ts::RobotSpec spec;
+    spec.id = "r";
+    spec.id += std::to_string(i);
+    spec.pose = {static_cast<double>(i % 100), static_cast<double>(i / 100), 0.0};
+    for (int k = 0; k * kCommandInterval_s < kDuration_s; ++k) {
+      const double t = k * kCommandInterval_s, sign = k % 2 == 0 ? 1.0 : -1.0;
+      ts::Vec3 torque{};
+      switch (i % 4) {
+        case 0: torque = {0.0, sign, sign}; break;              // circle, reversing
+        case 1: torque = {0.0, sign, -sign}; break;             // straight line, back and forth
+        case 2: torque = {0.5 * sign, 0.5 * sign, 0.5 * sign}; break;  // spin on the spot
+        default: torque = {unit_random(seed), unit_random(seed), unit_random(seed)}; break;
+      }
+      spec.commands.push_back({t, torque});
+    }
+    config.robots.push_back(std::move(spec));
+  }
+  return config;
+}
+
+void BM_ManyRobots(benchmark::State& state) {
+  const auto robots = static_cast<std::size_t>(state.range(0));
+  const auto threads = static_cast<std::size_t>(state.range(1));
+  const ts::SimulationConfig config = mixed_batch(robots);
+  std::unique_ptr<ts::ThreadPool> pool;
+  if (threads > 1) pool = std::make_unique<ts::ThreadPool>(threads - 1);
+  double rss_kB_per_robot = 0;
+  bool measured_memory = false;
+  for (auto _ : state) {
+    const long rss_before_kB = twomr::bench::resident_kB();
+    ts::Simulation sim(config);
+    const auto start = std::chrono::steady_clock::now();
+    sim.advance_to(kDuration_s, pool.get());
+    const auto stop = std::chrono::steady_clock::now();
+    state.SetIterationTime(std::chrono::duration<double>(stop - start).count());
+    if (!measured_memory) {
+      rss_kB_per_robot = static_cast<double>(twomr::bench::resident_kB() - rss_before_kB) / static_cast<double>(robots);
+      measured_memory = true;
+    }
+    benchmark::DoNotOptimize(sim.t());
+  }
+  state.counters["robots"] = static_cast<double>(robots);
+  state.counters["threads"] = static_cast<double>(threads);
+  state.counters["robot_s_per_s"] = benchmark::Counter(static_cast<double>(robots) * kDuration_s,
+                                                       benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["x_realtime"] = benchmark::Counter(kDuration_s, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["rss_kB_per_robot"] = rss_kB_per_robot;
+}
+
+void batch_sizes(benchmark::internal::Benchmark* b) {
+  for (int threads : {1, 2}) {
+    for (int robots : {1, 10, 100, 1000, 10000}) b->Args({robots, threads});
+  }
+}
+
+// Large batches run once per repetition: 10,000 robots take about a minute on one core.
+BENCHMARK(BM_ManyRobots)->Apply(batch_sizes)->UseManualTime()->Unit(benchmark::kMillisecond)
+    ->ArgNames({"robots", "threads"})->MinTime(0.5);
+
+}  // namespace
+
+BENCHMARK_MAIN();
