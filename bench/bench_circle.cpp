@@ -10,9 +10,13 @@
 // Counters are per run: steps, rhs and Jacobian evaluations; the real-time factor is 2 s divided by
 // the time of one run (scripts/bench-sim.sh computes it from the medians).
 // --final prints the final observation of each model as JSON (to compare with the SciPy baseline).
+// --count=N runs N bond-graph circles in circles_for_count(), for
+//   valgrind --tool=callgrind --toggle-collect='*circles_for_count*' bench_circle --count=N
+// (instructions per circle: reproducible on a shared machine, unlike seconds).
 #include <benchmark/benchmark.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 
 #include "bench_support.hpp"
@@ -111,11 +115,24 @@ int print_final() {
   return 0;
 }
 
+__attribute__((noinline)) void circles_for_count(twomr::sim::RobotModel& model, long count) {
+  for (long i = 0; i < count; ++i) {
+    std::vector<double> x;
+    tb::run_circle(model, &x);
+    benchmark::DoNotOptimize(x.data());
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--final") == 0) return print_final();
+    if (std::strncmp(argv[i], "--count=", 8) == 0) {
+      auto model = tb::circle_model(ModelKind::bond_graph);
+      circles_for_count(*model, std::strtol(argv[i] + 8, nullptr, 10));
+      return 0;
+    }
   }
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;

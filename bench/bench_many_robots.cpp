@@ -10,12 +10,19 @@
 //
 // Counters: robot_s_per_s = robots x sim seconds / wall second of the advance (the creation is not
 // timed); x_realtime = sim seconds / wall second for the whole batch (>= 1 is real time or better);
-// rss_kB_per_robot = the growth of VmRSS from before the Simulation is built to after its run,
-// divided by the robot count (meaningful from ~1,000 robots up; small batches are page noise).
+// heap_kB_per_robot = the growth of malloc's bytes in use (mallinfo2) from before the Simulation
+// is built to after its run, divided by the robot count: exact, whatever ran before in the process.
+// --memory=N builds and runs one batch of N robots in a fresh process and prints the VmRSS growth
+// per robot too (RSS is only meaningful in a fresh process: freed heap is kept by malloc and reused).
 #include <benchmark/benchmark.h>
+
+#include <malloc.h>
 
 #include <chrono>
 #include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <memory>
 #include <string>
 
@@ -37,6 +44,12 @@ double unit_random(std::uint64_t& seed) {
   z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
   z ^= z >> 31;
   return static_cast<double>(z >> 11) / static_cast<double>(1ull << 53) * 2.0 - 1.0;  // [-1, 1)
+}
+
+// Bytes malloc has handed out and not had back, mmap'ed blocks included.
+double heap_in_use_kB() {
+  const struct mallinfo2 info = mallinfo2();
+  return static_cast<double>(info.uordblks + info.hblkhd) / 1024.0;
 }
 
 ts::SimulationConfig mixed_batch(std::size_t robots) {
@@ -72,17 +85,17 @@ void BM_ManyRobots(benchmark::State& state) {
   const ts::SimulationConfig config = mixed_batch(robots);
   std::unique_ptr<ts::ThreadPool> pool;
   if (threads > 1) pool = std::make_unique<ts::ThreadPool>(threads - 1);
-  double rss_kB_per_robot = 0;
+  double heap_kB_per_robot = 0;
   bool measured_memory = false;
   for (auto _ : state) {
-    const long rss_before_kB = twomr::bench::resident_kB();
+    const double heap_before_kB = heap_in_use_kB();
     ts::Simulation sim(config);
     const auto start = std::chrono::steady_clock::now();
     sim.advance_to(kDuration_s, pool.get());
     const auto stop = std::chrono::steady_clock::now();
     state.SetIterationTime(std::chrono::duration<double>(stop - start).count());
     if (!measured_memory) {
-      rss_kB_per_robot = static_cast<double>(twomr::bench::resident_kB() - rss_before_kB) / static_cast<double>(robots);
+      heap_kB_per_robot = (heap_in_use_kB() - heap_before_kB) / static_cast<double>(robots);
       measured_memory = true;
     }
     benchmark::DoNotOptimize(sim.t());
@@ -92,7 +105,7 @@ void BM_ManyRobots(benchmark::State& state) {
   state.counters["robot_s_per_s"] = benchmark::Counter(static_cast<double>(robots) * kDuration_s,
                                                        benchmark::Counter::kIsIterationInvariantRate);
   state.counters["x_realtime"] = benchmark::Counter(kDuration_s, benchmark::Counter::kIsIterationInvariantRate);
-  state.counters["rss_kB_per_robot"] = rss_kB_per_robot;
+  state.counters["heap_kB_per_robot"] = heap_kB_per_robot;
 }
 
 void batch_sizes(benchmark::internal::Benchmark* b) {
@@ -105,6 +118,30 @@ void batch_sizes(benchmark::internal::Benchmark* b) {
 BENCHMARK(BM_ManyRobots)->Apply(batch_sizes)->UseManualTime()->Unit(benchmark::kMillisecond)
     ->ArgNames({"robots", "threads"})->MinTime(0.5);
 
+int memory_mode(std::size_t robots) {
+  const ts::SimulationConfig config = mixed_batch(robots);
+  const long rss_before_kB = twomr::bench::resident_kB();
+  const double heap_before_kB = heap_in_use_kB();
+  ts::Simulation sim(config);
+  sim.advance_to(1.0);  // a few re-inits and Jacobians: every lazily allocated buffer exists
+  const double n = static_cast<double>(robots);
+  std::printf("{\"robots\": %zu, \"rss_kB_per_robot\": %.2f, \"heap_kB_per_robot\": %.2f}\n", robots,
+              static_cast<double>(twomr::bench::resident_kB() - rss_before_kB) / n,
+              (heap_in_use_kB() - heap_before_kB) / n);
+  return 0;
+}
+
 }  // namespace
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i) {
+    if (std::strncmp(argv[i], "--memory=", 9) == 0) {
+      return memory_mode(static_cast<std::size_t>(std::strtoul(argv[i] + 9, nullptr, 10)));
+    }
+  }
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -65,22 +65,24 @@ def solve():
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--repeats", type=int, default=5,
+                    help="timed solves after one warm-up solve (0: the warm-up only, for instruction counts)")
     args = ap.parse_args()
-    times = []
-    result = None
+    times, cpu_times = [], []
+    result = solve()  # warm-up: first-call costs (imports resolved lazily, caches) are not timed
     for _ in range(args.repeats):
-        start = time.perf_counter()
+        start, cpu_start = time.perf_counter(), time.process_time()
         result = solve()
         times.append(time.perf_counter() - start)
+        cpu_times.append(time.process_time() - cpu_start)
         if not result.success:
             print(json.dumps({"error": result.message}))
             return 1
     final = result.y[:, -1]
     print(json.dumps({
         "scipy": scipy.__version__, "numpy": np.__version__, "python": sys.version.split()[0],
-        "repeats": args.repeats, "median_s": statistics.median(times), "min_s": min(times),
-        "times_s": times, "nfev": int(result.nfev), "njev": int(result.njev), "nlu": int(result.nlu),
+        "repeats": args.repeats, "median_s": statistics.median(times) if times else None,
+        "median_cpu_s": statistics.median(cpu_times) if cpu_times else None, "times_s": times, "nfev": int(result.nfev), "njev": int(result.njev), "nlu": int(result.nlu),
         "samples": len(result.t),
         "final": {"pose": final[0:3].tolist(), "velocity": final[3:6].tolist(),
                   "wheel_speed": final[6:9].tolist()},
