@@ -319,15 +319,33 @@ void Integrator::advance_to(double t_out_s) {
     }
     throw SolverError(message, t_reached, flag);
   }
-  if (std::abs(t_reached - t_out_s) > 1e-12 * std::max(1.0, std::abs(t_out_s))) {
-    const std::string message = "CVode returned at t = " + format_time(t_reached) +
-                                " s instead of the stop time " + format_time(t_out_s) + " s";
+  // A success must have stepped up to the stop time with real steps and a finite state. When the
+  // error norm overflows (inputs near the double range), CVODE can pick h = 0, and its "tout
+  // reached" test then passes while the state never moved; that is a failure, not a result.
+  realtype t_internal = 0, h_last = 0;
+  s.check(CVodeGetCurrentTime(mem, &t_internal), "CVodeGetCurrentTime");
+  s.check(CVodeGetLastStep(mem, &h_last), "CVodeGetLastStep");
+  const double time_slack = 1e-10 * std::max(1.0, std::abs(t_out_s));
+  const bool reached = std::abs(t_reached - t_out_s) <= time_slack && std::abs(t_internal - t_out_s) <= time_slack;
+  const bool stepped = std::isfinite(h_last) && h_last > 0;
+  const std::span<const double> y_out = s.view(s.y.get());
+  const bool finite = std::all_of(y_out.begin(), y_out.end(), [](double v) { return std::isfinite(v); });
+  if (!(reached && stepped && finite)) {
+    std::string message = "CVode reported success at t = " + format_time(t_reached) + " s but ";
+    if (!finite) {
+      message += "the state is not finite";
+    } else if (!stepped) {
+      message += "its last step size is " + format_time(h_last) + " s";
+    } else {
+      message += "its internal time is " + format_time(t_internal) + " s, not the stop time " +
+                 format_time(t_out_s) + " s";
+    }
+    if (!s.last_warning_message.empty()) message += " (" + s.last_warning_message + ")";
     s.restart();
-    throw SolverError(message, t_reached, flag);
+    throw SolverError(message, std::min(t_internal, t_out_s), CV_UNRECOGNIZED_ERR);
   }
   s.t = t_out_s;
-  const std::span<const double> y = s.view(s.y.get());
-  std::copy(y.begin(), y.end(), s.x.begin());
+  std::copy(y_out.begin(), y_out.end(), s.x.begin());
 }
 
 void Integrator::reinit() { impl_->restart(); }
