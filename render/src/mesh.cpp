@@ -44,12 +44,58 @@ bool ClipSegment(Point a, Point b, const std::array<double, 4>& clip, double* t0
 
 // Points closer than this (supersampled px) to the previous kept one add nothing visible.
 constexpr double kMinStep_px = 0.5;
+// A simplified stroke stays within this distance (supersampled px) of every sample.
+constexpr double kSimplifyTolerance_px = 0.25;
+
+// Sleeve fitting (Zhao & Saalfeld): from an anchor, keep extending the segment while every
+// skipped point stays within `tolerance` of the ray to the current end and no point lies behind
+// a farther one (which would mean the path doubled back). O(n); a sampled path is smooth at the
+// pixel scale, so this removes most vertices (a 200-px arc needs one every ~20 px, not every 1).
+void Simplify(std::vector<Point>& run, double tolerance) {
+  if (run.size() < 3) return;
+  std::size_t out = 1;
+  std::size_t anchor = 0;
+  std::size_t i = 1;
+  while (i < run.size()) {
+    const Point a = run[anchor];
+    double lo = -std::numbers::pi, hi = std::numbers::pi, farthest = 0;
+    Point reference{0, 0};
+    bool have_reference = false;
+    std::size_t last_ok = i;
+    for (std::size_t j = i; j < run.size(); ++j) {
+      const Point v = run[j] - a;
+      const double distance = Length(v);
+      if (distance + tolerance < farthest) break;  // doubled back
+      if (distance > tolerance) {
+        if (!have_reference) {
+          reference = v * (1.0 / distance);
+          have_reference = true;
+        }
+        const double angle = std::atan2(reference.x * v.y - reference.y * v.x, Dot(reference, v));
+        if (angle < lo || angle > hi) break;
+        const double spread = std::asin(tolerance / distance);
+        lo = std::max(lo, angle - spread);
+        hi = std::min(hi, angle + spread);
+      }
+      farthest = std::max(farthest, distance);
+      last_ok = j;
+    }
+    run[out++] = run[last_ok];
+    anchor = last_ok;
+    i = last_ok + 1;
+  }
+  run.resize(out);
+}
 
 }  // namespace
 
 int CircleSegments(double radius_px) {
-  const double pieces = std::ceil(2 * std::numbers::pi * std::max(radius_px, 0.0) / 2.0);
-  return std::clamp(static_cast<int>(pieces), 8, 128);
+  // Enough pieces that a chord never strays more than kSagitta_px from the true circle.
+  constexpr double kSagitta_px = 0.2;
+  if (!(radius_px > kSagitta_px)) return 8;
+  const double half_angle = std::acos(1.0 - kSagitta_px / radius_px);
+  const double pieces = std::ceil(std::numbers::pi / half_angle);
+  return std::clamp(static_cast<int>(pieces), 8, 256);
 }
 
 void Mesh::vertex(Point p, Rgba c) {
@@ -113,12 +159,14 @@ void Mesh::segment(Point a, Point b, double width, Rgba colour) {
 void Mesh::polyline(std::span<const Point> points, double width, Rgba colour,
                     const std::array<double, 4>& clip) {
   if (points.size() < 2 || !(width > 0)) return;
-  std::vector<Point> run;
+  std::vector<Point>& run = run_;
+  run.clear();
   Point pending{};
   bool has_pending = false;
   const auto flush = [&] {
     if (has_pending && (run.empty() || Length(pending - run.back()) > 1e-6)) run.push_back(pending);
     has_pending = false;
+    Simplify(run, kSimplifyTolerance_px);
     if (run.size() >= 2) stroke_run(run, width, colour);
     run.clear();
   };
@@ -149,7 +197,8 @@ void Mesh::polyline(std::span<const Point> points, double width, Rgba colour,
 void Mesh::stroke_run(std::span<const Point> run, double width, Rgba colour) {
   const double half = 0.5 * width;
   const std::size_t segments = run.size() - 1;
-  std::vector<Point> direction(segments);
+  std::vector<Point>& direction = direction_;
+  direction.resize(segments);
   for (std::size_t j = 0; j < segments; ++j) direction[j] = Normalised(run[j + 1] - run[j]);
   Point normal = LeftNormal(direction[0]);
   Point left = run[0] + normal * half, right = run[0] - normal * half;

@@ -45,12 +45,16 @@ class Mesh {
                 const std::array<double, 4>& clip);
 
   const std::vector<Vertex>& vertices() const { return vertices_; }
+  // Empties the mesh but keeps its memory, so a thread that draws many pictures stops
+  // allocating (and page-faulting) after the first.
   void clear() { vertices_.clear(); }
 
  private:
   void vertex(Point p, Rgba colour);
   void stroke_run(std::span<const Point> run, double width, Rgba colour);
   std::vector<Vertex> vertices_;
+  std::vector<Point> run_;        // scratch of polyline()
+  std::vector<Point> direction_;  // scratch of stroke_run()
 };
 
 // Number of straight pieces for a circle of this radius (pixels): smooth and not wasteful.

@@ -77,6 +77,14 @@ class OsmesaContext final : public OffscreenContext {
                                        std::to_string(height_px) + " not supported");
     }
     const auto bytes = static_cast<std::size_t>(width_px) * static_cast<std::size_t>(height_px) * 4;
+    if (buffer_.size() == bytes && width_px == width_px_ &&
+        OSMesaGetCurrentContext() == context_.get()) {
+      // Already current on this buffer: OSMesaMakeCurrent would revalidate the framebuffer
+      // (a measurable part of a picture's time) for nothing.
+      while (glGetError() != GL_NO_ERROR) {
+      }
+      return;
+    }
     if (buffer_.size() != bytes) buffer_.assign(bytes, 0);
     if (!OSMesaMakeCurrent(context_.get(), buffer_.data(), GL_UNSIGNED_BYTE, width_px, height_px)) {
       throw BackendError("osmesa", "OSMesaMakeCurrent failed");

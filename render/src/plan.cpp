@@ -47,6 +47,12 @@ double NiceFloor(double v) {
   return base;
 }
 
+// {1, 2, 5} x 10^k: the nearest such value to v on a log scale (v > 0, finite).
+double NiceNearest(double v) {
+  const double up = NiceCeil(v), down = NiceFloor(v);
+  return (up / v < v / down) ? up : down;
+}
+
 double NextNice(double step) { return NiceCeil(step * 1.5); }
 
 int DecimalsFor(double step_m) {
@@ -313,7 +319,7 @@ Plan MakePlan(const RenderRequest& request, std::span<const RobotTrack> tracks,
     // Grid: lines about 90 px apart, never so close that labels touch.
     const double target_px = layout.decorations ? std::max(90.0 * u, 4.0 * font_px)
                                                 : std::max(8.0, short_side / 4.0);
-    step = NiceCeil(target_px / scale);
+    step = NiceNearest(target_px / scale);
     if (layout.decorations) {
       for (int guard = 0; guard < 60; ++guard) {
         const int decimals = DecimalsFor(step);

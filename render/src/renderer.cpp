@@ -122,12 +122,13 @@ void AddBox(Mesh& mesh, const PixelRect& r, double k, std::uint8_t fill_alpha) {
   mesh.rect(x1 - k, y0 + k, x1, y1 - k, edge);
 }
 
-Layers BuildLayers(const Plan& plan, std::span<const RobotTrack> tracks, int k_int) {
+void BuildLayers(const Plan& plan, std::span<const RobotTrack> tracks, int k_int, Layers& layers) {
   const double k = k_int;
   const Layout& layout = plan.layout;
   const PixelRect& plot = layout.plot;
   const double u = plan.unit_px * k;  // supersampled pixels per line-width unit
-  Layers layers;
+  layers.plot.clear();
+  layers.chrome.clear();
   Mesh& mesh = layers.plot;
 
   for (const auto& g : plan.grid_x) {
@@ -218,7 +219,6 @@ Layers BuildLayers(const Plan& plan, std::span<const RobotTrack> tracks, int k_i
     for (const auto& g : plan.grid_x) chrome.rect(g.pixel * k, y1 + k, (g.pixel + 1) * k, y1 + k + tick, frame);
     for (const auto& g : plan.grid_y) chrome.rect(x0 - k - tick, g.pixel * k, x0 - k, (g.pixel + 1) * k, frame);
   }
-  return layers;
 }
 
 void DrawMesh(const Mesh& mesh) {
@@ -268,31 +268,49 @@ void DrawTile(const Layers& layers, const PixelRect& plot, int k, int tile_x0, i
   glDisableClientState(GL_VERTEX_ARRAY);
 }
 
-// Box-filters a tile (bottom-up RGBA, k x k samples per output pixel) into the RGB image.
-void Downsample(const RgbaView& view, int k, int tile_x0, int tile_y0, Image& image) {
-  const int out_x0 = tile_x0 / k, out_y0 = tile_y0 / k;
-  const int out_x1 = std::min(image.width_px, (tile_x0 + view.width_px) / k);
-  const int out_y1 = std::min(image.height_px, (tile_y0 + view.height_px) / k);
-  const int samples = k * k;
-  const int half = samples / 2;
+// Box-filters a tile (bottom-up RGBA, K x K samples per output pixel) into the RGB image.
+// K is a template parameter so the average is a multiply-shift, not a division per channel.
+template <int K>
+void DownsampleK(const RgbaView& view, int tile_x0, int tile_y0, Image& image) {
+  constexpr unsigned kSamples = K * K, kHalf = kSamples / 2;
+  const int out_x0 = tile_x0 / K, out_y0 = tile_y0 / K;
+  const int out_x1 = std::min(image.width_px, (tile_x0 + view.width_px) / K);
+  const int out_y1 = std::min(image.height_px, (tile_y0 + view.height_px) / K);
   for (int y = out_y0; y < out_y1; ++y) {
-    std::uint8_t* out = image.pixels.data() + (static_cast<std::size_t>(y) * image.width_px + out_x0) * 3;
+    std::uint8_t* out =
+        image.pixels.data() + (static_cast<std::size_t>(y) * image.width_px + out_x0) * 3;
+    const std::uint8_t* rows[K];
+    for (int dy = 0; dy < K; ++dy) {
+      const int tile_row = y * K + dy - tile_y0;
+      rows[dy] = view.data +
+                 static_cast<std::size_t>(view.height_px - 1 - tile_row) * view.row_stride_bytes +
+                 static_cast<std::size_t>(out_x0 * K - tile_x0) * 4;
+    }
     for (int x = out_x0; x < out_x1; ++x) {
-      int sum[3] = {0, 0, 0};
-      for (int dy = 0; dy < k; ++dy) {
-        const int tile_row = y * k + dy - tile_y0;
-        const int buffer_row = view.height_px - 1 - tile_row;
-        const std::uint8_t* in = view.data + static_cast<std::size_t>(buffer_row) * view.row_stride_bytes +
-                                 static_cast<std::size_t>(x * k - tile_x0) * 4;
-        for (int dx = 0; dx < k; ++dx, in += 4) {
-          sum[0] += in[0];
-          sum[1] += in[1];
-          sum[2] += in[2];
+      unsigned r = kHalf, g = kHalf, b = kHalf;
+      for (int dy = 0; dy < K; ++dy) {
+        const std::uint8_t* in = rows[dy];
+        for (int dx = 0; dx < K; ++dx) {
+          r += in[4 * dx];
+          g += in[4 * dx + 1];
+          b += in[4 * dx + 2];
         }
+        rows[dy] += 4 * K;
       }
-      for (int c = 0; c < 3; ++c) out[c] = static_cast<std::uint8_t>((sum[c] + half) / samples);
+      out[0] = static_cast<std::uint8_t>(r / kSamples);
+      out[1] = static_cast<std::uint8_t>(g / kSamples);
+      out[2] = static_cast<std::uint8_t>(b / kSamples);
       out += 3;
     }
+  }
+}
+
+void Downsample(const RgbaView& view, int k, int tile_x0, int tile_y0, Image& image) {
+  switch (k) {
+    case 1: return DownsampleK<1>(view, tile_x0, tile_y0, image);
+    case 2: return DownsampleK<2>(view, tile_x0, tile_y0, image);
+    case 3: return DownsampleK<3>(view, tile_x0, tile_y0, image);
+    default: return DownsampleK<4>(view, tile_x0, tile_y0, image);
   }
 }
 
@@ -347,7 +365,8 @@ Image Renderer::render_image(const RenderRequest& request, std::span<const Robot
     auto start = Clock::now();
     const Plan plan = detail::MakePlan(request, tracks, options_);
     const int k = options_.supersample;
-    const Layers layers = BuildLayers(plan, tracks, k);
+    thread_local Layers layers;  // reused: see Mesh::clear
+    BuildLayers(plan, tracks, k, layers);
     t.geometry_ms = MillisecondsSince(start);
 
     Image image;
