@@ -128,6 +128,48 @@ TEST(BondGraphCustomLaw, NameCanBeRegisteredOnlyOnce) {
   EXPECT_NEAR(sys.effort(sys.bond_index("b_drag")), kDrag * kV0_m_s * kV0_m_s * kV0_m_s, 1e-14);
 }
 
+// An asymmetric passive law phi(f) = f e^f (f phi(f) >= 0) and its mirror psi(f) = -phi(-f) = f e^-f.
+// The law takes the flow INTO the resistor, s*f: on a 1-junction of common flow v, a bond R -> j
+// makes the resistor see -v, so it must act exactly as the mirrored law with the bond j -> R.
+const char* const kAsym = "bond_graph_test.asymmetric";
+const char* const kAsymMirror = "bond_graph_test.asymmetric_mirror";
+void RegisterAsymmetricOnce() {
+  static const bool registered = [] {
+    register_resistor_law(
+        kAsym, [](double f) { return f * std::exp(f); }, [](double f) { return (1 + f) * std::exp(f); });
+    register_resistor_law(
+        kAsymMirror, [](double f) { return f * std::exp(-f); }, [](double f) { return (1 - f) * std::exp(-f); });
+    return true;
+  }();
+  (void)registered;
+}
+
+TEST(BondGraphCustomLaw, ReversedBondMirrorsAnAsymmetricLaw) {
+  RegisterAsymmetricOnce();
+  BondGraph reversed("reversed"), mirrored("mirrored");
+  reversed.one("velocity").i("mass", kMass_kg).r("drag", ResistorLaw::custom(kAsym));
+  reversed.bond("b_mass", "velocity", "mass").bond("b_drag", "drag", "velocity");
+  mirrored.one("velocity").i("mass", kMass_kg).r("drag", ResistorLaw::custom(kAsymMirror));
+  mirrored.bond("b_mass", "velocity", "mass").bond("b_drag", "velocity", "drag");
+  CompiledBondGraph a(reversed), b(mirrored);
+  const std::size_t n = a.state_size(), ip = a.state_index("mass");
+  std::vector<double> x(n, 0.0), da(n), db(n), jac(n * n);
+  for (const double v : {-2.0, -0.5, 0.7, 1.9}) {
+    x[ip] = kMass_kg * v;
+    a.rhs(0, x, da);
+    b.rhs(0, x, db);
+    // m dv/dt = -v e^-v: a drag, opposing v, in both graphs.
+    EXPECT_NEAR(da[ip], -v * std::exp(-v), 8 * kEps * std::abs(v * std::exp(-v))) << "v=" << v;
+    EXPECT_NEAR(db[ip], -v * std::exp(-v), 8 * kEps * std::abs(v * std::exp(-v))) << "v=" << v;
+    a.evaluate(0, x);
+    EXPECT_GE(a.dissipated_power(), 0.0) << "v=" << v;
+    // Its derivative goes through phi' at the flow into the resistor: -(1 - v) e^-v / m.
+    a.jacobian(0, x, jac);
+    const double expected = -(1 - v) * std::exp(-v) / kMass_kg;
+    EXPECT_NEAR(jac[ip * n + ip], expected, 16 * kEps * std::abs(expected)) << "v=" << v;
+  }
+}
+
 TEST(BondGraphCustomLaw, ForcedEffortInCausalityIsAConflict) {
   // An effort source on a 0-junction would need f = phi^-1(e), which a registered law lacks.
   RegisterCubicOnce();

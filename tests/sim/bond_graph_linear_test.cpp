@@ -23,6 +23,7 @@
 #include <cmath>
 #include <cstdint>
 #include <numbers>
+#include <ostream>
 #include <span>
 #include <string>
 #include <vector>
@@ -199,6 +200,7 @@ struct DampingCase {
   double zeta;
   const char* name;
 };
+void PrintTo(const DampingCase& c, std::ostream* os) { *os << c.name << " (zeta " << c.zeta << ")"; }
 
 class BondGraphMassSpring : public ::testing::TestWithParam<DampingCase> {};
 

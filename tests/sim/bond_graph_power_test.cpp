@@ -214,14 +214,15 @@ TEST(BondGraphPower, StoredEnergyRateEqualsSuppliedMinusDissipated) {
 }
 
 TEST(BondGraphPower, PowerBalanceHoldsWithReversedStorageBonds) {
-  // Bonds pointing away from storage (s = -1) change signs inside the laws, never the power
-  // bookkeeping: the balance must still close.
+  // Bonds pointing away from storage (s = -1), and into sources (a battery being charged, a drain
+  // drawing flow), change signs inside the laws, never the power bookkeeping: the balance must
+  // still close, with the sources' supplied power counted as what they deliver.
   BondGraph g("reversed_storage");
   g.se("src", 2.0).one("loop").i("coil", 0.5).r("res", 1.5).c("cap", 0.3).zero("node").c("cap2", 0.8)
-      .r("leak", 4.0);
+      .r("leak", 4.0).se("battery", 0.7).sf("drain", 0.3);
   g.bond("b_src", "src", "loop").bond("b_coil", "coil", "loop").bond("b_res", "loop", "res")
       .bond("b_cap", "loop", "cap").bond("b_node", "loop", "node").bond("b_cap2", "cap2", "node")
-      .bond("b_leak", "node", "leak");
+      .bond("b_leak", "node", "leak").bond("b_battery", "loop", "battery").bond("b_drain", "node", "drain");
   CompiledBondGraph sys(g);
   ExpectPowerBalance(sys, 4);
 }
