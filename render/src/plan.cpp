@@ -250,6 +250,35 @@ double FootprintExtent(const RobotTrack& track) {
 
 double WheelWidthPerRadius() { return kWheelWidthPerRadius; }
 
+namespace {
+
+bool Overlap(const PixelRect& a, const PixelRect& b) {
+  return a.x0_px < b.x1_px && b.x0_px < a.x1_px && a.y0_px < b.y1_px && b.y0_px < a.y1_px;
+}
+
+// How much of the drawing a box would hide: samples inside it, and a footprint counts as 1000.
+std::size_t HiddenBy(const PixelRect& box, const WorldToPixel& to_pixel,
+                     std::span<const RobotTrack> tracks, const std::vector<std::size_t>& drawn) {
+  std::size_t count = 0;
+  for (std::size_t index : drawn) {
+    const RobotTrack& t = tracks[index];
+    for (std::size_t k = 0; k < t.x_m.size(); ++k) {
+      const auto p = to_pixel(t.x_m[k], t.y_m[k]);
+      if (box.contains(p[0], p[1])) ++count;
+    }
+    if (!t.x_m.empty()) {
+      const auto p = to_pixel(t.x_m.back(), t.y_m.back());
+      const double reach = FootprintExtent(t) * to_pixel.scale_px_per_m;
+      if (Overlap(box, PixelRect{p[0] - reach, p[1] - reach, p[0] + reach, p[1] + reach})) {
+        count += 1000;
+      }
+    }
+  }
+  return count;
+}
+
+}  // namespace
+
 Plan MakePlan(const RenderRequest& request, std::span<const RobotTrack> tracks,
               const RenderOptions& options) {
   ValidateSize(request, options.limits);
@@ -266,95 +295,191 @@ Plan MakePlan(const RenderRequest& request, std::span<const RobotTrack> tracks,
   plan.unit_px = std::max(0.6, short_side / 800.0);
   const double u = plan.unit_px;
   layout.path_width_px = std::clamp(2.25 * u, 1.5, 9.0);
-  layout.decorations = short_side >= 160;
+  bool decorations = short_side >= 160;
   const int font_px = std::clamp(static_cast<int>(std::lround(short_side * 0.0175)), 10, 40);
-  layout.font_px = layout.decorations ? font_px : 0;
-  plan.tick_length_px = layout.decorations ? std::round(4 * u) : 0;
 
   const std::array<double, 4> wanted =
       request.window_m ? *request.window_m : FitWindow(tracks, layout.drawn);
 
-  Font* font = layout.decorations ? &Font::for_thread(options.font_path) : nullptr;
+  Font* font = decorations ? &Font::for_thread(options.font_path) : nullptr;
   const auto text_width = [&](const std::string& s) { return font->measure(s, font_px).width_px; };
   TextMetrics line{};
   if (font != nullptr) line = font->measure("0", font_px);
   const int pad = static_cast<int>(std::lround(0.6 * font_px));
   const int gap = std::max(2, static_cast<int>(std::lround(0.3 * font_px)));
+  const int tick = static_cast<int>(std::round(4 * u));
+  const double inset = std::round(0.6 * font_px);  // boxes inside the plot keep off the frame
 
-  // Margins depend on the y labels, whose widths depend on the grid step, which depends on the
-  // scale, which depends on the margins: two passes settle it (labels only get shorter or stay).
-  int left = 1, right = 1, top = 1, bottom = 1;
+  // Top and bottom margins depend on the font only; left and right on the tick labels.
+  int top = 1, bottom = 1, left = 1, right = 1;
+  const auto set_vertical_margins = [&] {
+    if (decorations) {
+      top = pad + (request.title.empty() ? 0 : line.height_px() + gap) + line.height_px() / 2 + 1;
+      bottom = pad + line.height_px() + gap + line.height_px() + gap + tick;
+    } else {
+      top = bottom = 1;
+    }
+  };
+  set_vertical_margins();
+
+  // Fits the wanted window into the plot with one scale, then picks the grid step. The left
+  // margin depends on the y labels, whose widths depend on the step, which depends on the scale,
+  // which depends on the margin: a few passes settle it. False when the plot has no room.
   double scale = 1, step = 1;
   std::array<double, 4> window{};
-  std::string widest_y_label = "\u22120.00";
-  bool settled = false;
-  for (int pass = 0; pass < 6 && !settled; ++pass) {
-    if (layout.decorations) {
-      const int axis_title_h = line.height_px();
-      left = pad + axis_title_h + gap + text_width(widest_y_label) + gap +
-             static_cast<int>(plan.tick_length_px);
-      right = pad + text_width(widest_y_label) / 2 + 1;
-      top = pad + (request.title.empty() ? 0 : line.height_px() + gap) + line.height_px() / 2 + 1;
-      bottom = pad + axis_title_h + gap + line.height_px() + gap +
-               static_cast<int>(plan.tick_length_px);
-    }
-    const int plot_w = width - left - right, plot_h = height - top - bottom;
-    if (plot_w < 8 || plot_h < 8) {
-      layout.decorations = false;  // labels would leave no room for the plot
-      layout.font_px = 0;
-      plan.tick_length_px = 0;
-      font = nullptr;
-      left = right = top = bottom = 1;
-      continue;
-    }
-    const double span_x = wanted[2] - wanted[0], span_y = wanted[3] - wanted[1];
-    scale = std::min(plot_w / span_x, plot_h / span_y);
-    if (!IsFinite(scale) || scale <= 0) {
-      throw InvalidRequest(request.window_m ? "window" : "tracks", "cannot scale the window");
-    }
-    const double cx = 0.5 * (wanted[0] + wanted[2]), cy = 0.5 * (wanted[1] + wanted[3]);
-    const double half_x = 0.5 * plot_w / scale, half_y = 0.5 * plot_h / scale;
-    window = {cx - half_x, cy - half_y, cx + half_x, cy + half_y};
-
-    // Grid: lines about 90 px apart, never so close that labels touch.
-    const double target_px = layout.decorations ? std::max(90.0 * u, 4.0 * font_px)
-                                                : std::max(8.0, short_side / 4.0);
-    step = NiceNearest(target_px / scale);
-    if (layout.decorations) {
+  const auto fit = [&](int extra_right_px) -> bool {
+    std::string widest_y = "\u22120.00", widest_x = "\u22120.00";
+    for (int pass = 0; pass < 4; ++pass) {
+      if (decorations) {
+        left = pad + line.height_px() + gap + text_width(widest_y) + gap + tick;
+        right = pad + text_width(widest_x) / 2 + 1 + extra_right_px;
+      } else {
+        left = right = 1;
+      }
+      const int plot_w = width - left - right, plot_h = height - top - bottom;
+      if (plot_w < 8 || plot_h < 8) return false;
+      const double span_x = wanted[2] - wanted[0], span_y = wanted[3] - wanted[1];
+      scale = std::min(plot_w / span_x, plot_h / span_y);
+      if (!IsFinite(scale) || scale <= 0) {
+        throw InvalidRequest(request.window_m ? "window" : "tracks", "cannot scale the window");
+      }
+      const double cx = 0.5 * (wanted[0] + wanted[2]), cy = 0.5 * (wanted[1] + wanted[3]);
+      const double half_x = 0.5 * plot_w / scale, half_y = 0.5 * plot_h / scale;
+      window = {cx - half_x, cy - half_y, cx + half_x, cy + half_y};
+      // Grid lines about 90 px apart (1-2-5 steps), never so close that labels touch.
+      const double target_px =
+          decorations ? std::max(90.0 * u, 4.0 * font_px) : std::max(8.0, short_side / 4.0);
+      step = NiceNearest(target_px / scale);
+      if (!decorations) return true;
       for (int guard = 0; guard < 60; ++guard) {
         const int decimals = DecimalsFor(step);
         int widest = 0;
-        for (double v : {window[0], window[2], window[1], window[3]}) {
+        for (double v : {window[0], window[2]}) {
           widest = std::max(widest, text_width(FormatValue(std::round(v / step) * step, decimals)));
         }
         if (step * scale >= widest + font_px && step * scale >= 2.0 * line.height_px()) break;
         step = NextNice(step);
       }
-      std::string widest_now;
-      int widest_now_px = -1;
       const int decimals = DecimalsFor(step);
-      for (double k = std::ceil(window[1] / step); k * step <= window[3]; k += 1) {
-        const std::string label = FormatValue(k * step, decimals);
-        if (const int w = text_width(label); w > widest_now_px) {
-          widest_now_px = w;
-          widest_now = label;
+      const auto widest_label = [&](double lo, double hi) {
+        std::string best = FormatValue(0, decimals);
+        int best_px = text_width(best);
+        for (double k = std::ceil(lo / step); k * step <= hi; k += 1) {
+          std::string label = FormatValue(k * step, decimals);
+          if (const int w = text_width(label); w > best_px) {
+            best_px = w;
+            best = std::move(label);
+          }
+        }
+        return best;
+      };
+      const std::string now_y = widest_label(window[1], window[3]);
+      const std::string now_x = widest_label(window[0], window[2]);
+      const bool settled =
+          text_width(now_y) <= text_width(widest_y) && text_width(now_x) <= text_width(widest_x);
+      widest_y = now_y;
+      widest_x = now_x;
+      if (settled && pass > 0) return true;
+    }
+    return true;
+  };
+  if (decorations && !fit(0)) decorations = false;  // labels would leave no room for a plot
+  if (!decorations) {
+    font = nullptr;
+    set_vertical_margins();
+    if (!fit(0)) throw InvalidRequest("width", "the picture is too small to lay out");
+  }
+
+  // Legend rows: one per robot, then the two marker explanations; rows that do not fit in 60%
+  // of the plot's height are summarised as "+N more".
+  const int row_h = static_cast<int>(std::lround(1.35 * font_px));
+  const int legend_pad = static_cast<int>(std::lround(0.5 * font_px));
+  const int swatch_w = 2 * font_px;
+  std::vector<LegendRow> rows;
+  std::vector<std::string> row_texts;
+  double legend_w = 0, legend_h = 0;
+  if (decorations && !layout.drawn.empty()) {
+    const int max_rows =
+        std::max(0, static_cast<int>((0.6 * (height - top - bottom) - 2 * legend_pad) / row_h));
+    const std::size_t robot_rows = layout.drawn.size();
+    std::size_t shown = robot_rows;
+    const bool more = static_cast<int>(robot_rows) + 2 > max_rows;
+    if (more) shown = static_cast<std::size_t>(std::max(0, max_rows - 3));
+    for (std::size_t k = 0; k < shown; ++k) {
+      rows.push_back({LegendRow::Kind::robot, layout.drawn[k], 0, 0, 0});
+      row_texts.push_back(ShortId(tracks[layout.drawn[k]].id));
+    }
+    if (more) {
+      rows.push_back({LegendRow::Kind::more, 0, 0, 0, 0});
+      // Appended piecewise: g++ 12 warns falsely (-Wrestrict) on "literal" + std::string&&.
+      std::string summary = "+";
+      summary += std::to_string(robot_rows - shown);
+      summary += " more";
+      row_texts.push_back(std::move(summary));
+    }
+    rows.push_back({LegendRow::Kind::start_marker, 0, 0, 0, 0});
+    row_texts.push_back("start");
+    rows.push_back({LegendRow::Kind::footprint_marker, 0, 0, 0, 0});
+    row_texts.push_back("last pose");
+    if (static_cast<int>(rows.size()) > std::max(max_rows, 0) || shown == 0) rows.clear();
+    int widest_text = 0;
+    for (const std::string& text : row_texts) widest_text = std::max(widest_text, text_width(text));
+    legend_w = legend_pad + swatch_w + gap + widest_text + legend_pad;
+    legend_h = 2.0 * legend_pad + static_cast<double>(rows.size()) * row_h;
+  }
+
+  const auto plot_rect = [&] {
+    return PixelRect{static_cast<double>(left), static_cast<double>(top),
+                     static_cast<double>(width - right), static_cast<double>(height - bottom)};
+  };
+  const auto mapping = [&] {
+    return WorldToPixel{window[0], window[3], scale, static_cast<double>(left),
+                        static_cast<double>(top)};
+  };
+  // Boxes inside the plot, in order of preference: top-right, top-left, bottom-right, bottom-left.
+  const auto corner = [&](int which, double w, double h) {
+    const PixelRect plot = plot_rect();
+    const double x0 = (which == 0 || which == 2) ? plot.x1_px - inset - w : plot.x0_px + inset;
+    const double y0 = which < 2 ? plot.y0_px + inset : plot.y1_px - inset - h;
+    return PixelRect{x0, y0, x0 + w, y0 + h};
+  };
+
+  // Legend: inside, in the corner that hides the least; if every corner hides some of the
+  // drawing, beside the plot on the right, as long as the plot keeps 65% of its width.
+  int legend_corner = -1;  // 0..3 inside, 4 outside, -1 none
+  if (!rows.empty()) {
+    const PixelRect plot = plot_rect();
+    const bool fits_inside = legend_w <= 0.45 * (plot.x1_px - plot.x0_px);
+    std::size_t best = std::numeric_limits<std::size_t>::max();
+    if (fits_inside) {
+      for (int which = 0; which < 4; ++which) {
+        const std::size_t hidden =
+            HiddenBy(corner(which, legend_w, legend_h), mapping(), tracks, layout.drawn);
+        if (hidden < best) {
+          best = hidden;
+          legend_corner = which;
         }
       }
-      if (widest_now_px < 0) widest_now = FormatValue(0, decimals);
-      settled = pass >= 2 || (pass > 0 && text_width(widest_now) <= text_width(widest_y_label));
-      if (!settled) widest_y_label = widest_now;
-    } else {
-      settled = true;
+    }
+    if (legend_corner < 0 || best > 0) {
+      const double inside_plot_w = plot.x1_px - plot.x0_px;
+      const int beside = static_cast<int>(std::ceil(legend_w + inset));
+      if (fit(beside) && (width - left - right) >= 0.65 * inside_plot_w) {
+        legend_corner = 4;
+      } else {
+        fit(0);
+      }
     }
   }
-  if (!settled) throw InvalidRequest("width", "the picture is too small to lay out");
 
-  layout.plot = PixelRect{static_cast<double>(left), static_cast<double>(top),
-                          static_cast<double>(width - right), static_cast<double>(height - bottom)};
+  layout.decorations = decorations;
+  layout.font_px = decorations ? font_px : 0;
+  plan.tick_length_px = decorations ? tick : 0;
+  layout.plot = plot_rect();
   layout.window_m = window;
-  layout.to_pixel = WorldToPixel{window[0], window[3], scale, layout.plot.x0_px,
-                                 layout.plot.y0_px};
+  layout.to_pixel = mapping();
   layout.grid_step_m = step;
+  const PixelRect& plot = layout.plot;
 
   // Grid lines, snapped to whole pixels so a 1-px line is crisp.
   const int decimals = DecimalsFor(step);
@@ -374,14 +499,13 @@ Plan MakePlan(const RenderRequest& request, std::span<const RobotTrack> tracks,
     plan.footprint_scale.push_back(extent_px > 0 && extent_px < min_px ? min_px / extent_px : 1.0);
   }
 
-  if (!layout.decorations) return plan;
+  if (!decorations) return plan;
 
   // Tick labels and axis titles.
-  const int tick = static_cast<int>(plan.tick_length_px);
   for (const GridLine& g : plan.grid_x) {
     const std::string label = FormatValue(g.value_m, decimals);
-    plan.texts.push_back({label, g.pixel - text_width(label) / 2,
-                          height - bottom + tick + gap, font_px, style::text, false});
+    plan.texts.push_back({label, g.pixel - text_width(label) / 2, height - bottom + tick + gap,
+                          font_px, style::text, false});
   }
   for (const GridLine& g : plan.grid_y) {
     const std::string label = FormatValue(g.value_m, decimals);
@@ -398,83 +522,13 @@ Plan MakePlan(const RenderRequest& request, std::span<const RobotTrack> tracks,
                           style::text, false});
   }
 
-  // Legend: one row per robot, then the two marker explanations; rows that do not fit are
-  // summarised as "+N more".
-  const PixelRect& plot = layout.plot;
-  const double inset = std::round(0.6 * font_px);
-  const int row_h = static_cast<int>(std::lround(1.35 * font_px));
-  const int legend_pad = static_cast<int>(std::lround(0.5 * font_px));
-  const int swatch_w = 2 * font_px;
-  const int max_rows =
-      std::max(0, static_cast<int>((plot.y1_px - plot.y0_px - 2 * inset - 2 * legend_pad) / row_h));
-  std::vector<LegendRow> rows;
-  std::vector<std::string> row_texts;
-  const std::size_t robot_rows = layout.drawn.size();
-  const std::size_t marker_rows = robot_rows > 0 ? 2 : 0;
-  std::size_t shown = robot_rows;
-  bool more = false;
-  if (static_cast<int>(robot_rows + marker_rows) > max_rows) {
-    more = true;
-    shown = static_cast<std::size_t>(std::max(0, max_rows - static_cast<int>(marker_rows) - 1));
-  }
-  for (std::size_t k = 0; k < shown; ++k) {
-    rows.push_back({LegendRow::Kind::robot, layout.drawn[k], 0, 0, 0});
-    row_texts.push_back(ShortId(tracks[layout.drawn[k]].id));
-  }
-  if (more) {
-    rows.push_back({LegendRow::Kind::more, 0, 0, 0, 0});
-    // Appended piecewise: g++ 12 warns falsely (-Wrestrict) on "literal" + std::string&&.
-    std::string summary = "+";
-    summary += std::to_string(robot_rows - shown);
-    summary += " more";
-    row_texts.push_back(std::move(summary));
-  }
-  if (marker_rows > 0 && static_cast<int>(rows.size() + marker_rows) <= max_rows) {
-    rows.push_back({LegendRow::Kind::start_marker, 0, 0, 0, 0});
-    row_texts.push_back("start");
-    rows.push_back({LegendRow::Kind::footprint_marker, 0, 0, 0, 0});
-    row_texts.push_back("last pose");
-  }
-  int widest_text = 0;
-  for (const std::string& s : row_texts) widest_text = std::max(widest_text, text_width(s));
-  const double legend_w = legend_pad + swatch_w + gap + widest_text + legend_pad;
-  const double legend_h = 2.0 * legend_pad + static_cast<double>(rows.size()) * row_h;
-  const bool legend_fits = !rows.empty() && legend_w + 2 * inset <= plot.x1_px - plot.x0_px;
-
-  // Candidate corners in order of preference: top-right, top-left, bottom-right, bottom-left.
-  const auto corner = [&](int which, double w, double h) {
-    const double x0 = (which == 0 || which == 2) ? plot.x1_px - inset - w : plot.x0_px + inset;
-    const double y0 = which < 2 ? plot.y0_px + inset : plot.y1_px - inset - h;
-    return PixelRect{x0, y0, x0 + w, y0 + h};
-  };
-  int legend_corner = -1;
-  if (legend_fits) {
-    std::size_t best_count = std::numeric_limits<std::size_t>::max();
-    for (int which = 0; which < 4; ++which) {
-      const PixelRect r = corner(which, legend_w, legend_h);
-      std::size_t count = 0;
-      for (std::size_t index : layout.drawn) {
-        const RobotTrack& t = tracks[index];
-        for (std::size_t k = 0; k < t.x_m.size(); ++k) {
-          const auto p = layout.to_pixel(t.x_m[k], t.y_m[k]);
-          if (r.contains(p[0], p[1])) ++count;
-        }
-        if (!t.x_m.empty()) {
-          const auto p = layout.to_pixel(t.x_m.back(), t.y_m.back());
-          const double reach = FootprintExtent(t) * scale;
-          // A footprint under the legend would hide the robot: weigh it like many samples.
-          if (p[0] + reach >= r.x0_px && p[0] - reach < r.x1_px && p[1] + reach >= r.y0_px &&
-              p[1] - reach < r.y1_px) {
-            count += 1000;
-          }
-        }
-      }
-      if (count < best_count) {
-        best_count = count;
-        legend_corner = which;
-      }
+  if (legend_corner >= 0) {
+    if (legend_corner == 4) {
+      const double x0 = plot.x1_px + inset;
+      layout.legend = PixelRect{x0, plot.y0_px, x0 + legend_w, plot.y0_px + legend_h};
+    } else {
+      layout.legend = corner(legend_corner, legend_w, legend_h);
     }
-    layout.legend = corner(legend_corner, legend_w, legend_h);
     for (std::size_t k = 0; k < rows.size(); ++k) {
       LegendRow row = rows[k];
       row.swatch_x0_px = layout.legend.x0_px + legend_pad;
@@ -487,30 +541,40 @@ Plan MakePlan(const RenderRequest& request, std::span<const RobotTrack> tracks,
     }
   }
 
-  // Scale bar: about a fifth of the plot's width, in a bottom corner the legend does not use.
+  // Scale bar: about a fifth of the plot's width, in the bottom corner that hides the least
+  // and is not the legend's.
   const double bar_m = NiceFloor(0.2 * (window[2] - window[0]));
   const double bar_px = bar_m * scale;
   const std::string bar_label = FormatLength(bar_m);
-  const double bar_box_w = std::max(bar_px, static_cast<double>(text_width(bar_label))) +
-                           2 * legend_pad;
+  const double bar_box_w =
+      std::max(bar_px, static_cast<double>(text_width(bar_label))) + 2 * legend_pad;
   const double bar_box_h = legend_pad + line.height_px() + gap + 6 * u + legend_pad;
-  const int bar_corner = legend_corner == 3 ? 2 : 3;
-  const PixelRect bar_box = corner(bar_corner, bar_box_w, bar_box_h);
-  const bool overlaps_legend =
-      legend_corner >= 0 && bar_box.x0_px < layout.legend.x1_px &&
-      layout.legend.x0_px < bar_box.x1_px && bar_box.y0_px < layout.legend.y1_px &&
-      layout.legend.y0_px < bar_box.y1_px;
-  if (IsFinite(bar_px) && bar_box_w + 2 * inset <= plot.x1_px - plot.x0_px &&
-      bar_box_h + 2 * inset <= plot.y1_px - plot.y0_px && !overlaps_legend) {
-    layout.scale_bar = bar_box;
-    layout.scale_bar_m = bar_m;
-    const double bar_cx = 0.5 * (bar_box.x0_px + bar_box.x1_px);
-    plan.scale_bar_x0_px = std::round(bar_cx - 0.5 * bar_px);
-    plan.scale_bar_x1_px = plan.scale_bar_x0_px + bar_px;
-    plan.scale_bar_y_px = bar_box.y1_px - legend_pad - 3 * u;
-    plan.texts.push_back({bar_label, static_cast<int>(std::lround(bar_cx)) - text_width(bar_label) / 2,
-                          static_cast<int>(std::lround(bar_box.y0_px)) + legend_pad, font_px,
-                          style::text, false});
+  if (IsFinite(bar_px) && bar_box_w <= 0.45 * (plot.x1_px - plot.x0_px) &&
+      bar_box_h <= 0.25 * (plot.y1_px - plot.y0_px)) {
+    int best_corner = -1;
+    std::size_t best = std::numeric_limits<std::size_t>::max();
+    for (int which : {3, 2}) {
+      const PixelRect box = corner(which, bar_box_w, bar_box_h);
+      if (legend_corner >= 0 && Overlap(box, layout.legend)) continue;
+      const std::size_t hidden = HiddenBy(box, layout.to_pixel, tracks, layout.drawn);
+      if (hidden < best) {
+        best = hidden;
+        best_corner = which;
+      }
+    }
+    if (best_corner >= 0) {
+      const PixelRect box = corner(best_corner, bar_box_w, bar_box_h);
+      layout.scale_bar = box;
+      layout.scale_bar_m = bar_m;
+      const double bar_cx = 0.5 * (box.x0_px + box.x1_px);
+      plan.scale_bar_x0_px = std::round(bar_cx - 0.5 * bar_px);
+      plan.scale_bar_x1_px = plan.scale_bar_x0_px + bar_px;
+      plan.scale_bar_y_px = box.y1_px - legend_pad - 3 * u;
+      plan.texts.push_back({bar_label,
+                            static_cast<int>(std::lround(bar_cx)) - text_width(bar_label) / 2,
+                            static_cast<int>(std::lround(box.y0_px)) + legend_pad, font_px,
+                            style::text, false});
+    }
   }
   return plan;
 }

@@ -172,22 +172,24 @@ void BuildLayers(const Plan& plan, std::span<const RobotTrack> tracks, int k_int
   }
 
   if (!plan.legend_rows.empty()) {
-    AddBox(mesh, layout.legend, k, 235);
+    // A legend beside the plot must escape the plot's scissor box.
+    Mesh& target = layout.legend.x0_px >= plot.x1_px ? layers.chrome : mesh;
+    AddBox(target, layout.legend, k, 235);
     for (const auto& row : plan.legend_rows) {
       const Point a{row.swatch_x0_px * k, row.centre_y_px * k};
       const Point b{row.swatch_x1_px * k, row.centre_y_px * k};
       const Point mid{0.5 * (a.x + b.x), a.y};
       switch (row.kind) {
         case detail::LegendRow::Kind::robot:
-          mesh.segment(a, b, path_width, Opaque(robot_colour(row.track)));
+          target.segment(a, b, path_width, Opaque(robot_colour(row.track)));
           break;
         case detail::LegendRow::Kind::start_marker:
-          AddStartMarker(mesh, mid, u, style::background);
+          AddStartMarker(target, mid, u, style::background);
           break;
         case detail::LegendRow::Kind::footprint_marker: {
           const double r = 0.3 * (b.x - a.x);
-          mesh.ring(mid, r, 1.5 * u, Opaque(style::frame));
-          mesh.segment(mid, {mid.x + r, mid.y}, 1.5 * u, Opaque(style::frame));
+          target.ring(mid, r, 1.5 * u, Opaque(style::frame));
+          target.segment(mid, {mid.x + r, mid.y}, 1.5 * u, Opaque(style::frame));
           break;
         }
         case detail::LegendRow::Kind::more:

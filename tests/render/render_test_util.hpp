@@ -19,6 +19,20 @@ inline int ColourDistance(const Image& image, int x, int y, Rgb colour) {
                    std::abs(p[2] - colour.b)});
 }
 
+// Smallest ColourDistance in the (2r+1)^2 pixels around (x, y): for thin features (a 1.5-px
+// outline) whose exact world point may sit at a pixel's corner and only partly cover it.
+inline int NearestColourDistance(const Image& image, int x, int y, Rgb colour, int r = 1) {
+  int best = 255;
+  for (int dy = -r; dy <= r; ++dy) {
+    for (int dx = -r; dx <= r; ++dx) {
+      const int px = x + dx, py = y + dy;
+      if (px < 0 || py < 0 || px >= image.width_px || py >= image.height_px) continue;
+      best = std::min(best, ColourDistance(image, px, py, colour));
+    }
+  }
+  return best;
+}
+
 inline Rgb PixelAt(const Image& image, int x, int y) {
   const std::uint8_t* p = image.at(x, y);
   return Rgb{p[0], p[1], p[2]};

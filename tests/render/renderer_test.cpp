@@ -22,7 +22,7 @@ namespace {
 
 using testing::ColourDistance;
 using testing::IsEmptyPixel;
-using testing::PixelAt;
+using testing::NearestColourDistance;
 using testing::StraightTrack;
 
 struct PixelPoint {
@@ -228,11 +228,11 @@ TEST(Renderer, FootprintAtTheLastPoseHasWheelsAtTheirTrueAngles) {
     const PixelPoint between = at(theta + gap, 0.10);
     EXPECT_GT(ColourDistance(image, between.x, between.y, style::wheel), 40) << gap / deg;
     const PixelPoint outline = at(theta + gap, 0.15);
-    EXPECT_LE(ColourDistance(image, outline.x, outline.y, colour), 6) << gap / deg;
+    EXPECT_LE(NearestColourDistance(image, outline.x, outline.y, colour), 6) << gap / deg;
   }
   // The heading line points along theta, not backwards.
   const PixelPoint ahead = at(theta, 0.105);
-  EXPECT_LE(ColourDistance(image, ahead.x, ahead.y, colour), 6);
+  EXPECT_LE(NearestColourDistance(image, ahead.x, ahead.y, colour), 6);
   const PixelPoint behind = at(theta + std::numbers::pi, 0.105);
   EXPECT_GT(ColourDistance(image, behind.x, behind.y, colour), 40);
   EXPECT_GT(ColourDistance(image, behind.x, behind.y, style::background), 3)
@@ -444,7 +444,7 @@ TEST(Renderer, EmptySinglePointAndFarAwayTracksStillGiveAPicture) {
     const Image image = decode_png(renderer.render_png(request, tracks));
     // A robot that never moved is centred, its footprint drawn at the one pose.
     const PixelPoint p = ToPixel(layout, 0.3 + 0.1 * std::cos(1.0 + 2.6), -0.2 + 0.1 * std::sin(1.0 + 2.6));
-    EXPECT_LE(ColourDistance(image, p.x, p.y, robot_colour(1)), 8);
+    EXPECT_LE(NearestColourDistance(image, p.x, p.y, robot_colour(1)), 8);
     EXPECT_GT(layout.window_m[2] - layout.window_m[0], 0.3);
   }
   {
