@@ -174,14 +174,14 @@ void CompiledBondGraph::Impl::run(double t, const T* x, T* v, T* xdot, T& suppli
       case Code::mul: v[op.out] = op.c * (v[op.m] * v[op.a]); break;
       case Code::div: v[op.out] = op.c * (v[op.a] / v[op.m]); break;
       case Code::law: {
-        // s*e = phi(s*f): op.c carries s.
+        // e = phi(s*f), the law applied to the flow into the resistor: op.c carries s.
         const T f = op.c * v[op.a];
         double phi = 0, dphi = 0;
         law_value(laws[op.m], value_of(f), phi, dphi);
         if constexpr (std::is_same_v<T, double>) {
-          v[op.out] = op.c * phi;
+          v[op.out] = phi;
         } else {
-          v[op.out] = op.c * Dual{phi, dphi * f.d};
+          v[op.out] = Dual{phi, dphi * f.d};
         }
         break;
       }
@@ -362,7 +362,7 @@ void CompiledBondGraph::Impl::compile() {
         dissipated.push_back({effort_slot[b], flow_slot[b], s});
         if (sets_effort(b, k)) {
           if (e.law.kind == ResistorLaw::Kind::linear) {
-            emit(k, simple(Code::scale, effort_slot[b], flow_slot[b], e.law.resistance), {flow_slot[b]});
+            emit(k, simple(Code::scale, effort_slot[b], flow_slot[b], s * e.law.resistance), {flow_slot[b]});
           } else {
             Law law{e.law.kind, e.law.saturation, e.law.sharpness, nullptr};
             if (e.law.kind == ResistorLaw::Kind::custom) law.custom = detail::find_resistor_law(e.law.custom_name);
@@ -377,7 +377,7 @@ void CompiledBondGraph::Impl::compile() {
                                  "resistor '" + e.name + "' has zero resistance but is in effort-in causality "
                                  "(its flow would be effort/0)");
           }
-          emit(k, simple(Code::scale, flow_slot[b], effort_slot[b], 1.0 / e.law.resistance), {effort_slot[b]});
+          emit(k, simple(Code::scale, flow_slot[b], effort_slot[b], s / e.law.resistance), {effort_slot[b]});
         }
         break;
       }

@@ -7,9 +7,10 @@
 //
 // Conventions (docs/bondgraph-format.md):
 // - A bond carries power e*f from `from` to `to` (the half arrow points at `to`).
-// - A storage/resistor/source element uses the effort and flow of its bond with the sign of the
-//   power flowing INTO it: I: dp/dt = s*e, f = p/I; C: dq/dt = s*f, e = q/C; R: s*e = law(s*f);
-//   FI (flow integrator): dx/dt = s*f, e = 0; with s = +1 when the bond points at the element.
+// - A storage/resistor/source element sees the power s*e*f flowing INTO it, with s = +1 when the
+//   bond points at the element and -1 when it leaves it: I: dp/dt = s*e, f = p/I;
+//   C: dq/dt = s*f, e = q/C; R: e = law(s*f) (the law of the flow into it, so s*e*f >= 0 for a
+//   passive law whatever the bond's direction); FI (flow integrator): dx/dt = s*f, e = 0.
 // - TF and MTF (one bond in, one bond out): e_in = n*e_out, f_out = n*f_in.
 // - GY and MGY (one bond in, one bond out): e_in = r*f_out, e_out = r*f_in.
 // - Modulated elements take a Signal: value = gain*function(source) + offset, where the source is
@@ -49,7 +50,7 @@ struct Signal {
   static Signal flow(std::string bond, double gain = 1.0);
 };
 
-// Constitutive law of a resistor, e = phi(f) with e and f taken in the direction into the resistor.
+// Constitutive law of a resistor, e = phi(f_in), f_in the flow into the resistor.
 struct ResistorLaw {
   enum class Kind { linear, atan, tanh, custom };
   Kind kind = Kind::linear;
