@@ -130,7 +130,8 @@ const Image& Picture() {
   return image;
 }
 
-// PNG encoding of the 800 x 800 picture: level (arg 0) x row filter (arg 1).
+// PNG encoding of the 800 x 800 picture: zlib level (arg 0) x row filter (arg 1: 0 adaptive,
+// 1 none, 2 sub, 3 up, 4 paeth).
 void BM_EncodePng(benchmark::State& state) {
   PngOptions options;
   options.compression_level = static_cast<int>(state.range(0));
@@ -146,9 +147,10 @@ void BM_EncodePng(benchmark::State& state) {
 }
 BENCHMARK(BM_EncodePng)
     ->ArgNames({"level", "filter"})
-    ->ArgsProduct({{1, 2, 3, 4, 5, 6, 7, 8, 9}, {static_cast<int>(PngFilter::adaptive)}})
-    ->ArgsProduct({{1, 3, 6}, {static_cast<int>(PngFilter::none), static_cast<int>(PngFilter::sub),
-                               static_cast<int>(PngFilter::up), static_cast<int>(PngFilter::paeth)}})
+    ->ArgsProduct({{1, 2, 3, 4, 5, 6, 7, 8, 9},
+                   {static_cast<int>(PngFilter::none), static_cast<int>(PngFilter::adaptive)}})
+    ->ArgsProduct({{1, 3, 6}, {static_cast<int>(PngFilter::sub), static_cast<int>(PngFilter::up),
+                               static_cast<int>(PngFilter::paeth)}})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 

@@ -407,6 +407,19 @@ Image Renderer::render_image(const RenderRequest& request, std::span<const Robot
   }
 }
 
+void Renderer::prepare_thread() const {
+  RobotTrack track;
+  track.id = "warm-up";
+  track.x_m = {0.0, 0.5, 1.0};
+  track.y_m = {0.0, 0.25, 0.0};
+  track.theta_rad = {0.0, 0.0, 0.0};
+  RenderRequest request;
+  request.width_px = 200;
+  request.height_px = 200;
+  request.title = "warm-up";
+  encode_png(render_image(request, std::span<const RobotTrack>(&track, 1)), options_.png);
+}
+
 std::vector<std::uint8_t> Renderer::render_png(const RenderRequest& request,
                                                std::span<const RobotTrack> tracks,
                                                RenderTimings* timings) const {

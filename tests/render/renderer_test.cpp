@@ -313,6 +313,7 @@ TEST(Renderer, FourThreadsRenderingDifferentScenesGetTheirOwnPictures) {
   std::vector<std::thread> threads;
   for (int t = 0; t < kThreads; ++t) {
     threads.emplace_back([&, t] {
+      renderer.prepare_thread();  // what a server's worker would do at start-up
       ready.fetch_add(1);
       while (ready.load() < kThreads) std::this_thread::yield();  // start together
       for (int i = 0; i < 3; ++i) got[t].push_back(renderer.render_png(requests[t], scenes[t]));

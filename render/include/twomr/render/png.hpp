@@ -28,11 +28,13 @@ enum class PngFilter {
   paeth,
 };
 
+// Defaults from bench_render's sweep on an 800 x 800 picture of 16 trajectories (table in
+// docs/rendering.md): the picture is large flat areas and thin strokes, where "none" beats
+// libpng's adaptive filtering on both size and time, and levels 1-3 (zlib's fast deflate) take
+// about half the time of level 6 for 20% more bytes.
 struct PngOptions {
-  // zlib level 1..9 (0: store). 6 was chosen from bench_render's level sweep: see
-  // docs/rendering.md for the sizes and times.
-  int compression_level = 6;
-  PngFilter filter = PngFilter::adaptive;
+  int compression_level = 3;  // zlib level 0 (store) .. 9
+  PngFilter filter = PngFilter::none;
 };
 
 // Throws InvalidRequest (bad image shape) or BackendError (libpng failure).

@@ -122,6 +122,11 @@ class Renderer {
                                        std::span<const RobotTrack> tracks,
                                        RenderTimings* timings = nullptr) const;
 
+  // Creates the calling thread's OpenGL context and font and compiles llvmpipe's shaders by
+  // drawing one small picture (the first picture on a thread costs a few hundred ms; later ones
+  // do not). Optional: a server may call it once on each worker thread at start-up.
+  void prepare_thread() const;
+
   const RenderOptions& options() const { return options_; }
 
  private:
