@@ -132,7 +132,7 @@ struct Integrator::Impl {
                                void* user_data, N_Vector, N_Vector, N_Vector) {
     auto* self = static_cast<Impl*>(user_data);
     try {
-      SUNMatZero(jac);
+      if (SUNMatZero(jac) != SUNMAT_SUCCESS) return -1;
       const std::span<double> entries{SUNDenseMatrix_Data(jac), self->n * self->n};
       self->system.jacobian(t_s, self->view(y_now), entries);
       for (double value : entries) {
@@ -175,13 +175,12 @@ struct Integrator::Impl {
   IntegratorStats current_stats() const {
     long steps = 0, rhs = 0, rhs_ls = 0, jac = 0, nonlinear = 0, error_fails = 0;
     void* mem = cvode.get();
-    // These getters fail only for a null memory or linear solver, both of which exist here.
-    CVodeGetNumSteps(mem, &steps);
-    CVodeGetNumRhsEvals(mem, &rhs);
-    CVodeGetNumLinRhsEvals(mem, &rhs_ls);
-    CVodeGetNumJacEvals(mem, &jac);
-    CVodeGetNumNonlinSolvIters(mem, &nonlinear);
-    CVodeGetNumErrTestFails(mem, &error_fails);
+    check(CVodeGetNumSteps(mem, &steps), "CVodeGetNumSteps");
+    check(CVodeGetNumRhsEvals(mem, &rhs), "CVodeGetNumRhsEvals");
+    check(CVodeGetNumLinRhsEvals(mem, &rhs_ls), "CVodeGetNumLinRhsEvals");
+    check(CVodeGetNumJacEvals(mem, &jac), "CVodeGetNumJacEvals");
+    check(CVodeGetNumNonlinSolvIters(mem, &nonlinear), "CVodeGetNumNonlinSolvIters");
+    check(CVodeGetNumErrTestFails(mem, &error_fails), "CVodeGetNumErrTestFails");
     IntegratorStats stats = base_stats;
     stats.steps += steps;
     stats.rhs_evals += rhs + rhs_ls;

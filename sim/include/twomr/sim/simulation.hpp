@@ -84,6 +84,7 @@ class Simulation {
   const SolverOptions& solver() const;
   const std::vector<std::string>& robot_ids() const;
   bool has_robot(const std::string& id) const;
+  // The spec the robot was created with (commands sorted); later command() calls are not in it.
   const RobotSpec& robot_spec(const std::string& id) const;  // throws UnknownRobot
   Drive drive(const std::string& id) const;                   // throws UnknownRobot
 
@@ -91,7 +92,9 @@ class Simulation {
   // applies at once. A later command at the same time replaces the earlier one.
   void command(const std::string& robot_id, double at_s, const Vec3& value);
 
-  // Advances every robot to exactly t_end_s (> t()), recording samples on the way.
+  // Advances every robot to exactly t_end_s (> t()), recording samples on the way. A t_end_s
+  // within round-off (1e-9 sample_dt) of a sample boundary is that boundary, so t() + dt lands on
+  // it. A non-finite or past t_end_s is InputError("t_end"); callers name their own field (dt, until).
   // On a SolverError every robot is put back at the last sample time all of them reached, the
   // trajectory is cut there, and the error is rethrown with that time.
   void advance_to(double t_end_s, ThreadPool* pool = nullptr);
