@@ -15,9 +15,10 @@
 // errors (in the energy norm) and the global error is at most the sum of the local errors made so
 // far: bound = steps * (rtol * scale + atol), with `steps` the integrator's step count at the sample
 // and `scale` the solution's amplitude over the run. For decaying systems this is loose; for
-// oscillators it is what really happens (measured with CVODE 6.4 on these systems: <= 0.5 local
-// tolerances per step). Either way it is far below any modelling error, which changes the solution
-// by O(scale).
+// oscillators it is what really happens: a fixed multiple of the tolerance does not hold (CVODE 6.4
+// BDF on an LC over 50 periods at rtol 1e-8 drifts ~1400 local tolerances, i.e. ~0.2 per step; at
+// most 0.5 per step on LC, RLC and RC runs at rtol 1e-6..1e-10). The bound still sees a 0.1% error
+// in any closed-form parameter here, and modelling errors change the solution by O(scale).
 #include <algorithm>
 #include <array>
 #include <cmath>
