@@ -13,3 +13,7 @@ target_compile_definitions(twomr_render PRIVATE TWOMR_RENDER_DEFAULT_FONT="${TWO
 target_link_libraries(twomr_render
   PUBLIC Threads::Threads
   PRIVATE PkgConfig::OSMESA PNG::PNG Freetype::Freetype)
+if(TWOMR_SANITIZE)
+  # Mesa's OSMesa never frees a small per-context record; see renderer.cpp.
+  target_compile_definitions(twomr_render PRIVATE TWOMR_RENDER_LSAN_SUPPRESSIONS=1)
+endif()

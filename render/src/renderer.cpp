@@ -335,6 +335,20 @@ std::string ResolvedFont(const RenderOptions& options) {
 
 }  // namespace
 
+}  // namespace twomr::render
+
+#if defined(TWOMR_RENDER_LSAN_SUPPRESSIONS)
+// OSMesa (Mesa 22) keeps an osmesa_buffer (about 230 bytes) per context in a global list that it
+// never frees. It is bounded by the number of contexts (one per rendering thread), so it is
+// suppressed in sanitizer builds instead of failing every executable that renders. Weak, so an
+// executable with its own suppression list keeps it.
+extern "C" __attribute__((weak)) const char* __lsan_default_suppressions() {
+  return "leak:libOSMesa.so\n";
+}
+#endif
+
+namespace twomr::render {
+
 Rgb robot_colour(std::size_t track_index) {
   return kPalette[track_index % (sizeof kPalette / sizeof kPalette[0])];
 }
