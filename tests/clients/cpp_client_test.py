@@ -17,7 +17,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 from server_process import ServerProcess  # noqa: E402
 
-SCENARIO_DIR = os.path.join(HERE, "..", "..", "clients", "scenarios")
+SCENARIO_DIR = os.path.join(HERE, "..", "..", "scenarios")
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
@@ -135,10 +135,10 @@ class ScenarioTest(ClientProcessTest):
     def test_scenario_png_and_json(self):
         png, out = self.path("straight.png"), self.path("straight.json")
         completed = self.run_client(
-            "scenario", os.path.join(SCENARIO_DIR, "paper_straight_line.json"),
+            "scenario", os.path.join(SCENARIO_DIR, "paper-straight.json"),
             "--png", png, "--json", out, "--width", "320", "--height", "240")
         self.assertExit(completed, 0)
-        self.assertIn("straight", completed.stdout)  # the per-robot summary line
+        self.assertIn("bond-graph: t = ", completed.stdout)  # the per-robot summary lines
         with open(png, "rb") as handle:
             data = handle.read()
         self.assertEqual(data[:8], PNG_SIGNATURE)
@@ -150,16 +150,17 @@ class ScenarioTest(ClientProcessTest):
         self.assertLessEqual({"t", "robots", "trajectories"}, set(result))
         self.assertNotIn("png", result)
         self.assertAlmostEqual(result["t"], 2.0, places=12)
-        trajectory = result["trajectories"][0]
-        self.assertEqual(trajectory["id"], "straight")
-        self.assertEqual(len(trajectory["t"]), 201)
-        # Straight line (model.md section 6): theta and wheel 1 stay at rest, Y decreases.
-        self.assertLess(max(abs(theta) for theta in trajectory["theta"]), 1e-8)
-        self.assertLess(max(abs(w) for w in trajectory["wheel_speed"][0]), 1e-6)
-        self.assertLess(trajectory["y"][-1], -0.05)
+        self.assertEqual([robot["id"] for robot in result["robots"]],
+                         [trajectory["id"] for trajectory in result["trajectories"]])
+        for trajectory in result["trajectories"]:
+            self.assertEqual(len(trajectory["t"]), 201)
+            # Straight line (model.md section 6): theta and wheel 1 stay at rest, Y decreases.
+            self.assertLess(max(abs(theta) for theta in trajectory["theta"]), 1e-8)
+            self.assertLess(max(abs(w) for w in trajectory["wheel_speed"][0]), 1e-6)
+            self.assertLess(trajectory["y"][-1], -0.05)
 
     def test_scenario_to_stdout_without_png(self):
-        completed = self.run_client("scenario", os.path.join(SCENARIO_DIR, "paper_circle.json"))
+        completed = self.run_client("scenario", os.path.join(SCENARIO_DIR, "paper-circle.json"))
         self.assertExit(completed, 0)
         result = json.loads(completed.stdout)
         self.assertIn("trajectories", result)
@@ -214,7 +215,7 @@ class TokenTest(ClientProcessTest):
         self.assertEqual(json.loads(completed.stdout)["protocol"], 1)
         png = self.path("circle.png")
         completed = self.run_client("--token-file", self.token_file, "scenario",
-                                    os.path.join(SCENARIO_DIR, "paper_circle.json"), "--png", png,
+                                    os.path.join(SCENARIO_DIR, "paper-circle.json"), "--png", png,
                                     "--width", "64", "--height", "64", "--json",
                                     self.path("circle.json"))
         self.assertExit(completed, 0)
