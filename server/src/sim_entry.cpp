@@ -1,0 +1,411 @@
+#include "sim_entry.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+#include <boost/asio/post.hpp>
+
+#include "core.hpp"
+#include "session.hpp"
+#include "twomr/protocol/jsonrpc.hpp"
+#include "twomr/sim/errors.hpp"
+#include "twomr/sim/integrator.hpp"
+
+namespace twomr::server {
+
+namespace asio = boost::asio;
+using protocol::ErrorCode;
+using protocol::RpcError;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+// Where "dropped":N, goes in a serialised sim.state notification: just inside its params object.
+const std::size_t kStateInsertAt = std::strlen(R"({"jsonrpc":"2.0","method":"sim.state","params":{)");
+
+RpcError unknown_simulation(const std::string& id) {
+  return RpcError(ErrorCode::unknown_simulation, "unknown simulation '" + id + "'", "sim");
+}
+
+RpcError unknown_robot(const std::string& id) {
+  return RpcError(ErrorCode::unknown_robot, "unknown robot '" + id + "'", "robot");
+}
+
+RpcError solver_failure(const sim::SolverError& e, double t_s) {
+  return RpcError(ErrorCode::solver_failure, e.what(), nlohmann::json{{"t", t_s}});
+}
+
+RpcError from_input_error(const sim::InputError& e, const std::string& fallback) {
+  return RpcError(ErrorCode::invalid_params, e.what(), e.field().empty() ? fallback : e.field());
+}
+
+// Multiples of every_s are compared with a little slack, so that 3 * 0.1 counts as reached at the
+// sample time 0.3.
+double slack(double every_s) { return 1e-9 * every_s; }
+
+double first_multiple_after(double t_s, double every_s) { return std::floor(t_s / every_s + 1e-9) + 1; }
+
+}  // namespace
+
+SimEntry::SimEntry(ServerCore& core, std::string id, std::unique_ptr<sim::Simulation> simulation)
+    : core_(core),
+      id_(std::move(id)),
+      name_(simulation->name()),
+      robot_ids_(simulation->robot_ids()),
+      strand_(asio::make_strand(core.workers.get_executor())),
+      t_(simulation->t()),
+      sim_(std::move(simulation)),
+      pace_timer_(strand_) {}
+
+SimEntry::~SimEntry() = default;
+
+void SimEntry::enqueue(Job job) {
+  asio::post(strand_, [self = shared_from_this(), job = std::move(job)]() mutable {
+    self->jobs_.push_back(std::move(job));
+    self->schedule();
+  });
+}
+
+void SimEntry::schedule() {
+  if (turn_scheduled_ || (jobs_.empty() && !run_ready())) return;
+  turn_scheduled_ = true;
+  // Through the pool's queue (not a loop here): other simulations' turns run in between.
+  asio::post(strand_, [self = shared_from_this()] { self->turn(); });
+}
+
+void SimEntry::turn() {
+  turn_scheduled_ = false;
+  if (run_ready() && (jobs_.empty() || !last_turn_was_run_)) {
+    last_turn_was_run_ = true;
+    run_slice();
+  } else if (!jobs_.empty()) {
+    last_turn_was_run_ = false;
+    bool finished = true;
+    try {
+      finished = jobs_.front()();
+    } catch (const std::exception& e) {
+      core_.log.line("simulation " + id_ + ": job failed: " + e.what());
+    }
+    if (finished) jobs_.pop_front();  // an unanswered Reply answers -32603 as it goes
+  }
+  schedule();
+}
+
+void SimEntry::publish_time() { t_.store(sim_ ? sim_->t() : t_.load()); }
+
+bool SimEntry::alive(const Reply& reply) {
+  if (!destroyed_) return true;
+  reply.error(unknown_simulation(id_));
+  return false;
+}
+
+bool SimEntry::advance_piece(double limit_s) {
+  const double before = sim_->t();
+  const double next = sim_->next_sample_time(before);
+  sim_->advance_to(std::min(next, limit_s));
+  publish_time();
+  emit_subscriptions();
+  return sim_->t() > before;
+}
+
+SimEntry::Progress SimEntry::advance_slice(double t_end_s, std::optional<RpcError>& error) {
+  const auto deadline = Clock::now() + core_.config.work_slice;
+  try {
+    while (sim_->t() < t_end_s) {
+      if (core_.stopping.load()) {
+        error.emplace(ErrorCode::internal_error, "server shutting down", nlohmann::json{{"t", sim_->t()}});
+        return Progress::failed;
+      }
+      if (!advance_piece(t_end_s)) break;  // within round-off of the end
+      if (Clock::now() >= deadline && sim_->t() < t_end_s) return Progress::more;
+    }
+    return Progress::done;
+  } catch (const sim::SolverError& e) {
+    publish_time();
+    error.emplace(solver_failure(e, sim_->t()));
+  } catch (const sim::InputError& e) {
+    error.emplace(from_input_error(e, "dt"));
+  } catch (const std::exception& e) {
+    error.emplace(ErrorCode::internal_error, e.what());
+  }
+  publish_time();
+  return Progress::failed;
+}
+
+void SimEntry::emit_subscriptions() {
+  if (subscriptions_.empty()) return;
+  const double t = sim_->t();
+  std::optional<std::vector<sim::RobotState>> states;
+  for (auto it = subscriptions_.begin(); it != subscriptions_.end();) {
+    auto session = it->session.lock();
+    if (!session || !session->is_open()) {
+      it = subscriptions_.erase(it);
+      continue;
+    }
+    if (t + slack(it->every_s) >= it->next_k * it->every_s) {
+      if (!states) states = sim_->states();
+      std::string line =
+          protocol::serialize_notification("sim.state", protocol::state_notification(id_, it->id, t, *states));
+      session->send_state(it->id, std::move(line), kStateInsertAt);
+      it->next_k = first_multiple_after(t, it->every_s);
+    }
+    ++it;
+  }
+}
+
+void SimEntry::finish_run(protocol::FinishReason reason, const RpcError* error) {
+  if (!run_.active) return;
+  run_.active = false;
+  run_.waiting = false;
+  running_.store(false);
+  pace_timer_.cancel();
+  if (auto starter = run_.starter.lock()) {
+    starter->send_event(protocol::serialize_notification(
+        "sim.finished", protocol::finished_notification(id_, sim_ ? sim_->t() : t(), reason, error)));
+  }
+  if (error) core_.log.line("simulation " + id_ + ": run ended with error " +
+                            std::to_string(static_cast<int>(error->code())) + ": " + error->what());
+}
+
+void SimEntry::run_slice() {
+  const auto deadline = Clock::now() + core_.config.work_slice;
+  while (true) {
+    if (core_.stopping.load()) return finish_run(protocol::FinishReason::paused);
+    const double t = sim_->t();
+    if (t >= run_.until_s) return finish_run(protocol::FinishReason::done);
+    if (run_.rate > 0) {
+      // Pacing: the next piece is taken once the wall clock has passed its middle, so sim time
+      // stays within half a sample of rate x wall time, ahead or behind.
+      const double next = std::min(sim_->next_sample_time(t), run_.until_s);
+      const double middle_s = 0.5 * (t + next);
+      const auto now = Clock::now();
+      const double allowed_s =
+          run_.t_start_s + run_.rate * std::chrono::duration<double>(now - run_.wall_start).count();
+      if (middle_s > allowed_s) {
+        auto wake = run_.wall_start + std::chrono::duration_cast<Clock::duration>(
+                                          std::chrono::duration<double>((middle_s - run_.t_start_s) / run_.rate));
+        wake = std::max(wake, now + std::chrono::milliseconds(1));
+        run_.waiting = true;
+        pace_timer_.expires_at(wake);
+        pace_timer_.async_wait([self = shared_from_this(), generation = run_.generation](const boost::system::error_code&) {
+          if (!self->run_.active || self->run_.generation != generation) return;
+          self->run_.waiting = false;
+          self->schedule();
+        });
+        return;
+      }
+    }
+    try {
+      if (!advance_piece(run_.until_s)) return finish_run(protocol::FinishReason::done);
+    } catch (const sim::SolverError& e) {
+      publish_time();
+      const RpcError error = solver_failure(e, sim_->t());
+      return finish_run(protocol::FinishReason::error, &error);
+    } catch (const std::exception& e) {
+      publish_time();
+      const RpcError error(ErrorCode::internal_error, e.what());
+      return finish_run(protocol::FinishReason::error, &error);
+    }
+    if (Clock::now() >= deadline) return;  // the next turn goes on; queued requests come first
+  }
+}
+
+void SimEntry::step(protocol::SimStepParams params, Reply reply) {
+  auto t_end = std::make_shared<std::optional<double>>();
+  enqueue([this, params = std::move(params), reply = std::move(reply), t_end]() -> bool {
+    if (!t_end->has_value()) {
+      if (!alive(reply)) return true;
+      if (run_.active) {
+        reply.error(RpcError(ErrorCode::busy, "simulation " + id_ + " is running (sim.pause it first)", "sim"));
+        return true;
+      }
+      const double end = sim_->t() + params.dt_s;
+      if (!std::isfinite(end) || !(end > sim_->t())) {
+        reply.error(protocol::invalid_params("dt", "too small to advance the simulation time"));
+        return true;
+      }
+      *t_end = end;
+    }
+    std::optional<RpcError> error;
+    switch (advance_slice(**t_end, error)) {
+      case Progress::more: return false;
+      case Progress::done: reply.result(protocol::states_result(sim_->t(), sim_->states())); return true;
+      case Progress::failed: reply.error(*error); return true;
+    }
+    return true;
+  });
+}
+
+void SimEntry::advance_then(double t_end_s, std::function<void(sim::Simulation&, const RpcError*)> done) {
+  enqueue([this, t_end_s, done = std::move(done)]() -> bool {
+    std::optional<RpcError> error;
+    const Progress progress = advance_slice(t_end_s, error);
+    if (progress == Progress::more) return false;
+    done(*sim_, error ? &*error : nullptr);
+    return true;
+  });
+}
+
+void SimEntry::run(protocol::SimRunParams params, Reply reply) {
+  enqueue([this, params = std::move(params), reply = std::move(reply)]() -> bool {
+    if (!alive(reply)) return true;
+    if (run_.active) {
+      reply.error(RpcError(ErrorCode::busy, "simulation " + id_ + " is already running", "sim"));
+      return true;
+    }
+    const double t = sim_->t();
+    double until = std::numeric_limits<double>::infinity();
+    if (params.duration_s) {
+      until = t + *params.duration_s;
+      if (!std::isfinite(until) || !(until > t)) {
+        reply.error(protocol::invalid_params("duration", "too small or too large to run for"));
+        return true;
+      }
+    } else if (params.until_s) {
+      until = *params.until_s;
+      if (!(until > t)) {
+        reply.error(protocol::invalid_params("until", "must be after the simulation time " + std::to_string(t) + " s"));
+        return true;
+      }
+    }
+    run_.active = true;
+    ++run_.generation;
+    run_.starter = reply.weak_session();
+    run_.rate = params.rate;
+    run_.until_s = until;
+    run_.t_start_s = t;
+    run_.wall_start = Clock::now();
+    run_.waiting = false;
+    running_.store(true);
+    reply.result(protocol::running_result(t, true));
+    return true;  // turn() schedules the run's first slice
+  });
+}
+
+void SimEntry::pause(Reply reply) {
+  enqueue([this, reply = std::move(reply)]() -> bool {
+    if (!alive(reply)) return true;
+    finish_run(protocol::FinishReason::paused);
+    reply.result(protocol::running_result(sim_->t(), false));
+    return true;
+  });
+}
+
+void SimEntry::stop_run() {
+  enqueue([this]() -> bool {
+    if (!destroyed_) finish_run(protocol::FinishReason::paused);
+    return true;
+  });
+}
+
+void SimEntry::command(protocol::SimCommandParams params, Reply reply) {
+  enqueue([this, params = std::move(params), reply = std::move(reply)]() -> bool {
+    if (!alive(reply)) return true;
+    if (!sim_->has_robot(params.robot)) {
+      reply.error(unknown_robot(params.robot));
+      return true;
+    }
+    const sim::Drive drive = sim_->drive(params.robot);
+    if (drive != params.input) {
+      const std::string given = sim::to_string(params.input);
+      reply.error(protocol::invalid_params(given, "robot '" + params.robot + "' is in " + sim::to_string(drive) +
+                                                      " drive: send " + sim::to_string(drive)));
+      return true;
+    }
+    // While running the simulation sits at a sample boundary between slices: "now" is that
+    // boundary, the first one the integration has not passed.
+    const double at = params.at_s.value_or(sim_->t());
+    try {
+      sim_->command(params.robot, at, params.value);
+    } catch (const sim::InputError& e) {
+      reply.error(from_input_error(e, "at"));
+      return true;
+    } catch (const sim::UnknownRobot&) {
+      reply.error(unknown_robot(params.robot));
+      return true;
+    }
+    reply.result(protocol::time_result(std::max(at, sim_->t())));
+    return true;
+  });
+}
+
+void SimEntry::state(protocol::SimStateParams params, Reply reply) {
+  enqueue([this, params = std::move(params), reply = std::move(reply)]() -> bool {
+    if (!alive(reply)) return true;
+    if (params.robot) {
+      if (!sim_->has_robot(*params.robot)) {
+        reply.error(unknown_robot(*params.robot));
+        return true;
+      }
+      reply.result(protocol::states_result(sim_->t(), {sim_->state(*params.robot)}));
+    } else {
+      reply.result(protocol::states_result(sim_->t(), sim_->states()));
+    }
+    return true;
+  });
+}
+
+void SimEntry::trajectory(protocol::SimTrajectoryParams params, Reply reply) {
+  enqueue([this, params = std::move(params), reply = std::move(reply)]() -> bool {
+    if (!alive(reply)) return true;
+    if (params.robot) {
+      if (!sim_->has_robot(*params.robot)) {
+        reply.error(unknown_robot(*params.robot));
+        return true;
+      }
+      reply.result(protocol::trajectories_result({sim_->trajectory(*params.robot, params.since_s, params.stride)}));
+    } else {
+      reply.result(protocol::trajectories_result(sim_->trajectories(params.since_s, params.stride)));
+    }
+    return true;
+  });
+}
+
+void SimEntry::subscribe(double every_s, Reply reply) {
+  enqueue([this, every_s, reply = std::move(reply)]() -> bool {
+    if (!alive(reply)) return true;
+    const std::string id = "sub-" + std::to_string(core_.next_subscription.fetch_add(1));
+    Session& session = reply.session();
+    if (session.is_open()) {
+      subscriptions_.push_back(Subscription{id, reply.weak_session(), every_s, first_multiple_after(sim_->t(), every_s)});
+      session.add_subscription(id, weak_from_this());
+    }
+    reply.result(protocol::subscription_result(id));
+    return true;
+  });
+}
+
+void SimEntry::unsubscribe(std::string subscription) {
+  enqueue([this, subscription = std::move(subscription)]() -> bool {
+    std::erase_if(subscriptions_, [&](const Subscription& s) { return s.id == subscription; });
+    return true;
+  });
+}
+
+void SimEntry::destroy(Reply reply) {
+  enqueue([this, reply = std::move(reply)]() -> bool {
+    if (!alive(reply)) return true;
+    finish_run(protocol::FinishReason::destroyed);
+    destroyed_ = true;
+    for (const auto& s : subscriptions_) {
+      if (auto session = s.session.lock()) session->forget_subscription(s.id);
+    }
+    subscriptions_.clear();
+    core_.registry.remove(id_);
+    publish_time();
+    sim_.reset();  // the memory goes now, not when the last queued request has been refused
+    reply.result(protocol::empty_result());
+    return true;
+  });
+}
+
+void SimEntry::inspect(std::function<void(sim::Simulation&)> fn, Reply reply) {
+  enqueue([this, fn = std::move(fn), reply = std::move(reply)]() -> bool {
+    if (!alive(reply)) return true;
+    fn(*sim_);
+    return true;
+  });
+}
+
+}  // namespace twomr::server
