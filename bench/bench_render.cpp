@@ -4,8 +4,9 @@
 //
 //   build-render/bench/bench_render --benchmark_counters_tabular=true
 //
-// Times are wall-clock (UseRealTime): llvmpipe rasterises on its own threads, so the calling
-// thread's CPU time would leave most of the drawing out.
+// "Time" is wall-clock and the stage counters are wall-clock too. For the whole-picture
+// benchmarks "CPU" is the process's CPU time (all threads: llvmpipe rasterises on its own), which
+// is the figure to trust on a loaded machine, where wall-clock time includes waiting for a core.
 
 #include <benchmark/benchmark.h>
 
@@ -105,7 +106,11 @@ void BM_RenderPng800(benchmark::State& state) {
   }
   ReportStages(state, sum, bytes);
 }
-BENCHMARK(BM_RenderPng800)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
+BENCHMARK(BM_RenderPng800)
+    ->Unit(benchmark::kMillisecond)
+    ->MeasureProcessCPUTime()
+    ->UseRealTime()
+    ->MinTime(2.0);
 
 // Pixels only (no PNG), at supersample 1..3, to show what anti-aliasing costs.
 void BM_RenderImage800(benchmark::State& state) {
@@ -123,7 +128,12 @@ void BM_RenderImage800(benchmark::State& state) {
   }
   ReportStages(state, sum, 0);
 }
-BENCHMARK(BM_RenderImage800)->Arg(1)->Arg(2)->Arg(3)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_RenderImage800)
+    ->ArgName("supersample")
+    ->DenseRange(1, 3)
+    ->Unit(benchmark::kMillisecond)
+    ->MeasureProcessCPUTime()
+    ->UseRealTime();
 
 const Image& Picture() {
   static const Image image = Renderer().render_image(Request800(), Scene());
