@@ -65,11 +65,11 @@ struct Comparison {
   std::array<double, 9> max_diff{};  // largest |BG - NE| over the run
 };
 
-Comparison RunBothModels(const CommandSet& set) {
+Comparison RunBothModels(const CommandSet& set, const SolverOptions& solver_options = TightSolver()) {
   SimulationConfig config;
   config.name = set.name;
   config.sample_dt_s = 0.01;
-  config.solver = TightSolver();
+  config.solver = solver_options;
   for (ModelKind kind : {ModelKind::bond_graph, ModelKind::newton_euler}) {
     RobotSpec spec;
     spec.id = to_string(kind);
@@ -195,6 +195,28 @@ TEST(TwomrAgreement, VoltageCircleThenReverse) {
                        {{0.0, {0.0, 10.0, 10.0}}, {1.0071, {0.0, -10.0, -10.0}}, {1.7, {3.0, -8.0, 2.0}}},
                        2.4};
   ExpectRobotMoved(RunBothModels(set), set.name);
+}
+
+// The residual difference is solver error, not a small modelling difference hiding under the
+// bound: tightening the tolerances by 10^3 must shrink it by well over 10 (CVODE's error is roughly
+// proportional to the tolerance; we ask for a factor 30 of the ideal 1000), while a genuine
+// difference between the models would not shrink at all.
+TEST(TwomrAgreement, DifferenceShrinksWithTheTolerance) {
+  const CommandSet set{"converge",
+                       Drive::torque,
+                       {{0.0, {0.3, -0.6, 0.2}}, {0.4137, {-0.5, 0.5, 0.5}}, {0.9, {0.0, 1.0, 1.0}}},
+                       1.5};
+  SolverOptions loose;
+  loose.rtol = 1e-6;
+  loose.atol = 1e-8;
+  SolverOptions tight;
+  tight.rtol = 1e-9;
+  tight.atol = 1e-11;
+  const Comparison a = RunBothModels(set, loose);
+  const Comparison b = RunBothModels(set, tight);
+  for (std::size_t q = 0; q < 9; ++q) {
+    EXPECT_GT(a.max_diff[q], 30 * b.max_diff[q]) << kSeriesNames[q];
+  }
 }
 
 }  // namespace
