@@ -10,10 +10,12 @@ namespace {
 
 using nlohmann::json;
 
+// path "" is the top level of the file, whose fields are named bare ("bonds", not ".bonds").
 const json& require(const json& j, const std::string& key, const std::string& path) {
-  if (!j.is_object()) throw InputError(path, path + " must be an object");
+  const std::string field = path.empty() ? key : path + "." + key;
+  if (!j.is_object()) throw InputError(path.empty() ? "graph" : path, (path.empty() ? "graph" : path) + " must be an object");
   auto it = j.find(key);
-  if (it == j.end()) throw InputError(path + "." + key, "missing field " + path + "." + key);
+  if (it == j.end()) throw InputError(field, "missing field " + field);
   return *it;
 }
 
@@ -120,7 +122,11 @@ bool has_initial(ElementKind kind) {
 
 BondGraph bond_graph_from_json(const json& j) {
   if (!j.is_object()) throw InputError("", "a bond graph must be a JSON object");
-  only_keys(j, {"format", "version", "name", "inputs", "elements", "bonds", "states", "comment"}, "graph");
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    static const std::set<std::string> top = {"format", "version", "name", "inputs", "elements", "bonds", "states",
+                                              "comment", "drive", "operations"};
+    if (!top.count(it.key())) throw InputError(it.key(), "unknown field " + it.key());
+  }
   if (j.contains("format") && j.at("format") != "twomr-bond-graph") {
     throw InputError("format", "format must be \"twomr-bond-graph\"");
   }
@@ -131,17 +137,17 @@ BondGraph bond_graph_from_json(const json& j) {
     if (!inputs.is_array()) throw InputError("inputs", "inputs must be an array of names");
     for (std::size_t n = 0; n < inputs.size(); ++n) g.add_input(text(inputs[n], "inputs[" + std::to_string(n) + "]"));
   }
-  const json& elements = require(j, "elements", "graph");
+  const json& elements = require(j, "elements", "");
   if (!elements.is_array()) throw InputError("elements", "elements must be an array");
   for (std::size_t n = 0; n < elements.size(); ++n) {
     const std::string path = "elements[" + std::to_string(n) + "]";
     const json& je = elements[n];
     Element e;
     e.name = text(require(je, "name", path), path + ".name");
-    const std::string kind_text = text(require(je, "kind", path), path + ".kind");
+    const std::string kind_text = text(require(je, "kind", "elements." + e.name), "elements." + e.name + ".kind");
     const auto kind = parse_element_kind(kind_text);
     if (!kind) {
-      throw InputError(path + ".kind", "element '" + e.name + "' has unknown kind '" + kind_text +
+      throw InputError("elements." + e.name + ".kind", "element '" + e.name + "' has unknown kind '" + kind_text +
                                            "' (Se, Sf, MSe, MSf, R, C, I, TF, GY, MTF, MGY, 0, 1, FI)");
     }
     e.kind = *kind;
@@ -170,7 +176,7 @@ BondGraph bond_graph_from_json(const json& j) {
     only_keys(je, allowed, epath);
     g.add(std::move(e));
   }
-  const json& bonds = require(j, "bonds", "graph");
+  const json& bonds = require(j, "bonds", "");
   if (!bonds.is_array()) throw InputError("bonds", "bonds must be an array");
   std::vector<std::pair<std::size_t, json>> declared_causality;
   for (std::size_t n = 0; n < bonds.size(); ++n) {
