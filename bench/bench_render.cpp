@@ -47,8 +47,8 @@ std::vector<RobotTrack> MakeScene(int robots, int samples) {
       track.y_m.push_back(y);
       track.theta_rad.push_back(theta);
       const double t = k * dt_s;
-      const double vx = 0.25 + 0.05 * std::sin(0.7 * t + r);      // body forward (m/s)
-      const double vy = 0.08 * std::cos(0.5 * t + 0.3 * r);       // body left (m/s)
+      const double vx = 0.25 + 0.05 * std::sin(0.7 * t + r);           // body forward (m/s)
+      const double vy = 0.08 * std::cos(0.5 * t + 0.3 * r);            // body left (m/s)
       const double omega = 0.6 * std::sin(0.2 * t * (1 + r % 4) + r);  // yaw rate (rad/s)
       x += (std::cos(theta) * vx - std::sin(theta) * vy) * dt_s;
       y += (std::sin(theta) * vx + std::cos(theta) * vy) * dt_s;
@@ -159,8 +159,9 @@ BENCHMARK(BM_EncodePng)
     ->ArgNames({"level", "filter"})
     ->ArgsProduct({{1, 2, 3, 4, 5, 6, 7, 8, 9},
                    {static_cast<int>(PngFilter::none), static_cast<int>(PngFilter::adaptive)}})
-    ->ArgsProduct({{1, 3, 6}, {static_cast<int>(PngFilter::sub), static_cast<int>(PngFilter::up),
-                               static_cast<int>(PngFilter::paeth)}})
+    ->ArgsProduct({{1, 3, 6},
+                   {static_cast<int>(PngFilter::sub), static_cast<int>(PngFilter::up),
+                    static_cast<int>(PngFilter::paeth)}})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 

@@ -16,8 +16,8 @@ class FtLibrary {
  public:
   FtLibrary() {
     if (const FT_Error error = FT_Init_FreeType(&library_); error != 0) {
-      throw BackendError("font", "FT_Init_FreeType failed (FreeType error " +
-                                     std::to_string(error) + ")");
+      throw BackendError("font",
+                         "FT_Init_FreeType failed (FreeType error " + std::to_string(error) + ")");
     }
   }
   ~FtLibrary() { FT_Done_FreeType(library_); }
@@ -47,8 +47,7 @@ struct Font::Impl {
 
 Font::Font(const std::string& font_path) : impl_(std::make_unique<Impl>()) {
   FT_Library library = ThreadLibrary().get();
-  if (const FT_Error error = FT_New_Face(library, font_path.c_str(), 0, &impl_->face);
-      error != 0) {
+  if (const FT_Error error = FT_New_Face(library, font_path.c_str(), 0, &impl_->face); error != 0) {
     impl_->face = nullptr;
     throw BackendError("font", "cannot load font '" + font_path + "' (FreeType error " +
                                    std::to_string(error) + ")");
@@ -73,8 +72,7 @@ Font& Font::for_thread(const std::string& font_path) {
 
 void Font::set_size(int size_px) {
   if (size_px == current_size_px_) return;
-  if (const FT_Error error =
-          FT_Set_Pixel_Sizes(impl_->face, 0, static_cast<FT_UInt>(size_px));
+  if (const FT_Error error = FT_Set_Pixel_Sizes(impl_->face, 0, static_cast<FT_UInt>(size_px));
       error != 0) {
     throw BackendError("font", "FT_Set_Pixel_Sizes(" + std::to_string(size_px) +
                                    ") failed (FreeType error " + std::to_string(error) + ")");
@@ -90,12 +88,12 @@ const Font::Glyph& Font::glyph(char32_t codepoint, int size_px) {
   FT_Face face = impl_->face;
   FT_UInt index = FT_Get_Char_Index(face, codepoint);  // 0 (.notdef box) for a missing glyph
   if (const FT_Error error = FT_Load_Glyph(face, index, FT_LOAD_DEFAULT); error != 0) {
-    throw BackendError("font", "FT_Load_Glyph failed (FreeType error " + std::to_string(error) +
-                                   ")");
+    throw BackendError("font",
+                       "FT_Load_Glyph failed (FreeType error " + std::to_string(error) + ")");
   }
   if (const FT_Error error = FT_Render_Glyph(face->glyph, FT_RENDER_MODE_NORMAL); error != 0) {
-    throw BackendError("font", "FT_Render_Glyph failed (FreeType error " +
-                                   std::to_string(error) + ")");
+    throw BackendError("font",
+                       "FT_Render_Glyph failed (FreeType error " + std::to_string(error) + ")");
   }
   const FT_GlyphSlot slot = face->glyph;
   Glyph glyph;
@@ -107,8 +105,8 @@ const Font::Glyph& Font::glyph(char32_t codepoint, int size_px) {
   glyph.coverage.resize(static_cast<std::size_t>(glyph.width_px) * glyph.height_px);
   if (slot->bitmap.pixel_mode == FT_PIXEL_MODE_GRAY) {
     for (int row = 0; row < glyph.height_px; ++row) {
-      const unsigned char* src = slot->bitmap.buffer + static_cast<std::ptrdiff_t>(row) *
-                                                           slot->bitmap.pitch;
+      const unsigned char* src =
+          slot->bitmap.buffer + static_cast<std::ptrdiff_t>(row) * slot->bitmap.pitch;
       std::copy(src, src + glyph.width_px,
                 glyph.coverage.begin() + static_cast<std::ptrdiff_t>(row) * glyph.width_px);
     }
@@ -232,8 +230,8 @@ void BlendMask(Image& image, const TextMask& mask, int x_px, int y_px, Rgb colou
           image.pixels.data() + (static_cast<std::size_t>(y) * image.width_px + x) * channels;
       const std::uint8_t source[3] = {colour.r, colour.g, colour.b};
       for (int c = 0; c < 3; ++c) {
-        pixel[c] = static_cast<std::uint8_t>((source[c] * alpha + pixel[c] * (255 - alpha) + 127) /
-                                             255);
+        pixel[c] =
+            static_cast<std::uint8_t>((source[c] * alpha + pixel[c] * (255 - alpha) + 127) / 255);
       }
     }
   }

@@ -48,8 +48,8 @@ class Font {
 
  private:
   struct Glyph {
-    int left_px = 0;        // bitmap origin relative to the pen
-    int top_px = 0;         // bitmap top above the baseline
+    int left_px = 0;  // bitmap origin relative to the pen
+    int top_px = 0;   // bitmap top above the baseline
     int width_px = 0;
     int height_px = 0;
     long advance_26_6 = 0;  // pen advance, 1/64 px

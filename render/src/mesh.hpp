@@ -14,7 +14,7 @@
 namespace twomr::render::detail {
 
 struct Vertex {
-  float x, y;              // supersampled pixels
+  float x, y;  // supersampled pixels
   std::uint8_t r, g, b, a;
 };
 static_assert(sizeof(Vertex) == 12, "Vertex is handed to glVertexPointer/glColorPointer");

@@ -19,13 +19,20 @@ namespace {
 
 std::string GlErrorName(GLenum code) {
   switch (code) {
-    case GL_INVALID_ENUM: return "GL_INVALID_ENUM";
-    case GL_INVALID_VALUE: return "GL_INVALID_VALUE";
-    case GL_INVALID_OPERATION: return "GL_INVALID_OPERATION";
-    case GL_STACK_OVERFLOW: return "GL_STACK_OVERFLOW";
-    case GL_STACK_UNDERFLOW: return "GL_STACK_UNDERFLOW";
-    case GL_OUT_OF_MEMORY: return "GL_OUT_OF_MEMORY";
-    default: return "GL error " + std::to_string(code);
+    case GL_INVALID_ENUM:
+      return "GL_INVALID_ENUM";
+    case GL_INVALID_VALUE:
+      return "GL_INVALID_VALUE";
+    case GL_INVALID_OPERATION:
+      return "GL_INVALID_OPERATION";
+    case GL_STACK_OVERFLOW:
+      return "GL_STACK_OVERFLOW";
+    case GL_STACK_UNDERFLOW:
+      return "GL_STACK_UNDERFLOW";
+    case GL_OUT_OF_MEMORY:
+      return "GL_OUT_OF_MEMORY";
+    default:
+      return "GL error " + std::to_string(code);
   }
 }
 
@@ -100,8 +107,7 @@ class OsmesaContext final : public OffscreenContext {
     if (const GLenum error = glGetError(); error != GL_NO_ERROR) {
       throw BackendError("opengl", "OpenGL reported " + GlErrorName(error));
     }
-    return RgbaView{buffer_.data(), width_px_, height_px_,
-                    static_cast<std::size_t>(width_px_) * 4};
+    return RgbaView{buffer_.data(), width_px_, height_px_, static_cast<std::size_t>(width_px_) * 4};
   }
 
   int width_px() const override { return width_px_; }
@@ -126,9 +132,12 @@ std::vector<OffscreenBackend> available_backends() { return {OffscreenBackend::o
 
 std::string_view backend_name(OffscreenBackend backend) {
   switch (backend) {
-    case OffscreenBackend::automatic: return "automatic";
-    case OffscreenBackend::osmesa: return "osmesa";
-    case OffscreenBackend::egl_surfaceless: return "egl-surfaceless";
+    case OffscreenBackend::automatic:
+      return "automatic";
+    case OffscreenBackend::osmesa:
+      return "osmesa";
+    case OffscreenBackend::egl_surfaceless:
+      return "egl-surfaceless";
   }
   return "unknown";
 }

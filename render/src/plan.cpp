@@ -24,6 +24,9 @@ namespace {
 constexpr double kWheelWidthPerRadius = 0.6;  // radial thickness of a drawn wheel / r_w
 constexpr double kMaxGeometry_m = 1e6;        // robot sizes beyond this are input errors
 constexpr std::size_t kMaxIdCodepoints = 24;  // longer ids are shortened in the legend
+// Grid lines are >= 57 px apart, so no picture has more; the bound also guarantees loops over
+// k * step end even where k + 1 == k in double precision.
+constexpr double kMaxGridLines = 200;
 
 bool IsFinite(double v) { return std::isfinite(v); }
 
@@ -95,8 +98,10 @@ std::string ShortId(const std::string& id) {
   std::size_t kept = 0, bytes = 0;
   while (bytes < id.size() && kept < kMaxIdCodepoints - 1) {
     const auto lead = static_cast<unsigned char>(id[bytes]);
-    std::size_t length = lead < 0x80 ? 1 : (lead & 0xE0) == 0xC0 ? 2 : (lead & 0xF0) == 0xE0 ? 3
-                                                                   : 4;
+    std::size_t length = lead < 0x80             ? 1
+                         : (lead & 0xE0) == 0xC0 ? 2
+                         : (lead & 0xF0) == 0xE0 ? 3
+                                                 : 4;
     bytes += length;
     ++kept;
   }
@@ -107,8 +112,7 @@ void ValidateSize(const RenderRequest& request, const RenderLimits& limits) {
   const auto check = [](int value, int min_px, int max_px, const char* field) {
     if (value < min_px) {
       throw InvalidRequest(field, std::string(field) + " must be at least " +
-                                      std::to_string(min_px) + " px, got " +
-                                      std::to_string(value));
+                                      std::to_string(min_px) + " px, got " + std::to_string(value));
     }
     if (value > max_px) {
       throw LimitExceeded(field, std::string(field) + " " + std::to_string(value) +
@@ -364,7 +368,8 @@ Plan MakePlan(const RenderRequest& request, std::span<const RobotTrack> tracks,
       const auto widest_label = [&](double lo, double hi) {
         std::string best = FormatValue(0, decimals);
         int best_px = text_width(best);
-        for (double k = std::ceil(lo / step); k * step <= hi; k += 1) {
+        const double first = std::ceil(lo / step);
+        for (double k = first; k * step <= hi && k < first + kMaxGridLines; k += 1) {
           std::string label = FormatValue(k * step, decimals);
           if (const int w = text_width(label); w > best_px) {
             best_px = w;
@@ -483,11 +488,12 @@ Plan MakePlan(const RenderRequest& request, std::span<const RobotTrack> tracks,
 
   // Grid lines, snapped to whole pixels so a 1-px line is crisp.
   const int decimals = DecimalsFor(step);
-  for (double k = std::ceil(window[0] / step); k * step <= window[2]; k += 1) {
+  const double first_x = std::ceil(window[0] / step), first_y = std::ceil(window[1] / step);
+  for (double k = first_x; k * step <= window[2] && k < first_x + kMaxGridLines; k += 1) {
     const int column = static_cast<int>(std::floor(layout.to_pixel(k * step, 0)[0]));
     if (column >= left && column < width - right) plan.grid_x.push_back({k * step, column});
   }
-  for (double k = std::ceil(window[1] / step); k * step <= window[3]; k += 1) {
+  for (double k = first_y; k * step <= window[3] && k < first_y + kMaxGridLines; k += 1) {
     const int row = static_cast<int>(std::floor(layout.to_pixel(0, k * step)[1]));
     if (row >= top && row < height - bottom) plan.grid_y.push_back({k * step, row});
   }
@@ -513,13 +519,13 @@ Plan MakePlan(const RenderRequest& request, std::span<const RobotTrack> tracks,
                           g.pixel - line.height_px() / 2, font_px, style::text, false});
   }
   const int plot_cx = (left + width - right) / 2, plot_cy = (top + height - bottom) / 2;
-  plan.texts.push_back({"x (m)", plot_cx - text_width("x (m)") / 2,
-                        height - pad - line.height_px(), font_px, style::text, false});
-  plan.texts.push_back({"y (m)", pad, plot_cy - text_width("y (m)") / 2, font_px, style::text,
-                        true});
+  plan.texts.push_back({"x (m)", plot_cx - text_width("x (m)") / 2, height - pad - line.height_px(),
+                        font_px, style::text, false});
+  plan.texts.push_back(
+      {"y (m)", pad, plot_cy - text_width("y (m)") / 2, font_px, style::text, true});
   if (!request.title.empty()) {
-    plan.texts.push_back({request.title, plot_cx - text_width(request.title) / 2, pad, font_px,
-                          style::text, false});
+    plan.texts.push_back(
+        {request.title, plot_cx - text_width(request.title) / 2, pad, font_px, style::text, false});
   }
 
   if (legend_corner >= 0) {
@@ -570,10 +576,9 @@ Plan MakePlan(const RenderRequest& request, std::span<const RobotTrack> tracks,
       plan.scale_bar_x0_px = std::round(bar_cx - 0.5 * bar_px);
       plan.scale_bar_x1_px = plan.scale_bar_x0_px + bar_px;
       plan.scale_bar_y_px = box.y1_px - legend_pad - 3 * u;
-      plan.texts.push_back({bar_label,
-                            static_cast<int>(std::lround(bar_cx)) - text_width(bar_label) / 2,
-                            static_cast<int>(std::lround(box.y0_px)) + legend_pad, font_px,
-                            style::text, false});
+      plan.texts.push_back(
+          {bar_label, static_cast<int>(std::lround(bar_cx)) - text_width(bar_label) / 2,
+           static_cast<int>(std::lround(box.y0_px)) + legend_pad, font_px, style::text, false});
     }
   }
   return plan;

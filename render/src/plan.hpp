@@ -34,7 +34,7 @@ struct LegendRow {
 
 struct Plan {
   Layout layout;
-  double unit_px = 1;          // line widths scale with the picture: 1 at 800 px
+  double unit_px = 1;  // line widths scale with the picture: 1 at 800 px
   std::vector<GridLine> grid_x;
   std::vector<GridLine> grid_y;
   double tick_length_px = 0;

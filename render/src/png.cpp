@@ -95,11 +95,16 @@ void FlushNothing(png_structp) {}
 
 int FilterFlags(PngFilter filter) {
   switch (filter) {
-    case PngFilter::adaptive: return PNG_ALL_FILTERS;
-    case PngFilter::none: return PNG_FILTER_NONE;
-    case PngFilter::sub: return PNG_FILTER_SUB;
-    case PngFilter::up: return PNG_FILTER_UP;
-    case PngFilter::paeth: return PNG_FILTER_PAETH;
+    case PngFilter::adaptive:
+      return PNG_ALL_FILTERS;
+    case PngFilter::none:
+      return PNG_FILTER_NONE;
+    case PngFilter::sub:
+      return PNG_FILTER_SUB;
+    case PngFilter::up:
+      return PNG_FILTER_UP;
+    case PngFilter::paeth:
+      return PNG_FILTER_PAETH;
   }
   return PNG_ALL_FILTERS;
 }

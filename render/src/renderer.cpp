@@ -77,8 +77,8 @@ Point ToSupersampled(const WorldToPixel& to_pixel, double x_m, double y_m, doubl
   return {std::clamp(p[0] * k, -kFar, kFar), std::clamp(p[1] * k, -kFar, kFar)};
 }
 
-void AddFootprint(Mesh& mesh, const RobotTrack& track, Point centre, double px_per_m,
-                  double u_px, Rgb colour) {
+void AddFootprint(Mesh& mesh, const RobotTrack& track, Point centre, double px_per_m, double u_px,
+                  Rgb colour) {
   const double theta = track.theta_rad.back();
   const double body_px = track.body_radius_m * px_per_m;
   const double wheel_px = track.wheel_radius_m * px_per_m;
@@ -90,7 +90,8 @@ void AddFootprint(Mesh& mesh, const RobotTrack& track, Point centre, double px_p
   if (wheel_px > 0) {
     for (double alpha : kWheelAngles_rad) {
       const Point radial = direction(theta + alpha);
-      const Point wheel_centre{centre.x + distance_px * radial.x, centre.y + distance_px * radial.y};
+      const Point wheel_centre{centre.x + distance_px * radial.x,
+                               centre.y + distance_px * radial.y};
       // Axle radial, so the wheel's long side (2 r_w) lies along the drive direction.
       const Point drive = direction(theta + alpha + std::numbers::pi / 2);
       mesh.oriented_rect(wheel_centre, drive, wheel_px,
@@ -218,8 +219,10 @@ void BuildLayers(const Plan& plan, std::span<const RobotTrack> tracks, int k_int
   chrome.rect(x1, y0, x1 + k, y1, frame);
   const double tick = plan.tick_length_px * k;
   if (tick > 0) {
-    for (const auto& g : plan.grid_x) chrome.rect(g.pixel * k, y1 + k, (g.pixel + 1) * k, y1 + k + tick, frame);
-    for (const auto& g : plan.grid_y) chrome.rect(x0 - k - tick, g.pixel * k, x0 - k, (g.pixel + 1) * k, frame);
+    for (const auto& g : plan.grid_x)
+      chrome.rect(g.pixel * k, y1 + k, (g.pixel + 1) * k, y1 + k + tick, frame);
+    for (const auto& g : plan.grid_y)
+      chrome.rect(x0 - k - tick, g.pixel * k, x0 - k, (g.pixel + 1) * k, frame);
   }
 }
 
@@ -309,10 +312,14 @@ void DownsampleK(const RgbaView& view, int tile_x0, int tile_y0, Image& image) {
 
 void Downsample(const RgbaView& view, int k, int tile_x0, int tile_y0, Image& image) {
   switch (k) {
-    case 1: return DownsampleK<1>(view, tile_x0, tile_y0, image);
-    case 2: return DownsampleK<2>(view, tile_x0, tile_y0, image);
-    case 3: return DownsampleK<3>(view, tile_x0, tile_y0, image);
-    default: return DownsampleK<4>(view, tile_x0, tile_y0, image);
+    case 1:
+      return DownsampleK<1>(view, tile_x0, tile_y0, image);
+    case 2:
+      return DownsampleK<2>(view, tile_x0, tile_y0, image);
+    case 3:
+      return DownsampleK<3>(view, tile_x0, tile_y0, image);
+    default:
+      return DownsampleK<4>(view, tile_x0, tile_y0, image);
   }
 }
 
@@ -394,8 +401,10 @@ Image Renderer::render_image(const RenderRequest& request, std::span<const Robot
     const int full_w = image.width_px * k, full_h = image.height_px * k;
     start = Clock::now();
     OffscreenContext* context = &ContextForThread(options_.backend);
-    const int max_tile = std::max(k, (std::min(options_.max_tile_px, context->max_size_px()) / k) * k);
-    const int tiles_x = (full_w + max_tile - 1) / max_tile, tiles_y = (full_h + max_tile - 1) / max_tile;
+    const int max_tile =
+        std::max(k, (std::min(options_.max_tile_px, context->max_size_px()) / k) * k);
+    const int tiles_x = (full_w + max_tile - 1) / max_tile,
+              tiles_y = (full_h + max_tile - 1) / max_tile;
     const int tile_w = ((full_w + tiles_x - 1) / tiles_x + k - 1) / k * k;
     const int tile_h = ((full_h + tiles_y - 1) / tiles_y + k - 1) / k * k;
     context->bind(tile_w, tile_h);

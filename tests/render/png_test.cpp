@@ -1,12 +1,13 @@
 // PNG encoding/decoding: lossless round trips, repeatable bytes, errors that name the field.
 
+#include "twomr/render/png.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cstdint>
 #include <vector>
 
 #include "twomr/render/errors.hpp"
-#include "twomr/render/png.hpp"
 
 namespace twomr::render {
 namespace {
@@ -32,8 +33,8 @@ Image Gradient(int width, int height, int channels) {
 TEST(Png, RgbRoundTripIsLosslessAtEveryLevelAndFilter) {
   const Image original = Gradient(61, 37, 3);
   for (int level = 0; level <= 9; level += 3) {
-    for (PngFilter filter : {PngFilter::adaptive, PngFilter::none, PngFilter::sub, PngFilter::up,
-                             PngFilter::paeth}) {
+    for (PngFilter filter :
+         {PngFilter::adaptive, PngFilter::none, PngFilter::sub, PngFilter::up, PngFilter::paeth}) {
       const auto bytes = encode_png(original, PngOptions{level, filter});
       const Image decoded = decode_png(bytes);
       EXPECT_EQ(decoded.width_px, 61);
@@ -93,8 +94,8 @@ TEST(Png, GarbageAndTruncatedDataAreInvalidNotCrashes) {
     EXPECT_EQ(e.field(), "png");
   }
   const auto bytes = encode_png(Gradient(50, 50, 3));
-  for (std::size_t keep : {std::size_t{8}, std::size_t{20}, std::size_t{40}, bytes.size() / 2,
-                           bytes.size() - 13}) {
+  for (std::size_t keep :
+       {std::size_t{8}, std::size_t{20}, std::size_t{40}, bytes.size() / 2, bytes.size() - 13}) {
     const std::vector<std::uint8_t> truncated(bytes.begin(), bytes.begin() + keep);
     EXPECT_THROW(decode_png(truncated), InvalidRequest) << "kept " << keep << " bytes";
   }

@@ -15,8 +15,8 @@ namespace twomr::render::testing {
 // Largest channel difference between a pixel and a colour.
 inline int ColourDistance(const Image& image, int x, int y, Rgb colour) {
   const std::uint8_t* p = image.at(x, y);
-  return std::max({std::abs(p[0] - colour.r), std::abs(p[1] - colour.g),
-                   std::abs(p[2] - colour.b)});
+  return std::max(
+      {std::abs(p[0] - colour.r), std::abs(p[1] - colour.g), std::abs(p[2] - colour.b)});
 }
 
 // Smallest ColourDistance in the (2r+1)^2 pixels around (x, y): for thin features (a 1.5-px

@@ -2,6 +2,8 @@
 // along the world-to-pixel line, the footprint at the last pose with the wheels at their true
 // angles, repeatable bytes, several threads at once, and errors that name the field at fault.
 
+#include "twomr/render/renderer.hpp"
+
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -15,7 +17,6 @@
 #include "twomr/render/errors.hpp"
 #include "twomr/render/offscreen_context.hpp"
 #include "twomr/render/png.hpp"
-#include "twomr/render/renderer.hpp"
 
 namespace twomr::render {
 namespace {
@@ -217,9 +218,11 @@ TEST(Renderer, FootprintAtTheLastPoseHasWheelsAtTheirTrueAngles) {
     EXPECT_LE(ColourDistance(image, centre.x, centre.y, style::wheel), 4) << alpha / deg;
     // Long side (2 r_w) along the drive direction (-sin a, cos a), thin along the radial axle.
     for (double s : {-0.8, 0.8}) {
-      const PixelPoint along = ToPixel(layout, wx - s * 0.04 * std::sin(a), wy + s * 0.04 * std::cos(a));
+      const PixelPoint along =
+          ToPixel(layout, wx - s * 0.04 * std::sin(a), wy + s * 0.04 * std::cos(a));
       EXPECT_LE(ColourDistance(image, along.x, along.y, style::wheel), 4) << alpha / deg;
-      const PixelPoint across = ToPixel(layout, wx + s * 0.6 * 0.04 * std::cos(a), wy + s * 0.6 * 0.04 * std::sin(a));
+      const PixelPoint across =
+          ToPixel(layout, wx + s * 0.6 * 0.04 * std::cos(a), wy + s * 0.6 * 0.04 * std::sin(a));
       EXPECT_GT(ColourDistance(image, across.x, across.y, style::wheel), 40) << alpha / deg;
     }
   }
@@ -252,13 +255,14 @@ TEST(Renderer, StartMarkerSitsOnTheFirstSample) {
       EXPECT_LE(ColourDistance(image, start.x + dx, start.y + dy, robot_colour(0)), 4);
     }
   }
-  const int edge = static_cast<int>(std::floor(start.fx + 4.0)) ;
+  const int edge = static_cast<int>(std::floor(start.fx + 4.0));
   EXPECT_LE(ColourDistance(image, edge, start.y, style::frame), 12);
 }
 
 TEST(Renderer, SameSceneTwiceGivesIdenticalBytes) {
   const Renderer renderer;
-  std::vector<RobotTrack> tracks = {StraightTrack("a", 0, 0, 2, 1), StraightTrack("b", 1, 1, -1, 2)};
+  std::vector<RobotTrack> tracks = {StraightTrack("a", 0, 0, 2, 1),
+                                    StraightTrack("b", 1, 1, -1, 2)};
   RenderRequest request;
   request.title = "determinism";
   const auto first = renderer.render_png(request, tracks);
@@ -271,7 +275,8 @@ TEST(Renderer, SameSceneTwiceGivesIdenticalBytes) {
 TEST(Renderer, TiledDrawingMatchesOneBuffer) {
   RenderOptions small_tiles;
   small_tiles.max_tile_px = 300;  // 800 px at 2x supersampling: 6 x 6 tiles
-  const std::vector<RobotTrack> tracks = {StraightTrack("a", 0, 0, 2, 1), StraightTrack("b", 1, 1, -1, 2)};
+  const std::vector<RobotTrack> tracks = {StraightTrack("a", 0, 0, 2, 1),
+                                          StraightTrack("b", 1, 1, -1, 2)};
   RenderTimings timings;
   const Image tiled = Renderer(small_tiles).render_image(RenderRequest{}, tracks, &timings);
   EXPECT_GT(timings.tiles, 1);
@@ -358,9 +363,11 @@ TEST(Renderer, BadSizesNameTheFieldAndOversizeIsALimit) {
   ExpectError<InvalidRequest>(renderer, request, tracks, "width", RenderErrorKind::invalid_request);
   request.width_px = 800;
   request.height_px = 0;
-  ExpectError<InvalidRequest>(renderer, request, tracks, "height", RenderErrorKind::invalid_request);
+  ExpectError<InvalidRequest>(renderer, request, tracks, "height",
+                              RenderErrorKind::invalid_request);
   request.height_px = -5;
-  ExpectError<InvalidRequest>(renderer, request, tracks, "height", RenderErrorKind::invalid_request);
+  ExpectError<InvalidRequest>(renderer, request, tracks, "height",
+                              RenderErrorKind::invalid_request);
   request.height_px = 800;
   request.width_px = 4097;
   ExpectError<LimitExceeded>(renderer, request, tracks, "width", RenderErrorKind::limit_exceeded);
@@ -380,9 +387,14 @@ TEST(Renderer, BadWindowsAreInvalid) {
   const std::vector<RobotTrack> tracks = {StraightTrack("a", 0, 0, 1, 1)};
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const double inf = std::numeric_limits<double>::infinity();
-  for (const std::array<double, 4>& window :
-       {std::array<double, 4>{0, 0, 0, 1}, {0, 0, 1, 0}, {1, 0, 0, 1}, {0, 1, 1, 0},
-        {nan, 0, 1, 1}, {0, 0, inf, 1}, {-1e308, 0, 1e308, 1}, {1e9, 0, 1e9 + 1e-9, 1}}) {
+  for (const std::array<double, 4>& window : {std::array<double, 4>{0, 0, 0, 1},
+                                              {0, 0, 1, 0},
+                                              {1, 0, 0, 1},
+                                              {0, 1, 1, 0},
+                                              {nan, 0, 1, 1},
+                                              {0, 0, inf, 1},
+                                              {-1e308, 0, 1e308, 1},
+                                              {1e9, 0, 1e9 + 1e-9, 1}}) {
     RenderRequest request;
     request.window_m = window;
     ExpectError<InvalidRequest>(renderer, request, tracks, "window",
@@ -444,7 +456,8 @@ TEST(Renderer, EmptySinglePointAndFarAwayTracksStillGiveAPicture) {
     const Layout layout = renderer.layout(request, tracks);
     const Image image = decode_png(renderer.render_png(request, tracks));
     // A robot that never moved is centred, its footprint drawn at the one pose.
-    const PixelPoint p = ToPixel(layout, 0.3 + 0.1 * std::cos(1.0 + 2.6), -0.2 + 0.1 * std::sin(1.0 + 2.6));
+    const PixelPoint p =
+        ToPixel(layout, 0.3 + 0.1 * std::cos(1.0 + 2.6), -0.2 + 0.1 * std::sin(1.0 + 2.6));
     EXPECT_LE(NearestColourDistance(image, p.x, p.y, robot_colour(1)), 8);
     EXPECT_GT(layout.window_m[2] - layout.window_m[0], 0.3);
   }
@@ -502,7 +515,8 @@ TEST(Renderer, LabelsAndLegendTextAreDrawn) {
                                   static_cast<double>(layout.height_px)}),
             30)
       << "x tick labels and title";
-  EXPECT_GT(dark_pixels(PixelRect{0, layout.plot.y0_px, layout.plot.x0_px - 2, layout.plot.y1_px}), 30)
+  EXPECT_GT(dark_pixels(PixelRect{0, layout.plot.y0_px, layout.plot.x0_px - 2, layout.plot.y1_px}),
+            30)
       << "y tick labels and title";
   EXPECT_GT(dark_pixels(layout.scale_bar), 30) << "scale bar and its label";
   // The plot area is mostly empty background.

@@ -20,7 +20,7 @@
 namespace twomr::render {
 
 enum class OffscreenBackend {
-  automatic,        // the first backend built into this library (today: osmesa)
+  automatic,  // the first backend built into this library (today: osmesa)
   osmesa,
   egl_surfaceless,  // reserved: not built yet, make_offscreen_context() throws BackendError
 };
@@ -65,8 +65,7 @@ std::string_view backend_name(OffscreenBackend backend);
 
 // Creates a context on the calling thread and binds it at the given size. Throws BackendError if
 // the backend is not built in or fails to create a context.
-std::unique_ptr<OffscreenContext> make_offscreen_context(int width_px, int height_px,
-                                                         OffscreenBackend backend =
-                                                             OffscreenBackend::automatic);
+std::unique_ptr<OffscreenContext> make_offscreen_context(
+    int width_px, int height_px, OffscreenBackend backend = OffscreenBackend::automatic);
 
 }  // namespace twomr::render

@@ -31,9 +31,9 @@ namespace twomr::render {
 struct RenderOptions {
   RenderLimits limits;
   PngOptions png;
-  int supersample = 2;       // 1..4: geometry is drawn at this many times the final resolution
-  int max_tile_px = 2048;    // side of the largest off-screen buffer one thread keeps
-  std::string font_path;     // TrueType font for all text; "": default_font_path()
+  int supersample = 2;     // 1..4: geometry is drawn at this many times the final resolution
+  int max_tile_px = 2048;  // side of the largest off-screen buffer one thread keeps
+  std::string font_path;   // TrueType font for all text; "": default_font_path()
   OffscreenBackend backend = OffscreenBackend::automatic;
 };
 
@@ -82,17 +82,17 @@ struct WorldToPixel {
 struct Layout {
   int width_px = 0;
   int height_px = 0;
-  PixelRect plot;                     // the area inside the frame, where the world is drawn
-  std::array<double, 4> window_m{};   // world rectangle the plot shows, after widening
+  PixelRect plot;                    // the area inside the frame, where the world is drawn
+  std::array<double, 4> window_m{};  // world rectangle the plot shows, after widening
   WorldToPixel to_pixel;
-  double grid_step_m = 0;             // 1, 2 or 5 times a power of ten
-  double scale_bar_m = 0;             // 0 when there is no scale bar
-  bool decorations = false;           // labels, legend and scale bar (off for tiny pictures)
-  PixelRect legend;                   // empty when there is no legend
-  PixelRect scale_bar;                // the scale bar with its label; empty when none
-  double font_px = 0;                 // text size (em height)
-  double path_width_px = 0;           // stroke width of a trajectory
-  std::vector<std::size_t> drawn;     // indices into the tracks, in drawing order
+  double grid_step_m = 0;          // 1, 2 or 5 times a power of ten
+  double scale_bar_m = 0;          // 0 when there is no scale bar
+  bool decorations = false;        // labels, legend and scale bar (off for tiny pictures)
+  PixelRect legend;                // empty when there is no legend
+  PixelRect scale_bar;             // the scale bar with its label; empty when none
+  double font_px = 0;              // text size (em height)
+  double path_width_px = 0;        // stroke width of a trajectory
+  std::vector<std::size_t> drawn;  // indices into the tracks, in drawing order
 };
 
 // Time spent in each stage of one picture (milliseconds), for the benchmark.

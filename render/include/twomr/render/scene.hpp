@@ -26,9 +26,9 @@ struct RobotTrack {
 
 // Image size limits of one picture. Larger requests throw LimitExceeded (server: -32006).
 struct RenderLimits {
-  int min_width_px = 16;     // smaller: InvalidRequest (protocol: -32602)
+  int min_width_px = 16;  // smaller: InvalidRequest (protocol: -32602)
   int min_height_px = 16;
-  int max_width_px = 4096;   // larger: LimitExceeded (protocol: -32006)
+  int max_width_px = 4096;  // larger: LimitExceeded (protocol: -32006)
   int max_height_px = 4096;
 };
 
