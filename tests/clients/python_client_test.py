@@ -117,11 +117,19 @@ class MethodsTest(ServerTestCase):
 
     def test_model_describe(self):
         torque = self.client.model_describe()
-        self.assertLessEqual({"elements", "bonds", "causality", "states"}, set(torque))
+        self.assertLessEqual({"elements", "bonds", "states"}, set(torque))
+        # Causality is assigned on every bond (docs/bondgraph-format.md): who sets effort and flow.
+        for bond in torque["bonds"]:
+            self.assertLessEqual({"effort_by", "flow_by"}, set(bond["causality"]), bond)
         voltage = self.client.model_describe(preset="paper", drive="voltage")
+
+        def physical_states(description):
+            # The energy accumulators (supplied, dissipated) are listed too, with kind "energy".
+            return [state for state in description["states"] if state["kind"] != "energy"]
+
         # model.md section 4: 9 states in torque drive, 12 with the armature circuits.
-        self.assertEqual(len(torque["states"]), 9)
-        self.assertEqual(len(voltage["states"]), 12)
+        self.assertEqual(len(physical_states(torque)), 9)
+        self.assertEqual(len(physical_states(voltage)), 12)
         self.assertGreater(len(voltage["elements"]), len(torque["elements"]))
 
     def test_model_describe_unknown_preset(self):
@@ -225,7 +233,9 @@ class MethodsTest(ServerTestCase):
         self.assertLessEqual(TRAJECTORY_KEYS, set(trajectory))
         self.assertEqual(len(trajectory["t"]), 51)
 
-        kept = self.client.scenario_run(scenario, keep=True)
+        # protocol.md: trajectory defaults to true, keep to false.
+        self.assertIn("trajectories", self.client.scenario_run(scenario))
+        kept = self.client.scenario_run(scenario, trajectory=False, keep=True)
         self.addCleanup(self.destroy_quietly, kept["sim"])
         self.assertNotIn("png", kept)
         self.assertNotIn("trajectories", kept)
