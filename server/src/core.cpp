@@ -81,7 +81,8 @@ ServerCore::ServerCore(ServerConfig c)
       worker_threads(worker_count(config)),
       workers(worker_threads),
       registry(config.limits.max_simulations),
-      log(config.log) {
+      log(config.log),
+      pictures(config.limits.max_image_px) {
   request_limits.max_robots = config.limits.max_robots;
   request_limits.max_step_s = config.limits.max_step_s;
   request_limits.max_image_px = config.limits.max_image_px;

@@ -15,6 +15,7 @@
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/thread_pool.hpp>
 
+#include "pictures.hpp"
 #include "twomr/protocol/requests.hpp"
 #include "twomr/server/config.hpp"
 
@@ -68,6 +69,7 @@ struct ServerCore {
   boost::asio::thread_pool workers;
   Registry registry;
   Logger log;
+  Pictures pictures;  // immutable; any thread may draw
   std::atomic<bool> stopping{false};
   std::atomic<std::uint64_t> next_subscription{1};
 

@@ -25,14 +25,8 @@ using protocol::RpcError;
 
 namespace {
 
-bool method_available(Method method) {
-#ifdef TWOMR_SERVER_HAVE_RENDER
-  (void)method;
-  return true;
-#else
-  return method != Method::sim_render;
-#endif
-}
+// Every method of protocol.md is served; the hook stays for builds that leave one out.
+bool method_available(Method) { return true; }
 
 std::shared_ptr<SimEntry> find_simulation(ServerCore& core, const std::string& id) {
   auto entry = core.registry.find(id);
@@ -122,24 +116,35 @@ void run_scenario(ServerCore& core, protocol::ScenarioRunParams params, const Re
       throw;
     }
     const bool trajectory = params.trajectory;
+    std::optional<PictureRequest> picture;
+    if (params.render) picture = PictureRequest{*params.render, std::nullopt, std::nullopt, entry->name()};
     // The entry is not registered while it runs: nobody else can reach it until it is kept.
-    entry->advance_then(params.scenario.duration_s,
-                        [&core, entry, kept_id, trajectory, reply](sim::Simulation& simulation,
-                                                                   const RpcError* error) mutable {
-                          if (error) {
-                            if (kept_id) core.registry.release();
-                            reply.error(*error);
-                            entry.reset();
-                            return;
-                          }
-                          std::vector<sim::Trajectory> trajectories;
-                          if (trajectory) trajectories = simulation.trajectories();
-                          auto result = protocol::scenario_result(kept_id, simulation.t(), simulation.states(),
-                                                                  trajectory ? &trajectories : nullptr, nullptr);
-                          if (kept_id) core.registry.add(entry);
-                          entry.reset();  // the job must not keep its own entry alive
-                          reply.result(result);
-                        });
+    entry->advance_then(
+        params.scenario.duration_s,
+        [&core, entry, kept_id, trajectory, picture, reply](sim::Simulation& simulation, const RpcError* error) mutable {
+          auto owned = std::move(entry);  // the job must not keep its own entry alive
+          if (error) {
+            if (kept_id) core.registry.release();
+            reply.error(*error);
+            return;
+          }
+          try {
+            std::vector<sim::Trajectory> trajectories;
+            if (trajectory) trajectories = simulation.trajectories();
+            std::string png;
+            if (picture) png = core.pictures.png(*picture, Pictures::tracks(simulation));
+            auto result = protocol::scenario_result(kept_id, simulation.t(), simulation.states(),
+                                                    trajectory ? &trajectories : nullptr, picture ? &png : nullptr);
+            if (kept_id) core.registry.add(owned);
+            reply.result(result);
+          } catch (const RpcError& e) {
+            if (kept_id) core.registry.release();
+            reply.error(e);
+          } catch (const std::exception& e) {
+            if (kept_id) core.registry.release();
+            reply.error(RpcError(ErrorCode::internal_error, e.what()));
+          }
+        });
   });
 }
 
@@ -227,8 +232,12 @@ void handle(Session& session, ServerCore& core, Method method, protocol::Request
       entry->trajectory(std::move(p), std::move(reply));
       return;
     }
-    case Method::sim_render:
-      throw RpcError(ErrorCode::method_not_found, "sim.render is not available in this build", "method");
+    case Method::sim_render: {
+      auto p = protocol::parse_sim_render(params, limits);
+      auto entry = find_simulation(core, p.sim);
+      entry->render(std::move(p), std::move(reply));
+      return;
+    }
     case Method::sim_subscribe: {
       const auto p = protocol::parse_sim_subscribe(params);
       auto entry = find_simulation(core, p.sim);

@@ -72,6 +72,11 @@ void Reply::error(const RpcError& error) const {
                              : std::nullopt);
 }
 
+void Reply::abandon() const {
+  if (!state_ || state_->answered.exchange(true)) return;
+  state_->deliver(std::nullopt);
+}
+
 bool Reply::answered() const { return !state_ || state_->answered.load(); }
 const std::string& Reply::method() const { return state_->method; }
 Session& Reply::session() const { return *state_->session; }

@@ -39,6 +39,8 @@ class Reply {
   void result(const nlohmann::json& result) const;
   void error(const protocol::RpcError& error) const;
   bool answered() const;
+  // Settles the request without an answer: its connection is gone and nobody would read one.
+  void abandon() const;
 
   const std::string& method() const;
   Session& session() const;

@@ -7,6 +7,7 @@
 #include <boost/asio/post.hpp>
 
 #include "core.hpp"
+#include "pictures.hpp"
 #include "session.hpp"
 #include "twomr/protocol/jsonrpc.hpp"
 #include "twomr/sim/errors.hpp"
@@ -333,6 +334,10 @@ void SimEntry::command(protocol::SimCommandParams params, Reply reply) {
 void SimEntry::state(protocol::SimStateParams params, Reply reply) {
   enqueue([this, params = std::move(params), reply = std::move(reply)]() -> bool {
     if (!alive(reply)) return true;
+    if (!reply.session().is_open()) {  // a query nobody will read
+      reply.abandon();
+      return true;
+    }
     if (params.robot) {
       if (!sim_->has_robot(*params.robot)) {
         reply.error(unknown_robot(*params.robot));
@@ -349,6 +354,10 @@ void SimEntry::state(protocol::SimStateParams params, Reply reply) {
 void SimEntry::trajectory(protocol::SimTrajectoryParams params, Reply reply) {
   enqueue([this, params = std::move(params), reply = std::move(reply)]() -> bool {
     if (!alive(reply)) return true;
+    if (!reply.session().is_open()) {  // a query nobody will read
+      reply.abandon();
+      return true;
+    }
     if (params.robot) {
       if (!sim_->has_robot(*params.robot)) {
         reply.error(unknown_robot(*params.robot));
@@ -358,6 +367,31 @@ void SimEntry::trajectory(protocol::SimTrajectoryParams params, Reply reply) {
     } else {
       reply.result(protocol::trajectories_result(sim_->trajectories(params.since_s, params.stride)));
     }
+    return true;
+  });
+}
+
+void SimEntry::render(protocol::SimRenderParams params, Reply reply) {
+  enqueue([this, params = std::move(params), reply = std::move(reply)]() -> bool {
+    if (!alive(reply)) return true;
+    if (!reply.session().is_open()) {  // nobody to show it to
+      reply.abandon();
+      return true;
+    }
+    // The samples are taken here, in order with the other requests; drawing takes long enough
+    // to be done off the strand, so the simulation can go on meanwhile.
+    PictureRequest picture{params.size, params.robots, params.window_m, name_};
+    asio::post(core_.workers, [&core = core_, picture = std::move(picture), tracks = Pictures::tracks(*sim_),
+                               reply]() {
+      try {
+        reply.result(protocol::png_result(picture.size.width_px, picture.size.height_px,
+                                          core.pictures.png(picture, tracks)));
+      } catch (const RpcError& e) {
+        reply.error(e);
+      } catch (const std::exception& e) {
+        reply.error(RpcError(ErrorCode::internal_error, e.what()));
+      }
+    });
     return true;
   });
 }

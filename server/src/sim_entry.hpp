@@ -52,6 +52,7 @@ class SimEntry : public std::enable_shared_from_this<SimEntry> {
   void command(protocol::SimCommandParams params, Reply reply);
   void state(protocol::SimStateParams params, Reply reply);
   void trajectory(protocol::SimTrajectoryParams params, Reply reply);
+  void render(protocol::SimRenderParams params, Reply reply);
   void subscribe(double every_s, Reply reply);
   void unsubscribe(std::string subscription);
   void destroy(Reply reply);

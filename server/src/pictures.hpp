@@ -1,0 +1,35 @@
+#pragma once
+// The bridge to twomr_render: a simulation's trajectories become RobotTracks (taken on the
+// simulation's strand, so the picture shows one consistent moment), and the picture is drawn
+// wherever the caller likes (a worker, off the strand). Render errors become JSON-RPC errors.
+#include <array>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "twomr/protocol/requests.hpp"
+#include "twomr/render/renderer.hpp"
+#include "twomr/sim/simulation.hpp"
+
+namespace twomr::server {
+
+struct PictureRequest {
+  protocol::ImageSize size;
+  std::optional<std::vector<std::string>> robots;
+  std::optional<std::array<double, 4>> window_m;
+  std::string title;
+};
+
+class Pictures {
+ public:
+  explicit Pictures(int max_image_px);
+  // Every robot's samples so far, with its wheel geometry.
+  static std::vector<render::RobotTrack> tracks(const sim::Simulation& simulation);
+  // PNG bytes; throws protocol::RpcError (-32602, -32002, -32006 or -32603).
+  std::string png(const PictureRequest& request, const std::vector<render::RobotTrack>& tracks) const;
+
+ private:
+  render::Renderer renderer_;
+};
+
+}  // namespace twomr::server
