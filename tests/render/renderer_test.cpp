@@ -480,6 +480,61 @@ TEST(Renderer, EmptySinglePointAndFarAwayTracksStillGiveAPicture) {
   }
 }
 
+// Robots leaving a common centre along arcs, like a formation spreading out.
+std::vector<RobotTrack> SpreadingRobots(int robots) {
+  std::vector<RobotTrack> tracks;
+  for (int r = 0; r < robots; ++r) {
+    RobotTrack t;
+    t.id = "robot-" + std::to_string(r + 1);
+    double theta = 2 * std::numbers::pi * r / robots, x = 0.3 * std::cos(theta),
+           y = 0.3 * std::sin(theta);
+    for (int k = 0; k < 400; ++k) {
+      t.x_m.push_back(x);
+      t.y_m.push_back(y);
+      t.theta_rad.push_back(theta);
+      x += 0.005 * std::cos(theta);
+      y += 0.005 * std::sin(theta);
+      theta += 0.004 * ((r % 3) - 1);
+    }
+    tracks.push_back(std::move(t));
+  }
+  return tracks;
+}
+
+TEST(Renderer, LegendNeverHidesASampleOrFootprint) {
+  const Renderer renderer;
+  for (int robots : {3, 16}) {
+    const std::vector<RobotTrack> tracks = SpreadingRobots(robots);
+    const Layout layout = renderer.layout(RenderRequest{}, tracks);
+    ASSERT_GT(layout.legend.x1_px, layout.legend.x0_px) << robots << " robots";
+    for (const RobotTrack& t : tracks) {
+      for (std::size_t k = 0; k < t.x_m.size(); ++k) {
+        const auto p = layout.to_pixel(t.x_m[k], t.y_m[k]);
+        ASSERT_FALSE(layout.legend.contains(p[0], p[1])) << t.id << " sample " << k;
+        ASSERT_FALSE(layout.scale_bar.contains(p[0], p[1])) << t.id << " sample " << k;
+      }
+    }
+  }
+}
+
+TEST(Renderer, ManyRobotsAreSummarisedInTheLegend) {
+  const Renderer renderer;
+  const std::vector<RobotTrack> tracks = SpreadingRobots(40);
+  RenderRequest request;
+  request.width_px = 700;
+  request.height_px = 500;
+  const Layout layout = renderer.layout(request, tracks);
+  ASSERT_GT(layout.legend.y1_px, layout.legend.y0_px);
+  EXPECT_LE(layout.legend.y1_px - layout.legend.y0_px,
+            0.6 * (layout.plot.y1_px - layout.plot.y0_px) + 1);
+  EXPECT_EQ(layout.drawn.size(), 40u);
+  const Image image = decode_png(renderer.render_png(request, tracks));
+  EXPECT_EQ(image.width_px, 700);
+  // Colours repeat past the palette, so robot 18 looks like robot 1.
+  EXPECT_EQ(robot_colour(palette_size()), robot_colour(0));
+  EXPECT_GE(palette_size(), 16u);
+}
+
 TEST(Renderer, TinyPicturesDropDecorationsButKeepThePath) {
   const Renderer renderer;
   const std::vector<RobotTrack> tracks = {StraightTrack("r1", 0, 0, 2, 1)};
