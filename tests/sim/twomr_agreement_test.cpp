@@ -17,7 +17,8 @@
 // with kAgreementFactor = 200: room for two independent global errors, each accumulated over a few
 // hundred accepted steps and a few re-inits, yet with rtol = 1e-8 this is 2e-6 of the scale, far
 // below the O(scale) difference any wrong sign, factor or missing term in either model produces
-// (e.g. dropping the m*omega*v moving-frame term changes the circle's Y by tens of percent).
+// (e.g. in the circle run the moving-frame term m*omega*v reaches ~10 N at omega = 5 rad/s and
+// v = 0.2 m/s, as large as the wheels' friction forces, so a sign error there is an O(1) change).
 #include <algorithm>
 #include <array>
 #include <cmath>
