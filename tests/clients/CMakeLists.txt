@@ -23,7 +23,7 @@ target_compile_definitions(twomr_clients_live_tests
 # The tests start the server binary: building them builds it.
 add_dependencies(twomr_clients_live_tests twomr-server)
 gtest_discover_tests(twomr_clients_live_tests TEST_PREFIX clients.live. DISCOVERY_TIMEOUT 60
-  PROPERTIES TIMEOUT 120 LABELS "clients;live")
+  PROPERTIES TIMEOUT 120 LABELS clients)
 
 find_package(Python3 COMPONENTS Interpreter)
 if(NOT Python3_Interpreter_FOUND)
@@ -41,5 +41,5 @@ foreach(test_name python_client cpp_client paper_experiments)
   set_tests_properties(clients.${test_name} PROPERTIES
     ENVIRONMENT "${twomr_clients_test_env}"
     TIMEOUT 300
-    LABELS "clients;live")
+    LABELS clients)
 endforeach()
