@@ -548,6 +548,9 @@ void CompiledBondGraph::Impl::compile() {
 }
 
 CompiledBondGraph::CompiledBondGraph(BondGraph graph, CompileOptions options) : impl_(std::make_unique<Impl>()) {
+  if (!(std::isfinite(options.energy_atol_scale) && options.energy_atol_scale > 0)) {
+    throw InputError("energy_atol_scale", "energy_atol_scale must be finite and > 0");
+  }
   impl_->causality = assign_causality(graph);
   impl_->graph = std::move(graph);
   impl_->options = options;
@@ -561,6 +564,10 @@ const std::vector<EffortSetter>& CompiledBondGraph::causality() const { return i
 std::size_t CompiledBondGraph::operation_count() const { return impl_->ops.size(); }
 std::size_t CompiledBondGraph::state_size() const { return impl_->state_names.size(); }
 std::vector<std::string> CompiledBondGraph::state_names() const { return impl_->state_names; }
+
+double CompiledBondGraph::atol_scale(std::size_t index) const {
+  return index >= impl_->dynamic_states ? impl_->options.energy_atol_scale : 1.0;
+}
 
 std::size_t CompiledBondGraph::state_index(const std::string& element_name) const {
   const auto& names = impl_->state_names;

@@ -149,6 +149,7 @@ class BondGraphRobot final : public RobotModel {
   bool has_jacobian() const override { return true; }
   void jacobian(double t, std::span<const double> x, std::span<double> jac) override { plan_.jacobian(t, x, jac); }
   std::vector<std::string> state_names() const override { return plan_.state_names(); }
+  double atol_scale(std::size_t index) const override { return plan_.atol_scale(index); }
 
   Drive drive() const override { return drive_; }
   ModelKind kind() const override { return ModelKind::bond_graph; }

@@ -163,6 +163,9 @@ std::vector<EffortSetter> assign_causality(const BondGraph& g);
 
 struct CompileOptions {
   bool track_energy = true;  // append the states "energy.supplied" and "energy.dissipated" (J)
+  // The energy integrals grow with the run and feed nothing back: a looser absolute floor for
+  // them (atol * this) keeps the step sizes set by the dynamics.
+  double energy_atol_scale = 1e3;
 };
 
 // The compiled plan. Evaluating rhs() allocates nothing and looks nothing up by name.
@@ -181,6 +184,7 @@ class CompiledBondGraph : public OdeSystem {
   // States: I momenta, C displacements and FI values in element order, then the energy states.
   std::size_t state_size() const override;
   std::vector<std::string> state_names() const override;
+  double atol_scale(std::size_t index) const override;
   std::size_t state_index(const std::string& element_name) const;  // throws InputError
   std::vector<double> initial_state() const;
   std::optional<std::size_t> supplied_energy_index() const;
