@@ -1,9 +1,9 @@
+#include "twomr/clients/base64.hpp"
+
 #include <gtest/gtest.h>
 
 #include <stdexcept>
 #include <string>
-
-#include "twomr/clients/base64.hpp"
 
 namespace twomr::clients {
 namespace {

@@ -1,9 +1,9 @@
+#include "twomr/clients/command_line.hpp"
+
 #include <gtest/gtest.h>
 
 #include <string>
 #include <vector>
-
-#include "twomr/clients/command_line.hpp"
 
 namespace twomr::clients {
 namespace {
@@ -27,9 +27,9 @@ TEST(CommandLine, CallWithoutParamsSendsNone) {
 }
 
 TEST(CommandLine, GlobalOptionsInBothSpellings) {
-  const Options options = ParseCommandLine(Args{"--host", "::1", "--port=9000", "--token-file",
-                                                "/tmp/t", "--timeout", "2.5", "call", "sim.step",
-                                                R"({"sim": "s1", "dt": 0.5})"});
+  const Options options =
+      ParseCommandLine(Args{"--host", "::1", "--port=9000", "--token-file", "/tmp/t", "--timeout",
+                            "2.5", "call", "sim.step", R"({"sim": "s1", "dt": 0.5})"});
   EXPECT_EQ(options.host, "::1");
   EXPECT_EQ(options.port, 9000);
   EXPECT_EQ(options.token_file, "/tmp/t");
@@ -38,9 +38,9 @@ TEST(CommandLine, GlobalOptionsInBothSpellings) {
 }
 
 TEST(CommandLine, Scenario) {
-  const Options options = ParseCommandLine(
-      Args{"scenario", "s.json", "--png", "o.png", "--json", "o.json", "--width", "320",
-           "--height", "200", "--port", "7000"});
+  const Options options =
+      ParseCommandLine(Args{"scenario", "s.json", "--png", "o.png", "--json", "o.json", "--width",
+                            "320", "--height", "200", "--port", "7000"});
   EXPECT_EQ(options.mode, Mode::kScenario);
   EXPECT_EQ(options.scenario_file, "s.json");
   EXPECT_EQ(options.png_path, "o.png");

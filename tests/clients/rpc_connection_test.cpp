@@ -2,8 +2,9 @@
 // matched by id with notifications skipped, errors keep code/message/data, an id-null error is
 // the answer to the one outstanding request, and a refused connection names the endpoint.
 
-#include <gtest/gtest.h>
+#include "twomr/clients/rpc_connection.hpp"
 
+#include <gtest/gtest.h>
 #include <poll.h>
 #include <signal.h>
 #include <spawn.h>
@@ -11,12 +12,9 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <nlohmann/json.hpp>
 #include <regex>
 #include <string>
-
-#include <nlohmann/json.hpp>
-
-#include "twomr/clients/rpc_connection.hpp"
 
 extern char** environ;
 
@@ -71,7 +69,8 @@ class ServerProcess {
       if (got <= 0) break;
       seen.append(chunk, static_cast<std::size_t>(got));
       std::smatch match;
-      if (std::regex_search(seen, match, ready)) return static_cast<std::uint16_t>(std::stoi(match[1]));
+      if (std::regex_search(seen, match, ready))
+        return static_cast<std::uint16_t>(std::stoi(match[1]));
     }
     throw std::runtime_error("twomr-server printed no ready line; stdout: " + seen);
   }

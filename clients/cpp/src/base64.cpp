@@ -48,8 +48,8 @@ std::string DecodeBase64(std::string_view text) {
   }
   // A final group of one character carries only 6 bits: no encoder produces it.
   if (data_length % 4 == 1) {
-    throw std::invalid_argument("base64: truncated input (length " +
-                                std::to_string(text.size()) + ")");
+    throw std::invalid_argument("base64: truncated input (length " + std::to_string(text.size()) +
+                                ")");
   }
   return bytes;
 }
@@ -70,7 +70,8 @@ std::string EncodeBase64(std::string_view bytes) {
   const std::size_t rest = bytes.size() - i;
   if (rest > 0) {
     std::uint32_t group = static_cast<std::uint32_t>(static_cast<unsigned char>(bytes[i])) << 16;
-    if (rest == 2) group |= static_cast<std::uint32_t>(static_cast<unsigned char>(bytes[i + 1])) << 8;
+    if (rest == 2)
+      group |= static_cast<std::uint32_t>(static_cast<unsigned char>(bytes[i + 1])) << 8;
     text.push_back(kAlphabet[(group >> 18) & 63]);
     text.push_back(kAlphabet[(group >> 12) & 63]);
     text.push_back(rest == 2 ? kAlphabet[(group >> 6) & 63] : '=');

@@ -125,8 +125,8 @@ Options ParseCommandLine(const std::vector<std::string>& args) {
       try {
         options.params = json::parse(positional[2]);
       } catch (const json::exception& error) {
-        throw UsageError("PARAMS_JSON for " + options.method + " is not valid JSON: " +
-                         error.what());
+        throw UsageError("PARAMS_JSON for " + options.method +
+                         " is not valid JSON: " + error.what());
       }
       // JSON-RPC 2.0: params is structured (object or array) or absent.
       if (!options.params->is_object() && !options.params->is_array()) {

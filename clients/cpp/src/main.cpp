@@ -7,11 +7,10 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "twomr/clients/base64.hpp"
 #include "twomr/clients/command_line.hpp"
@@ -60,7 +59,8 @@ json ReadScenarioFile(const std::string& path) {
   } catch (const json::exception& error) {
     throw InputFileError("scenario file '" + path + "' is not valid JSON: " + error.what());
   }
-  if (!scenario.is_object()) throw InputFileError("scenario file '" + path + "' must hold an object");
+  if (!scenario.is_object())
+    throw InputFileError("scenario file '" + path + "' must hold an object");
   return scenario;
 }
 
@@ -119,7 +119,8 @@ int RunScenario(RpcConnection& connection, const Options& options) {
 }
 
 int Run(const Options& options) {
-  const auto timeout = std::chrono::milliseconds(static_cast<long long>(options.timeout_s * 1000.0));
+  const auto timeout =
+      std::chrono::milliseconds(static_cast<long long>(options.timeout_s * 1000.0));
   RpcConnection connection(options.host, options.port, timeout);
   if (options.token_file) {
     std::string token;

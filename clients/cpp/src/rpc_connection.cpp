@@ -50,8 +50,8 @@ bool WaitFor(int fd, short events, std::optional<std::chrono::steady_clock::time
 SocketHandle ConnectOne(const addrinfo& address,
                         std::optional<std::chrono::steady_clock::time_point> deadline,
                         int& error_number) {
-  SocketHandle socket(::socket(address.ai_family, address.ai_socktype | SOCK_CLOEXEC,
-                               address.ai_protocol));
+  SocketHandle socket(
+      ::socket(address.ai_family, address.ai_socktype | SOCK_CLOEXEC, address.ai_protocol));
   if (!socket.valid()) {
     error_number = errno;
     return {};
@@ -222,7 +222,8 @@ json RpcConnection::Call(std::string_view method, const std::optional<json>& par
       continue;
     }
     if (const auto error = message.find("error"); error != message.end()) {
-      if (!error->is_object() || !error->contains("code") || !(*error)["code"].is_number_integer()) {
+      if (!error->is_object() || !error->contains("code") ||
+          !(*error)["code"].is_number_integer()) {
         throw TransportError("server sent a malformed error object: " + error->dump());
       }
       const json& text = error->contains("message") ? (*error)["message"] : json("");

@@ -2,12 +2,11 @@
 // Argument parsing for twomr-client, kept free of I/O so it can be tested on its own.
 
 #include <cstdint>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 namespace twomr::clients {
 

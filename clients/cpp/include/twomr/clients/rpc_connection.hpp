@@ -7,12 +7,11 @@
 
 #include <chrono>
 #include <cstdint>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <stdexcept>
 #include <string>
 #include <string_view>
-
-#include <nlohmann/json.hpp>
 
 namespace twomr::clients {
 
@@ -85,7 +84,8 @@ class RpcConnection {
   std::size_t skipped_messages_ = 0;
 };
 
-// The first line of the file, surrounding white space stripped (the server's rule for --token-file).
+// The first line of the file, surrounding white space stripped (the server's rule for
+// --token-file).
 std::string ReadTokenFile(const std::string& path);
 
 }  // namespace twomr::clients
