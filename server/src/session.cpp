@@ -1,5 +1,7 @@
 #include "session.hpp"
 
+#include <chrono>
+
 #include <boost/asio/bind_executor.hpp>
 #include <boost/asio/post.hpp>
 #include <boost/asio/write.hpp>
@@ -203,10 +205,11 @@ void Session::close_now(const char* why) {
   core_.session_closed(id_, outbox_.dropped_total(), outbox_.max_bytes_seen());
 }
 
-void Session::add_subscription(const std::string& id, std::weak_ptr<SimEntry> entry) {
+bool Session::add_subscription(const std::string& id, std::weak_ptr<SimEntry> entry) {
   std::lock_guard lock(subscriptions_mutex_);
-  if (closed_flag_.load()) return;
+  if (closed_flag_.load() || subscriptions_.size() >= core_.config.max_subscriptions) return false;
   subscriptions_[id] = std::move(entry);
+  return true;
 }
 
 std::weak_ptr<SimEntry> Session::take_subscription(const std::string& id) {
@@ -248,6 +251,28 @@ void Session::end_subscriptions() {
 }
 
 void Session::log_error(const std::string& method, const RpcError& error) const {
+  constexpr std::size_t kErrorsLoggedPerSecond = 20;
+  const std::int64_t second = std::chrono::duration_cast<std::chrono::seconds>(
+                                  std::chrono::steady_clock::now().time_since_epoch())
+                                  .count();
+  std::size_t suppressed = 0;
+  {
+    std::lock_guard lock(log_mutex_);
+    if (second != log_second_) {
+      suppressed = suppressed_;
+      suppressed_ = 0;
+      log_second_ = second;
+      logged_this_second_ = 0;
+    }
+    if (logged_this_second_ >= kErrorsLoggedPerSecond) {
+      ++suppressed_;
+      return;
+    }
+    ++logged_this_second_;
+  }
+  if (suppressed > 0) {
+    core_.log.line("conn " + std::to_string(id_) + ": " + std::to_string(suppressed) + " more errors not logged");
+  }
   std::string line = "conn " + std::to_string(id_) + " " + method + ": error " +
                      std::to_string(static_cast<int>(error.code())) + " " + error.what();
   if (error.data().is_string()) line += " [" + error.data().get<std::string>() + "]";

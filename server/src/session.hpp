@@ -46,8 +46,9 @@ class Session : public std::enable_shared_from_this<Session> {
   bool authenticated() const { return authenticated_.load(); }
   void set_authenticated() { authenticated_.store(true); }
 
-  // Subscriptions this connection owns (they end with it).
-  void add_subscription(const std::string& id, std::weak_ptr<SimEntry> entry);
+  // Subscriptions this connection owns (they end with it). add_subscription returns false when
+  // the connection is closed or already holds max_subscriptions.
+  bool add_subscription(const std::string& id, std::weak_ptr<SimEntry> entry);
   std::weak_ptr<SimEntry> take_subscription(const std::string& id);  // expired if not owned
   bool owns_subscription(const std::string& id) const;
   void forget_subscription(const std::string& id);                    // its simulation is gone
@@ -96,6 +97,13 @@ class Session : public std::enable_shared_from_this<Session> {
 
   mutable std::mutex subscriptions_mutex_;
   std::map<std::string, std::weak_ptr<SimEntry>> subscriptions_;
+
+  // A client that sends garbage in a loop must not flood the log: at most kErrorsLoggedPerSecond
+  // error lines a second per connection, then one line saying how many were left out.
+  mutable std::mutex log_mutex_;
+  mutable std::int64_t log_second_ = -1;
+  mutable std::size_t logged_this_second_ = 0;
+  mutable std::size_t suppressed_ = 0;
 };
 
 }  // namespace twomr::server

@@ -401,10 +401,17 @@ void SimEntry::subscribe(double every_s, Reply reply) {
     if (!alive(reply)) return true;
     const std::string id = "sub-" + std::to_string(core_.next_subscription.fetch_add(1));
     Session& session = reply.session();
-    if (session.is_open()) {
-      subscriptions_.push_back(Subscription{id, reply.weak_session(), every_s, first_multiple_after(sim_->t(), every_s)});
-      session.add_subscription(id, weak_from_this());
+    if (!session.add_subscription(id, weak_from_this())) {
+      if (!session.is_open()) {
+        reply.abandon();
+      } else {
+        reply.error(protocol::limit_exceeded("max_subscriptions", "a connection may hold " +
+                                                                      std::to_string(core_.config.max_subscriptions) +
+                                                                      " subscriptions"));
+      }
+      return true;
     }
+    subscriptions_.push_back(Subscription{id, reply.weak_session(), every_s, first_multiple_after(sim_->t(), every_s)});
     reply.result(protocol::subscription_result(id));
     return true;
   });

@@ -210,6 +210,7 @@ TEST_F(Errors, LimitsExceeded) {
   config.limits.max_simulations = 2;
   config.limits.max_robots = 2;
   config.limits.max_step_s = 5;
+  config.max_subscriptions = 2;
   start(config);
   auto c = connect();
   const json one = json::array({json{{"id", "r"}, {"model", "newton-euler"}}});
@@ -236,6 +237,17 @@ TEST_F(Errors, LimitsExceeded) {
   EXPECT_EQ(e.at("data"), "max_step_s");
   e = c->error("scenario.run", {{"scenario", {{"duration", 6}, {"robots", one}}}});
   EXPECT_EQ(e.at("data"), "max_step_s");
+
+  c->result("sim.subscribe", {{"sim", other}, {"every", 1}});
+  const std::string second = c->result("sim.subscribe", {{"sim", other}, {"every", 1}}).at("subscription");
+  e = c->error("sim.subscribe", {{"sim", other}, {"every", 1}});
+  EXPECT_EQ(e.at("code"), -32006);
+  EXPECT_EQ(e.at("data"), "max_subscriptions");
+  c->result("sim.unsubscribe", {{"subscription", second}});
+  EXPECT_TRUE(c->result("sim.subscribe", {{"sim", other}, {"every", 1}}).contains("subscription"));
+  // Subscriptions are per connection.
+  auto d = connect();
+  EXPECT_TRUE(d->result("sim.subscribe", {{"sim", other}, {"every", 1}}).contains("subscription"));
   expect_alive(*c);
 }
 

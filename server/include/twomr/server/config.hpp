@@ -29,6 +29,7 @@ struct ServerConfig {
 
   // Flow control, per connection (not flags; tests shrink them).
   std::size_t subscription_buffer = 256;       // undelivered sim.state per subscription
+  std::size_t max_subscriptions = 64;          // per connection (each may buffer the above)
   std::size_t max_pending_requests = 256;      // requests in flight before reading pauses
   std::size_t max_queued_bytes = 16u << 20;    // unsent output before reading pauses
   std::chrono::milliseconds work_slice{20};    // integration per turn before others' work runs
