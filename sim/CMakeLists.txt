@@ -9,5 +9,6 @@ target_link_libraries(twomr_sim
 
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/tools/twomr_sim_main.cpp)
   add_executable(twomr-sim tools/twomr_sim_main.cpp)
-  target_link_libraries(twomr-sim PRIVATE twomr_sim)
+  # The CLI draws pictures too; the twomr_sim library itself does not depend on render.
+  target_link_libraries(twomr-sim PRIVATE twomr_sim twomr_render)
 endif()

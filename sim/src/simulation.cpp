@@ -54,6 +54,8 @@ void validate_value(const Vec3& value, const std::string& field) {
   }
 }
 
+}  // namespace
+
 // The preset with the spec's overrides, validated; fields are named under `path`.
 RobotParams resolve_params(const RobotSpec& spec, const std::string& path) {
   RobotParams params;
@@ -72,8 +74,6 @@ RobotParams resolve_params(const RobotSpec& spec, const std::string& path) {
   params.validate(path + ".params.");
   return params;
 }
-
-}  // namespace
 
 struct Simulation::Robot {
   RobotSpec spec;                         // as created, commands sorted by time

@@ -1,7 +1,7 @@
 // twomr-sim: runs a scenario file (protocol.md "scenario") and writes the result as JSON, in the
 // shape scenario.run answers with: {name, t, robots: [robot state], trajectories: [...]}.
 //
-//   twomr-sim run SCENARIO.json [--out RESULT.json] [--threads N]
+//   twomr-sim run SCENARIO.json [--out RESULT.json] [--threads N] [--png OUT.png [--width W] [--height H]]
 //
 // Exit status: 0 done, 1 the run failed (solver failure, output not writable), 2 bad command line
 // or bad scenario file (the message names the field, and the robot when the field is in one).
@@ -21,6 +21,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include "twomr/render/errors.hpp"
+#include "twomr/render/renderer.hpp"
+#include "twomr/render/sim_tracks.hpp"
 #include "twomr/sim/json.hpp"
 #include "twomr/sim/simulation.hpp"
 #include "twomr/sim/thread_pool.hpp"
@@ -31,16 +34,22 @@ constexpr int kExitFailed = 1;
 constexpr int kExitUsage = 2;
 
 constexpr const char* kUsage =
-    "usage: twomr-sim run SCENARIO.json [--out RESULT.json] [--threads N]\n"
+    "usage: twomr-sim run SCENARIO.json [--out RESULT.json] [--threads N] [--png OUT.png [--width W] [--height H]]\n"
     "\n"
     "Runs the scenario and writes the result JSON to RESULT.json (default: standard output).\n"
     "  --out FILE     where to write the result\n"
-    "  --threads N    robots advance on N threads (default 1); the result does not depend on N\n";
+    "  --threads N    robots advance on N threads (default 1); the result does not depend on N\n"
+    "  --png FILE     also draw the trajectories (top view) into FILE\n"
+    "  --width W      picture width in pixels (default 800)\n"
+    "  --height H     picture height in pixels (default 800)\n";
 
 struct Options {
   std::string scenario_path;
   std::optional<std::string> out_path;
   std::size_t threads = 1;
+  std::optional<std::string> png_path;
+  int width_px = 800;
+  int height_px = 800;
 };
 
 struct UsageError {
@@ -72,6 +81,16 @@ Options parse_command_line(int argc, char** argv) {
         throw UsageError{"--threads takes an integer from 1 to 1024, not '" + text + "'"};
       }
       options.threads = threads;
+    } else if (arg == "--png") {
+      options.png_path = value();
+    } else if (arg == "--width" || arg == "--height") {
+      const std::string& text = value();
+      int pixels = 0;
+      const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), pixels);
+      if (error != std::errc{} || end != text.data() + text.size()) {
+        throw UsageError{arg + " takes an integer number of pixels, not '" + text + "'"};
+      }
+      (arg == "--width" ? options.width_px : options.height_px) = pixels;
     } else if (arg == "-h" || arg == "--help") {
       std::cout << kUsage;
       std::exit(0);
@@ -155,6 +174,28 @@ int run(const Options& options) {
     if (progress) std::fputc('\n', stderr);
     std::cerr << "twomr-sim: solver failure: " << e.what() << "\n";
     return kExitFailed;
+  }
+
+  if (options.png_path) {
+    try {
+      twomr::render::RenderRequest request;
+      request.width_px = options.width_px;
+      request.height_px = options.height_px;
+      request.title = result.name;
+      const twomr::render::Renderer renderer{twomr::render::RenderOptions{}};
+      const std::vector<std::uint8_t> png =
+          renderer.render_png(request, twomr::render::tracks_from(result.trajectories, scenario.config.robots));
+      std::ofstream out(*options.png_path, std::ios::binary | std::ios::trunc);
+      out.write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
+      out.close();
+      if (!out) {
+        std::cerr << "twomr-sim: cannot write " << *options.png_path << "\n";
+        return kExitFailed;
+      }
+    } catch (const twomr::render::RenderError& e) {
+      std::cerr << "twomr-sim: cannot draw the picture: " << e.field() << ": " << e.what() << "\n";
+      return e.kind() == twomr::render::RenderErrorKind::backend ? kExitFailed : kExitUsage;
+    }
   }
 
   const std::string text = twomr::sim::to_json(result).dump() + "\n";

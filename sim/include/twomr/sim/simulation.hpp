@@ -59,6 +59,10 @@ struct Trajectory {
   std::size_t size() const { return t_s.size(); }
 };
 
+// The spec's preset with its overrides, validated; errors name fields under `path`
+// (e.g. "robots[1]" gives "robots[1].params.m").
+RobotParams resolve_params(const RobotSpec& spec, const std::string& path = "robot");
+
 class UnknownRobot : public std::invalid_argument {
  public:
   explicit UnknownRobot(const std::string& id)
