@@ -5,3 +5,11 @@ if(twomr_sim_test_sources)
   target_compile_definitions(twomr_sim_tests PRIVATE TWOMR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   gtest_discover_tests(twomr_sim_tests DISCOVERY_TIMEOUT 60)
 endif()
+
+# The twomr-sim command line, driven from Python (results, pictures, determinism, errors).
+find_package(Python3 COMPONENTS Interpreter)
+if(TARGET twomr-sim AND Python3_Interpreter_FOUND)
+  add_test(NAME sim.cli COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/cli/twomr_sim_cli_test.py -v)
+  set_tests_properties(sim.cli PROPERTIES
+    ENVIRONMENT "TWOMR_SIM=$<TARGET_FILE:twomr-sim>;TWOMR_SOURCE_DIR=${PROJECT_SOURCE_DIR}" TIMEOUT 300)
+endif()
