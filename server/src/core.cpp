@@ -10,14 +10,16 @@ namespace twomr::server {
 
 void Logger::line(const std::string& text) {
   if (!enabled_) return;
-  std::lock_guard lock(mutex_);
-  // Lines quote client text (ids, method names): keep a flood of long ones from filling the log.
+  // Lines quote client text (method names, ids): cut long ones, and neutralise control bytes so
+  // that a client can neither forge a log line with "\n" nor send escape sequences to a terminal.
   constexpr std::size_t kMaxLine = 400;
-  if (text.size() > kMaxLine) {
-    std::cerr << "twomr-server: " << text.substr(0, kMaxLine) << "...\n" << std::flush;
-  } else {
-    std::cerr << "twomr-server: " << text << '\n' << std::flush;
+  std::string clean = text.size() > kMaxLine ? text.substr(0, kMaxLine) + "..." : text;
+  for (char& c : clean) {
+    const auto u = static_cast<unsigned char>(c);
+    if (u < 0x20 || u == 0x7f) c = '?';
   }
+  std::lock_guard lock(mutex_);
+  std::cerr << "twomr-server: " << clean << '\n' << std::flush;
 }
 
 std::optional<std::string> Registry::reserve() {

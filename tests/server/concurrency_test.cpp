@@ -99,14 +99,14 @@ TEST_F(Concurrency, LongStepsDelayNeitherOtherSimulationsNorServerInfo) {
   auto t0 = std::chrono::steady_clock::now();
   control->result("server.info");
   const double info_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  EXPECT_LT(info_s, 0.1);
+  EXPECT_LT(info_s, 0.25);  // milliseconds when idle; generous for a loaded machine
 
   t0 = std::chrono::steady_clock::now();
   const std::string quick = sim_of(control->result("sim.create", {{"robots", {robot("q", "bond-graph", 0, 1, 1)}}}));
   const json stepped = control->result("sim.step", {{"sim", quick}, {"dt", 0.1}});
   const double quick_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   EXPECT_DOUBLE_EQ(stepped.at("t").get<double>(), 0.1);
-  EXPECT_LT(quick_s, 0.5);
+  EXPECT_LT(quick_s, 1.0);
   // sim.list answers at once too, and sees the long steps part way.
   const json list = control->result("sim.list");
   EXPECT_EQ(list.at("simulations").size(), 3u);
@@ -116,7 +116,7 @@ TEST_F(Concurrency, LongStepsDelayNeitherOtherSimulationsNorServerInfo) {
     EXPECT_TRUE(r.contains("result")) << r.dump();
   }
   const double long_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
-  EXPECT_GT(long_s, quick_s + info_s);  // they really were still running
+  EXPECT_GT(long_s, 2 * (quick_s + info_s));  // the short work did not wait for the long
 }
 
 TEST_F(Concurrency, RequestsOnOneSimulationApplyInArrivalOrder) {

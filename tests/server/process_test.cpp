@@ -109,6 +109,8 @@ TEST(Process, PrintsTheReadyLineServesAndStopsCleanlyOnSigterm) {
     const std::string sim = sim_of(c.result("sim.create", {{"robots", {robot("r", "newton-euler", 0, 1, 1)}}}));
     c.result("sim.run", {{"sim", sim}});  // still running when the signal comes
     EXPECT_EQ(c.error("sim.step", {{"sim", "nope"}, {"dt", 1}}).at("code"), -32001);
+    // Client text in the log cannot forge a line.
+    EXPECT_EQ(c.error("evil\ntwomr-server: forged").at("code"), -32601);
     // Answer what is in flight, then close: the starter hears its run end, then EOF.
     EXPECT_EQ(process.signal_and_wait(SIGTERM), 0);
     EXPECT_EQ(c.notification("sim.finished").at("params").at("reason"), "paused");
@@ -118,6 +120,8 @@ TEST(Process, PrintsTheReadyLineServesAndStopsCleanlyOnSigterm) {
   EXPECT_NE(log.find("conn 1 open from 127.0.0.1:"), std::string::npos) << log;
   EXPECT_NE(log.find("conn 1 closed"), std::string::npos) << log;
   EXPECT_NE(log.find("-32001"), std::string::npos) << log;  // errors are logged
+  EXPECT_EQ(log.find("\ntwomr-server: forged"), std::string::npos) << log;
+  EXPECT_NE(log.find("evil?twomr-server: forged"), std::string::npos) << log;
 }
 
 TEST(Process, TokenFileAndSigint) {

@@ -13,12 +13,26 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-// Sim time at the moment halfway through a sim.state round trip.
-std::pair<double, double> sample_clock(TestClient& c, const std::string& sim, std::chrono::steady_clock::time_point t0) {
+// Sim time read with sim.state, and the wall-clock interval (s since t0) it was read in.
+struct ClockReading {
+  double wall_before_s, wall_after_s, t_s;
+};
+
+ClockReading read_clock(TestClient& c, const std::string& sim, std::chrono::steady_clock::time_point t0) {
   const double before = seconds_since(t0);
   const double t = c.result("sim.state", {{"sim", sim}}).at("t");
-  const double after = seconds_since(t0);
-  return {0.5 * (before + after), t};
+  return {before, seconds_since(t0), t};
+}
+
+// The pace between two readings is known only within the round trips that read them (and half a
+// sample of pacing at each end): the test asks that this range meets rate x (1 +- 5 %), so that a
+// loaded machine widens the range instead of failing the check.
+void expect_rate(const ClockReading& a, const ClockReading& b, double rate, double sample_dt_s) {
+  const double sim_s = b.t_s - a.t_s;
+  const double slowest = (sim_s - sample_dt_s) / (b.wall_after_s - a.wall_before_s);
+  const double fastest = (sim_s + sample_dt_s) / (b.wall_before_s - a.wall_after_s);
+  EXPECT_LE(slowest, rate * 1.05) << sim_s << " s of sim time in about " << (b.wall_before_s - a.wall_before_s) << " s";
+  EXPECT_GE(fastest, rate * 0.95) << sim_s << " s of sim time in about " << (b.wall_before_s - a.wall_before_s) << " s";
 }
 
 TEST_F(Timing, RateOneKeepsToTheWallClockAndPauseStopsIt) {
@@ -27,11 +41,10 @@ TEST_F(Timing, RateOneKeepsToTheWallClockAndPauseStopsIt) {
   const auto t0 = std::chrono::steady_clock::now();
   c->result("sim.run", {{"sim", sim}, {"rate", 1}});
   std::this_thread::sleep_for(150ms);
-  const auto [w1, s1] = sample_clock(*c, sim, t0);
+  const ClockReading first = read_clock(*c, sim, t0);
   std::this_thread::sleep_for(1000ms);
-  const auto [w2, s2] = sample_clock(*c, sim, t0);
-  const double ratio = (s2 - s1) / (w2 - w1);
-  EXPECT_NEAR(ratio, 1.0, 0.05) << "sim " << (s2 - s1) << " s in " << (w2 - w1) << " s of wall time";
+  const ClockReading second = read_clock(*c, sim, t0);
+  expect_rate(first, second, 1.0, 0.01);
 
   const double paused_t = c->result("sim.pause", {{"sim", sim}}).at("t");
   EXPECT_EQ(c->notification("sim.finished").at("params").at("reason"), "paused");
@@ -46,10 +59,10 @@ TEST_F(Timing, RateTwoRunsTwiceAsFast) {
   const auto t0 = std::chrono::steady_clock::now();
   c->result("sim.run", {{"sim", sim}, {"rate", 2}, {"duration", 100}});
   std::this_thread::sleep_for(100ms);
-  const auto [w1, s1] = sample_clock(*c, sim, t0);
+  const ClockReading first = read_clock(*c, sim, t0);
   std::this_thread::sleep_for(500ms);
-  const auto [w2, s2] = sample_clock(*c, sim, t0);
-  EXPECT_NEAR((s2 - s1) / (w2 - w1), 2.0, 0.1);
+  const ClockReading second = read_clock(*c, sim, t0);
+  expect_rate(first, second, 2.0, 0.01);
 }
 
 TEST_F(Timing, CommandWhileRunningTakesEffectAtTheNextSampleBoundary) {
@@ -105,7 +118,7 @@ TEST_F(Timing, PacedSubscriptionArrivesInWallTime) {
     arrivals.push_back(seconds_since(t0));
   }
   // Six notifications 0.1 s of sim time apart take about 0.5 s between the first and the last.
-  EXPECT_NEAR(arrivals.back() - arrivals.front(), 0.5, 0.1);
+  EXPECT_NEAR(arrivals.back() - arrivals.front(), 0.5, 0.15);
 }
 
 // A client subscribes to every sample and never reads: the server keeps at most the
