@@ -21,7 +21,8 @@ json server_info_result(const ServerInfo& info) {
         {"max_robots", info.limits.max_robots},
         {"max_step_s", info.limits.max_step_s},
         {"max_image_px", info.limits.max_image_px},
-        {"max_connections", info.limits.max_connections}}},
+        {"max_connections", info.limits.max_connections},
+        {"max_samples", info.limits.max_samples}}},
       {"methods", info.methods},
   };
 }

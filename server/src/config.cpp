@@ -55,6 +55,7 @@ std::string usage() {
          "  --max-step-s S           sim seconds one sim.step or scenario.run may advance (default 3600)\n"
          "  --max-image-px N         largest picture width or height (default " + std::to_string(d.limits.max_image_px) + ")\n"
          "  --max-connections N      connections open at once (default " + std::to_string(d.limits.max_connections) + ")\n"
+         "  --max-samples N          robot-samples one simulation may record (default " + std::to_string(d.limits.max_samples) + ")\n"
          "  --help                   this text\n"
          "Prints `twomr-server listening on ADDR:PORT` once it accepts connections; SIGINT/SIGTERM stop it.\n";
 }
@@ -114,6 +115,8 @@ CommandLine parse_command_line(const std::vector<std::string>& args) {
       c.limits.max_step_s = parse_seconds(flag, next());
     } else if (flag == "--max-image-px") {
       c.limits.max_image_px = static_cast<int>(parse_count(flag, next(), 16, 1u << 15));
+    } else if (flag == "--max-samples") {
+      c.limits.max_samples = parse_count(flag, next(), 1000, 1ull << 40);
     } else if (flag == "--max-connections") {
       c.limits.max_connections = parse_count(flag, next(), 1, 1u << 20);
     } else {

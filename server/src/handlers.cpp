@@ -67,6 +67,7 @@ protocol::ServerInfo server_info(ServerCore& core) {
   info.limits.max_step_s = core.config.limits.max_step_s;
   info.limits.max_image_px = core.config.limits.max_image_px;
   info.limits.max_connections = core.config.limits.max_connections;
+  info.limits.max_samples = core.config.limits.max_samples;
   info.methods = available_methods();
   return info;
 }

@@ -101,6 +101,15 @@ bool SimEntry::alive(const Reply& reply) {
   return false;
 }
 
+std::optional<RpcError> SimEntry::over_sample_limit(double t_end_s) const {
+  const double samples = (std::floor(t_end_s / sim_->sample_dt()) + 1) * static_cast<double>(robot_ids_.size());
+  if (samples <= static_cast<double>(core_.config.limits.max_samples)) return std::nullopt;
+  return protocol::limit_exceeded("max_samples", "reaching t = " + std::to_string(t_end_s) + " s would record " +
+                                                     std::to_string(static_cast<long long>(samples)) +
+                                                     " robot-samples; the limit per simulation is " +
+                                                     std::to_string(core_.config.limits.max_samples));
+}
+
 bool SimEntry::advance_piece(double limit_s) {
   const double before = sim_->t();
   const double next = sim_->next_sample_time(before);
@@ -197,6 +206,9 @@ void SimEntry::run_slice() {
         return;
       }
     }
+    if (auto over = over_sample_limit(sim_->next_sample_time(t))) {  // an open-ended run
+      return finish_run(protocol::FinishReason::error, &*over);
+    }
     try {
       if (!advance_piece(run_.until_s)) return finish_run(protocol::FinishReason::done);
     } catch (const sim::SolverError& e) {
@@ -226,6 +238,10 @@ void SimEntry::step(protocol::SimStepParams params, Reply reply) {
         reply.error(protocol::invalid_params("dt", "too small to advance the simulation time"));
         return true;
       }
+      if (auto over = over_sample_limit(end)) {
+        reply.error(*over);
+        return true;
+      }
       *t_end = end;
     }
     std::optional<RpcError> error;
@@ -239,8 +255,15 @@ void SimEntry::step(protocol::SimStepParams params, Reply reply) {
 }
 
 void SimEntry::advance_then(double t_end_s, std::function<void(sim::Simulation&, const RpcError*)> done) {
-  enqueue([this, t_end_s, done = std::move(done)]() -> bool {
+  enqueue([this, t_end_s, done = std::move(done), checked = false]() mutable -> bool {
     std::optional<RpcError> error;
+    if (!checked) {
+      checked = true;
+      if (auto over = over_sample_limit(t_end_s)) {
+        done(*sim_, &*over);
+        return true;
+      }
+    }
     const Progress progress = advance_slice(t_end_s, error);
     if (progress == Progress::more) return false;
     done(*sim_, error ? &*error : nullptr);
@@ -267,6 +290,12 @@ void SimEntry::run(protocol::SimRunParams params, Reply reply) {
       until = *params.until_s;
       if (!(until > t)) {
         reply.error(protocol::invalid_params("until", "must be after the simulation time " + std::to_string(t) + " s"));
+        return true;
+      }
+    }
+    if (std::isfinite(until)) {
+      if (auto over = over_sample_limit(until)) {
+        reply.error(*over);
         return true;
       }
     }

@@ -79,6 +79,8 @@ class SimEntry : public std::enable_shared_from_this<SimEntry> {
   void emit_subscriptions();
   void finish_run(protocol::FinishReason reason, const protocol::RpcError* error = nullptr);
   bool alive(const Reply& reply);  // answers -32001 when destroyed
+  // The -32006 error if reaching t_end_s would record more than max_samples robot-samples.
+  std::optional<protocol::RpcError> over_sample_limit(double t_end_s) const;
   void publish_time();
 
   ServerCore& core_;

@@ -211,6 +211,7 @@ TEST_F(Errors, LimitsExceeded) {
   config.limits.max_robots = 2;
   config.limits.max_step_s = 5;
   config.max_subscriptions = 2;
+  config.limits.max_samples = 1000;
   start(config);
   auto c = connect();
   const json one = json::array({json{{"id", "r"}, {"model", "newton-euler"}}});
@@ -248,6 +249,23 @@ TEST_F(Errors, LimitsExceeded) {
   // Subscriptions are per connection.
   auto d = connect();
   EXPECT_TRUE(d->result("sim.subscribe", {{"sim", other}, {"every", 1}}).contains("subscription"));
+
+  // Samples: 4 s at 1 ms would record 4001 > 1000; a run without an end stops at the limit.
+  c->result("sim.destroy", {{"sim", other}});
+  const std::string fine = sim_of(c->result("sim.create", {{"robots", one}, {"sample_dt", 0.001}}));
+  e = c->error("sim.step", {{"sim", fine}, {"dt", 4}});
+  EXPECT_EQ(e.at("code"), -32006);
+  EXPECT_EQ(e.at("data"), "max_samples");
+  EXPECT_EQ(c->error("sim.run", {{"sim", fine}, {"duration", 4}}).at("data"), "max_samples");
+  EXPECT_EQ(c->error("scenario.run", {{"scenario", {{"duration", 4}, {"sample_dt", 0.001}, {"robots", one}}}})
+                .at("data"),
+            "max_samples");
+  c->result("sim.run", {{"sim", fine}});
+  const json finished = c->notification("sim.finished");
+  EXPECT_EQ(finished.at("params").at("reason"), "error");
+  EXPECT_EQ(finished.at("params").at("error").at("data"), "max_samples");
+  EXPECT_NEAR(finished.at("params").at("t").get<double>(), 0.999, 1e-9);  // samples 0 .. 999
+  EXPECT_EQ(c->result("server.info").at("limits").at("max_samples"), 1000);
   expect_alive(*c);
 }
 
@@ -326,7 +344,7 @@ TEST(CommandLine, FlagsAndDefaults) {
   EXPECT_EQ(d.config.limits.max_message_bytes, 8u << 20);
   const auto c = parse_command_line({"--bind", "0.0.0.0", "--port=0", "--threads", "3", "--max-message-bytes", "4096",
                                      "--max-simulations", "5", "--max-robots", "6", "--max-step-s", "7.5",
-                                     "--max-image-px", "512", "--max-connections", "9"});
+                                     "--max-image-px", "512", "--max-connections", "9", "--max-samples", "5000"});
   EXPECT_EQ(c.config.bind, "0.0.0.0");
   EXPECT_EQ(c.config.port, 0);
   EXPECT_EQ(c.config.threads, 3u);
@@ -336,6 +354,7 @@ TEST(CommandLine, FlagsAndDefaults) {
   EXPECT_EQ(c.config.limits.max_step_s, 7.5);
   EXPECT_EQ(c.config.limits.max_image_px, 512);
   EXPECT_EQ(c.config.limits.max_connections, 9u);
+  EXPECT_EQ(c.config.limits.max_samples, 5000u);
   EXPECT_TRUE(parse_command_line({"--help"}).help);
   for (const std::vector<std::string>& bad : {std::vector<std::string>{"--port", "70000"}, {"--port", "-1"}, {"--threads"},
                                              {"--max-step-s", "0"}, {"--max-step-s", "nan"}, {"--frobnicate"},

@@ -20,6 +20,7 @@ struct LimitsInfo {
   double max_step_s = 0;
   int max_image_px = 0;
   std::size_t max_connections = 0;
+  std::size_t max_samples = 0;  // extension: robot-samples one simulation may record
 };
 
 struct ServerInfo {
