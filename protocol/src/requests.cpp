@@ -1,6 +1,7 @@
 #include "twomr/protocol/requests.hpp"
 
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <set>
 #include <utility>
@@ -33,6 +34,12 @@ constexpr std::array<std::pair<Method, std::string_view>, 17> kMethodNames{{
     {Method::sim_unsubscribe, "sim.unsubscribe"},
     {Method::scenario_run, "scenario.run"},
 }};
+
+std::string format_number(double x) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.6g", x);
+  return text;
+}
 
 std::string join(const std::string& prefix, const std::string& key) {
   return prefix.empty() ? key : prefix + "." + key;
@@ -297,8 +304,8 @@ SimStepParams parse_sim_step(const json& params, const RequestLimits& limits) {
   out.dt_s = fields.required_positive_time("dt");
   fields.finish();
   if (out.dt_s > limits.max_step_s) {
-    throw limit_exceeded("max_step_s", "dt " + std::to_string(out.dt_s) + " s is over the limit of " +
-                                           std::to_string(limits.max_step_s) + " s per request");
+    throw limit_exceeded("max_step_s", "dt " + format_number(out.dt_s) + " s is over the limit of " +
+                                           format_number(limits.max_step_s) + " s per request");
   }
   return out;
 }
@@ -394,8 +401,8 @@ ScenarioRunParams parse_scenario_run(const json& params, const RequestLimits& li
     throw invalid_params("scenario.duration", "must be finite and > 0");
   }
   if (out.scenario.duration_s > limits.max_step_s) {
-    throw limit_exceeded("max_step_s", "scenario.duration " + std::to_string(out.scenario.duration_s) +
-                                           " s is over the limit of " + std::to_string(limits.max_step_s) +
+    throw limit_exceeded("max_step_s", "scenario.duration " + format_number(out.scenario.duration_s) +
+                                           " s is over the limit of " + format_number(limits.max_step_s) +
                                            " s per request");
   }
   if (const json* render = fields.find("render")) {

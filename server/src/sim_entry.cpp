@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 
 #include <boost/asio/post.hpp>
@@ -46,6 +47,12 @@ RpcError from_input_error(const sim::InputError& e, const std::string& fallback)
 double slack(double every_s) { return 1e-9 * every_s; }
 
 double first_multiple_after(double t_s, double every_s) { return std::floor(t_s / every_s + 1e-9) + 1; }
+
+std::string format_number(double x) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.6g", x);
+  return text;
+}
 
 }  // namespace
 
@@ -104,8 +111,8 @@ bool SimEntry::alive(const Reply& reply) {
 std::optional<RpcError> SimEntry::over_sample_limit(double t_end_s) const {
   const double samples = (std::floor(t_end_s / sim_->sample_dt()) + 1) * static_cast<double>(robot_ids_.size());
   if (samples <= static_cast<double>(core_.config.limits.max_samples)) return std::nullopt;
-  return protocol::limit_exceeded("max_samples", "reaching t = " + std::to_string(t_end_s) + " s would record " +
-                                                     std::to_string(static_cast<long long>(samples)) +
+  return protocol::limit_exceeded("max_samples", "reaching t = " + format_number(t_end_s) + " s would record " +
+                                                     format_number(samples) +
                                                      " robot-samples; the limit per simulation is " +
                                                      std::to_string(core_.config.limits.max_samples));
 }
@@ -168,12 +175,14 @@ void SimEntry::finish_run(protocol::FinishReason reason, const RpcError* error) 
   if (!run_.active) return;
   run_.active = false;
   run_.waiting = false;
-  running_.store(false);
   pace_timer_.cancel();
   if (auto starter = run_.starter.lock()) {
     starter->send_event(protocol::serialize_notification(
         "sim.finished", protocol::finished_notification(id_, sim_ ? sim_->t() : t(), reason, error)));
   }
+  // Only now: shutdown waits for running() to drop before it closes connections, and the
+  // starter's sim.finished must be queued by then.
+  running_.store(false);
   if (error) core_.log.line("simulation " + id_ + ": run ended with error " +
                             std::to_string(static_cast<int>(error->code())) + ": " + error->what());
 }
@@ -193,9 +202,10 @@ void SimEntry::run_slice() {
       const double allowed_s =
           run_.t_start_s + run_.rate * std::chrono::duration<double>(now - run_.wall_start).count();
       if (middle_s > allowed_s) {
-        auto wake = run_.wall_start + std::chrono::duration_cast<Clock::duration>(
-                                          std::chrono::duration<double>((middle_s - run_.t_start_s) / run_.rate));
-        wake = std::max(wake, now + std::chrono::milliseconds(1));
+        // Wake when the middle is due, but at least every second: a tiny rate would otherwise
+        // ask for a wait beyond the clock's range. Waking early only re-checks.
+        const double wait_s = std::min(1.0, std::max(0.001, (middle_s - allowed_s) / run_.rate));
+        const auto wake = now + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(wait_s));
         run_.waiting = true;
         pace_timer_.expires_at(wake);
         pace_timer_.async_wait([self = shared_from_this(), generation = run_.generation](const boost::system::error_code&) {
@@ -289,7 +299,7 @@ void SimEntry::run(protocol::SimRunParams params, Reply reply) {
     } else if (params.until_s) {
       until = *params.until_s;
       if (!(until > t)) {
-        reply.error(protocol::invalid_params("until", "must be after the simulation time " + std::to_string(t) + " s"));
+        reply.error(protocol::invalid_params("until", "must be after the simulation time " + format_number(t) + " s"));
         return true;
       }
     }
