@@ -10,6 +10,9 @@
 //
 // Counters: robot_s_per_s = robots x sim seconds / wall second of the advance (the creation is not
 // timed); x_realtime = sim seconds / wall second for the whole batch (>= 1 is real time or better);
+// cores_used = process CPU time / wall time of the advance (all threads; below the thread count
+// when other processes hold the cores) and robot_s_per_cpu_s = robot-seconds per CPU second, the
+// figure that does not depend on how much of the shared machine the run got;
 // heap_kB_per_robot = the growth of malloc's bytes in use (mallinfo2) from before the Simulation
 // is built to after its run, divided by the robot count: exact, whatever ran before in the process.
 // --memory=N builds and runs one batch of N robots in a fresh process and prints the VmRSS growth
@@ -17,6 +20,7 @@
 #include <benchmark/benchmark.h>
 
 #include <malloc.h>
+#include <time.h>
 
 #include <chrono>
 #include <cstdint>
@@ -44,6 +48,13 @@ double unit_random(std::uint64_t& seed) {
   z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
   z ^= z >> 31;
   return static_cast<double>(z >> 11) / static_cast<double>(1ull << 53) * 2.0 - 1.0;  // [-1, 1)
+}
+
+// CPU time of the whole process, every thread (s).
+double process_cpu_s() {
+  timespec now{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &now);
+  return static_cast<double>(now.tv_sec) + 1e-9 * static_cast<double>(now.tv_nsec);
 }
 
 // Bytes malloc has handed out and not had back, mmap'ed blocks included.
@@ -85,15 +96,19 @@ void BM_ManyRobots(benchmark::State& state) {
   const ts::SimulationConfig config = mixed_batch(robots);
   std::unique_ptr<ts::ThreadPool> pool;
   if (threads > 1) pool = std::make_unique<ts::ThreadPool>(threads - 1);
-  double heap_kB_per_robot = 0;
+  double heap_kB_per_robot = 0, wall_s = 0, cpu_s = 0;
   bool measured_memory = false;
   for (auto _ : state) {
     const double heap_before_kB = heap_in_use_kB();
     ts::Simulation sim(config);
+    const double cpu_start_s = process_cpu_s();
     const auto start = std::chrono::steady_clock::now();
     sim.advance_to(kDuration_s, pool.get());
     const auto stop = std::chrono::steady_clock::now();
-    state.SetIterationTime(std::chrono::duration<double>(stop - start).count());
+    const double iteration_s = std::chrono::duration<double>(stop - start).count();
+    state.SetIterationTime(iteration_s);
+    wall_s += iteration_s;
+    cpu_s += process_cpu_s() - cpu_start_s;
     if (!measured_memory) {
       heap_kB_per_robot = (heap_in_use_kB() - heap_before_kB) / static_cast<double>(robots);
       measured_memory = true;
@@ -106,6 +121,48 @@ void BM_ManyRobots(benchmark::State& state) {
                                                        benchmark::Counter::kIsIterationInvariantRate);
   state.counters["x_realtime"] = benchmark::Counter(kDuration_s, benchmark::Counter::kIsIterationInvariantRate);
   state.counters["heap_kB_per_robot"] = heap_kB_per_robot;
+  state.counters["cores_used"] = cpu_s / wall_s;
+  state.counters["robot_s_per_cpu_s"] =
+      static_cast<double>(robots) * kDuration_s * static_cast<double>(state.iterations()) / cpu_s;
+}
+
+// The same robots as independent one-robot Simulations, each advanced through the whole 10 s in one
+// task (spread over the threads): the in-run baseline for what lockstep, robot after robot at
+// every sample, costs in cache misses and synchronisation. Not what the server does.
+void BM_ManyRobotsRobotMajor(benchmark::State& state) {
+  const auto robots = static_cast<std::size_t>(state.range(0));
+  const auto threads = static_cast<std::size_t>(state.range(1));
+  const ts::SimulationConfig batch = mixed_batch(robots);
+  std::unique_ptr<ts::ThreadPool> pool;
+  if (threads > 1) pool = std::make_unique<ts::ThreadPool>(threads - 1);
+  double wall_s = 0, cpu_s = 0;
+  for (auto _ : state) {
+    std::vector<std::unique_ptr<ts::Simulation>> sims;
+    for (const ts::RobotSpec& spec : batch.robots) {
+      ts::SimulationConfig one = batch;
+      one.robots = {spec};
+      sims.push_back(std::make_unique<ts::Simulation>(std::move(one)));
+    }
+    const double cpu_start_s = process_cpu_s();
+    const auto start = std::chrono::steady_clock::now();
+    auto advance = [&](std::size_t i) { sims[i]->advance_to(kDuration_s); };
+    if (pool) {
+      pool->parallel_for(sims.size(), advance);
+    } else {
+      for (std::size_t i = 0; i < sims.size(); ++i) advance(i);
+    }
+    const double iteration_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    state.SetIterationTime(iteration_s);
+    wall_s += iteration_s;
+    cpu_s += process_cpu_s() - cpu_start_s;
+  }
+  state.counters["robots"] = static_cast<double>(robots);
+  state.counters["threads"] = static_cast<double>(threads);
+  state.counters["robot_s_per_s"] = benchmark::Counter(static_cast<double>(robots) * kDuration_s,
+                                                       benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["cores_used"] = cpu_s / wall_s;
+  state.counters["robot_s_per_cpu_s"] =
+      static_cast<double>(robots) * kDuration_s * static_cast<double>(state.iterations()) / cpu_s;
 }
 
 void batch_sizes(benchmark::internal::Benchmark* b) {
@@ -117,6 +174,8 @@ void batch_sizes(benchmark::internal::Benchmark* b) {
 // Large batches run once per repetition: 10,000 robots take about a minute on one core.
 BENCHMARK(BM_ManyRobots)->Apply(batch_sizes)->UseManualTime()->Unit(benchmark::kMillisecond)
     ->ArgNames({"robots", "threads"})->MinTime(0.5);
+BENCHMARK(BM_ManyRobotsRobotMajor)->Args({1000, 1})->Args({1000, 2})->Args({10000, 2})->UseManualTime()
+    ->Unit(benchmark::kMillisecond)->ArgNames({"robots", "threads"})->MinTime(0.5);
 
 int memory_mode(std::size_t robots) {
   const ts::SimulationConfig config = mixed_batch(robots);

@@ -120,21 +120,29 @@ def main(folder):
             if doc:
                 runs.update(runs_by_name(doc))
         say("## Many robots (mixed commands, 10 s of sim time, no trajectory recorded)\n")
-        say("| robots | threads | wall (median) | robot-s per wall s | x real time (batch) | heap per robot | speed-up 2 vs 1 thread |")
-        say("| --- | --- | --- | --- | --- | --- | --- |")
-        for n in (1, 10, 100, 1000, 10000):
-            for t in (1, 2):
-                name = f"BM_ManyRobots/robots:{n}/threads:{t}/min_time:0.500/manual_time"
-                if name not in runs:
-                    continue
-                rr = runs[name]
-                w = med(rr, "real_time")
-                up = ""
-                one = runs.get(name.replace("threads:2", "threads:1"))
-                if t == 2 and one:
-                    up = f"{med(one, 'real_time') / w:.2f}"
-                say(f"| {n} | {t} | {fmt(w)} ({len(rr)} runs) | {n * 10.0 / w:.0f} | {10.0 / w:.3g} | "
-                    f"{statistics.median(x['heap_kB_per_robot'] for x in rr):.1f} kB | {up} |")
+        say("Wall figures depend on how much of the shared machine the run got (cores used = CPU / wall); "
+            "robot-s per CPU s does not.\n")
+        say("| robots | threads | wall (median) | robot-s per wall s | x real time (batch) | cores used | robot-s per CPU s "
+            "| heap per robot | speed-up 2 vs 1 thread (wall) |")
+        say("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+        for variant in ("BM_ManyRobots", "BM_ManyRobotsRobotMajor"):
+            for n in (1, 10, 100, 1000, 10000):
+                for t in (1, 2):
+                    name = f"{variant}/robots:{n}/threads:{t}/min_time:0.500/manual_time"
+                    if name not in runs:
+                        continue
+                    rr = runs[name]
+                    w = med(rr, "real_time")
+                    up = ""
+                    one = runs.get(name.replace("threads:2", "threads:1"))
+                    if t == 2 and one:
+                        up = f"{med(one, 'real_time') / w:.2f}"
+                    label = f"{n}" if variant == "BM_ManyRobots" else f"{n} (robot-major baseline)"
+                    cores = statistics.median(x.get("cores_used", float("nan")) for x in rr)
+                    per_cpu = statistics.median(x.get("robot_s_per_cpu_s", float("nan")) for x in rr)
+                    heap = statistics.median(x.get("heap_kB_per_robot", float("nan")) for x in rr)
+                    say(f"| {label} | {t} | {fmt(w)} ({len(rr)} runs) | {n * 10.0 / w:.0f} | {10.0 / w:.3g} | {cores:.2f} "
+                        f"| {per_cpu:.0f} | {heap:.1f} kB | {up} |")
         say("")
         for n in (1000, 10000):
             m = load(folder, f"memory_{n}.json")

@@ -9,7 +9,7 @@
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 build_dir="${BUILD_DIR:-$root/build-bench}"
-out="${BENCH_OUT:-$build_dir/bench-results}"
+out="${BENCH_OUT:-$build_dir/bench-results}/server"
 seconds=5 requests=20000 rounds=3
 while (($#)); do
   case "$1" in

@@ -5,14 +5,14 @@
 #   bench_circle   the paper's circle experiment, one robot, 2 s
 #   SciPy          the same equations with solve_ivp BDF (bench/scipy_baseline.py), in rounds
 #                  interleaved with bench_circle
-#   --many         bench_many_robots: 1 ... 10,000 robots on 1 and 2 threads (about 10 minutes)
+#   --many         bench_many_robots: 1 ... 10,000 robots on 1 and 2 threads (about 20 minutes)
 #   --instructions callgrind instruction counts (reproducible whatever the load; about 2 minutes)
 #   --quick        fewer repetitions (a smoke run, e.g. in CI)
-# Results (JSON) go to ${BENCH_OUT:-$BUILD_DIR/bench-results}; the summary is printed as Markdown.
+# Results (JSON) go to ${BENCH_OUT:-$BUILD_DIR/bench-results}/sim; the summary is printed as Markdown.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 build_dir="${BUILD_DIR:-$root/build-bench}"
-out="${BENCH_OUT:-$build_dir/bench-results}"
+out="${BENCH_OUT:-$build_dir/bench-results}/sim"
 many=0 instructions=0 reps=10 rounds=3
 for arg in "$@"; do
   case "$arg" in
@@ -82,8 +82,8 @@ fi
 
 if ((many)); then
   echo "bench-sim: many robots (10,000 robots run once per thread count)" >&2
-  "$bin/bench_many_robots" --benchmark_filter='robots:(1|10|100|1000)/' --benchmark_repetitions=3 \
-    --benchmark_out_format=json --benchmark_out="$out/many.json" >/dev/null
+  "$bin/bench_many_robots" --benchmark_filter='BM_ManyRobots(RobotMajor)?/robots:(1|10|100|1000)/' \
+    --benchmark_repetitions=3 --benchmark_out_format=json --benchmark_out="$out/many.json" >/dev/null
   "$bin/bench_many_robots" --benchmark_filter='robots:10000/' --benchmark_repetitions=1 \
     --benchmark_out_format=json --benchmark_out="$out/many_10000.json" >/dev/null
   "$bin/bench_many_robots" --memory=1000 >"$out/memory_1000.json"
