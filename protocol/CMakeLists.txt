@@ -3,3 +3,7 @@ file(GLOB twomr_protocol_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/s
 add_library(twomr_protocol ${twomr_protocol_sources})
 target_include_directories(twomr_protocol PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(twomr_protocol PUBLIC twomr_sim nlohmann_json::nlohmann_json)
+if(TWOMR_FUZZ)
+  # Coverage feedback for tests/protocol's libFuzzer target reaches into the library.
+  target_compile_options(twomr_protocol PRIVATE -fsanitize=fuzzer-no-link)
+endif()

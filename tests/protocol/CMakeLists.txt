@@ -2,3 +2,12 @@ file(GLOB twomr_protocol_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_D
 add_executable(twomr_protocol_tests ${twomr_protocol_test_sources})
 target_link_libraries(twomr_protocol_tests PRIVATE twomr_protocol GTest::gtest_main)
 gtest_discover_tests(twomr_protocol_tests DISCOVERY_TIMEOUT 60)
+
+# libFuzzer target (clang): cmake -DTWOMR_FUZZ=ON -DCMAKE_CXX_COMPILER=clang++ ..., then
+#   build/tests/protocol/twomr_protocol_fuzz -max_total_time=60 tests/protocol/fuzz_corpus
+if(TWOMR_FUZZ)
+  add_executable(twomr_protocol_fuzz fuzz_protocol.cpp)
+  target_compile_options(twomr_protocol_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_options(twomr_protocol_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_libraries(twomr_protocol_fuzz PRIVATE twomr_protocol)
+endif()
