@@ -1,7 +1,7 @@
 file(GLOB twomr_protocol_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 add_executable(twomr_protocol_tests ${twomr_protocol_test_sources})
 target_link_libraries(twomr_protocol_tests PRIVATE twomr_protocol GTest::gtest_main)
-gtest_discover_tests(twomr_protocol_tests DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(twomr_protocol_tests TEST_PREFIX protocol. DISCOVERY_TIMEOUT 60 PROPERTIES LABELS protocol)
 
 # libFuzzer target (clang): cmake -DTWOMR_FUZZ=ON -DCMAKE_CXX_COMPILER=clang++ ..., then
 #   build/tests/protocol/twomr_protocol_fuzz -max_total_time=60 tests/protocol/fuzz_corpus

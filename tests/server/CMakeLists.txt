@@ -6,4 +6,5 @@ target_compile_definitions(twomr_server_tests PRIVATE
   TWOMR_SERVER_EXE="$<TARGET_FILE:twomr-server>" TWOMR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(twomr_server_tests twomr-server)
 # The suite drives real sockets and real integrations; each test still takes seconds at most.
-gtest_discover_tests(twomr_server_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
+gtest_discover_tests(twomr_server_tests TEST_PREFIX server. DISCOVERY_TIMEOUT 60
+  PROPERTIES TIMEOUT 120 LABELS server)
