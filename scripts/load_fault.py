@@ -455,6 +455,32 @@ def rss_kB(pid):
     return -1
 
 
+async def load_round(args, port, rng, server, seconds, memory):
+    """Fresh worker connections and simulations, the mixed load for `seconds`, the determinism
+    check of every worker's simulation, then everything the round made is destroyed and closed."""
+    workers = [Worker(i, port, random.Random(rng.random())) for i in range(args.connections)]
+    await asyncio.gather(*(w.start() for w in workers))
+    deadline = time.monotonic() + seconds
+
+    async def sample_memory():
+        while time.monotonic() < deadline:
+            memory["peak_kB"] = max(memory["peak_kB"], rss_kB(server.pid))
+            await asyncio.sleep(0.5)
+
+    start = time.monotonic()
+    await asyncio.gather(sample_memory(), *(w.run(deadline) for w in workers))
+    load_s = time.monotonic() - start
+    deterministic = await asyncio.gather(*(w.check_deterministic() for w in workers))
+    for w in workers:
+        await w.conn.close()
+    return load_s, sum(deterministic), len(workers)
+
+
+async def settled_rss_kB(server):
+    await asyncio.sleep(2.0)  # let closed sessions and finished work drain
+    return rss_kB(server.pid)
+
+
 async def main_async(args, server, port):
     rng = random.Random(args.seed)
     control = await Connection.open(port)
@@ -467,28 +493,22 @@ async def main_async(args, server, port):
         state = await control.call("sim.step", {"sim": sim, "dt": 1.0})
         references.append((sim, model, torque, state))
 
-    workers = [Worker(i, port, random.Random(rng.random())) for i in range(args.connections)]
-    await asyncio.gather(*(w.start() for w in workers))
-    # A short warm-up so that the baseline includes the allocator's and threads' steady state.
-    await asyncio.gather(*(w.run(time.monotonic() + 2.0) for w in workers))
-    await asyncio.sleep(1.0)
-    baseline_kB = rss_kB(server.pid)
+    # A short warm-up round so that the baseline includes the allocator's and threads' steady state.
+    memory = {"peak_kB": 0}
+    await load_round(args, port, rng, server, 3.0, memory)
+    baseline_kB = await settled_rss_kB(server)
+    memory["peak_kB"] = baseline_kB
 
-    peak_kB = baseline_kB
-    deadline = time.monotonic() + args.seconds
-
-    async def sample_memory():
-        nonlocal peak_kB
-        while time.monotonic() < deadline:
-            peak_kB = max(peak_kB, rss_kB(server.pid))
-            await asyncio.sleep(0.5)
-
-    start = time.monotonic()
-    await asyncio.gather(sample_memory(), *(w.run(deadline) for w in workers))
-    load_s = time.monotonic() - start
+    load_s, deterministic, worker_sims, after_rounds_kB = 0.0, 0, 0, []
+    for _ in range(args.rounds):
+        seconds, same, count = await load_round(args, port, rng, server, args.seconds, memory)
+        load_s += seconds
+        deterministic += same
+        worker_sims += count
+        after_rounds_kB.append(await settled_rss_kB(server))
     alive_after_load = server.poll() is None
 
-    # Afterwards: alive, references intact and deterministic, workers' simulations deterministic.
+    # Afterwards: alive, references intact (untouched by the load) and deterministic.
     info = await control.call("server.info")
     expect(info["protocol"] == 1, "server.info after the load")
     references_ok = True
@@ -503,19 +523,16 @@ async def main_async(args, server, port):
         references_ok &= untouched and same
         await control.call("sim.destroy", {"sim": twin})
         await control.call("sim.destroy", {"sim": sim})
-    deterministic = await asyncio.gather(*(w.check_deterministic() for w in workers))
-    for w in workers:
-        await w.conn.close()
     listing = await control.call("sim.list")
     await control.close()
-    await asyncio.sleep(2.0)
-    final_kB = rss_kB(server.pid)
+    final_kB = await settled_rss_kB(server)
     return {
-        "load_s": round(load_s, 1), "connections": args.connections, "seed": args.seed,
+        "load_s": round(load_s, 1), "rounds": args.rounds, "connections": args.connections, "seed": args.seed,
         "alive_after_load": alive_after_load, "references_intact_and_deterministic": references_ok,
-        "worker_sims_deterministic": sum(deterministic), "worker_sims": len(workers),
+        "worker_sims_deterministic": deterministic, "worker_sims": worker_sims,
         "simulations_left": len(listing["simulations"]),
-        "rss_MiB": {"baseline": round(baseline_kB / 1024, 1), "peak": round(peak_kB / 1024, 1),
+        "rss_MiB": {"baseline": round(baseline_kB / 1024, 1), "peak": round(memory["peak_kB"] / 1024, 1),
+                    "after_each_round": [round(k / 1024, 1) for k in after_rounds_kB],
                     "after": round(final_kB / 1024, 1)},
         "rss_growth_MiB": round((final_kB - baseline_kB) / 1024, 1),
     }
@@ -527,6 +544,8 @@ def main():
     ap.add_argument("--seconds", type=float, default=60.0)
     ap.add_argument("--connections", type=int, default=64)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--rounds", type=int, default=1,
+                    help="load rounds of --seconds each; memory after each shows whether it keeps growing")
     ap.add_argument("--max-rss-growth-mib", type=float, default=32.0,
                     help="memory after the load may exceed the baseline by this much")
     args = ap.parse_args()
