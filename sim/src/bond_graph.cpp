@@ -188,19 +188,20 @@ Element make(const std::string& name, ElementKind kind, double value = 0, double
   e.initial = initial;
   return e;
 }
+Element with_signal(const std::string& name, ElementKind kind, Signal signal) {
+  Element e = make(name, kind);
+  e.signal = std::move(signal);
+  return e;
+}
 }  // namespace
 
 BondGraph& BondGraph::se(const std::string& name, double effort) { return add(make(name, ElementKind::Se, effort)); }
 BondGraph& BondGraph::sf(const std::string& name, double flow) { return add(make(name, ElementKind::Sf, flow)); }
 BondGraph& BondGraph::mse(const std::string& name, Signal signal) {
-  Element e = make(name, ElementKind::MSe);
-  e.signal = std::move(signal);
-  return add(std::move(e));
+  return add(with_signal(name, ElementKind::MSe, std::move(signal)));
 }
 BondGraph& BondGraph::msf(const std::string& name, Signal signal) {
-  Element e = make(name, ElementKind::MSf);
-  e.signal = std::move(signal);
-  return add(std::move(e));
+  return add(with_signal(name, ElementKind::MSf, std::move(signal)));
 }
 BondGraph& BondGraph::r(const std::string& name, double resistance) {
   return r(name, ResistorLaw::linear(resistance));
@@ -219,14 +220,10 @@ BondGraph& BondGraph::i(const std::string& name, double inertance, double initia
 BondGraph& BondGraph::tf(const std::string& name, double modulus) { return add(make(name, ElementKind::TF, modulus)); }
 BondGraph& BondGraph::gy(const std::string& name, double modulus) { return add(make(name, ElementKind::GY, modulus)); }
 BondGraph& BondGraph::mtf(const std::string& name, Signal modulus) {
-  Element e = make(name, ElementKind::MTF);
-  e.signal = std::move(modulus);
-  return add(std::move(e));
+  return add(with_signal(name, ElementKind::MTF, std::move(modulus)));
 }
 BondGraph& BondGraph::mgy(const std::string& name, Signal modulus) {
-  Element e = make(name, ElementKind::MGY);
-  e.signal = std::move(modulus);
-  return add(std::move(e));
+  return add(with_signal(name, ElementKind::MGY, std::move(modulus)));
 }
 BondGraph& BondGraph::zero(const std::string& name) { return add(make(name, ElementKind::Zero)); }
 BondGraph& BondGraph::one(const std::string& name) { return add(make(name, ElementKind::One)); }
