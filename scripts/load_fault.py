@@ -552,8 +552,14 @@ def main():
 
     log_path = os.environ.get("LOAD_FAULT_LOG", "/tmp/twomr-load-fault-server.log")
     log = open(log_path, "w")
+    # For a sanitizer build of the server: a small ASan quarantine (freed memory ASan keeps back to
+    # catch use-after-free, 256 MiB by default) so that its memory figures still mean something,
+    # and leak detection at exit. A plain build ignores these variables.
+    env = dict(os.environ)
+    env.setdefault("ASAN_OPTIONS", "quarantine_size_mb=8:detect_leaks=1")
+    env.setdefault("UBSAN_OPTIONS", "print_stacktrace=1:halt_on_error=1")
     server = subprocess.Popen([args.server, "--port", "0", "--max-message-bytes", str(MAX_MESSAGE_BYTES)],
-                              stdout=subprocess.PIPE, stderr=log, text=True)
+                              stdout=subprocess.PIPE, stderr=log, text=True, env=env)
     first = server.stdout.readline()
     match = re.search(r"listening on .*:(\d+)$", first.strip())
     if not match:
