@@ -123,8 +123,12 @@ struct CompiledBondGraph::Impl {
   std::vector<EffortSetter> causality;
   CompileOptions options;
 
-  std::vector<Operation> ops;
+  std::vector<Operation> ops;  // every effort and flow: what evaluate() runs
   std::vector<Term> terms;
+  // The same plan with scalings folded into the junction sums that read them (fold_scalings):
+  // what rhs() and jacobian() run. It leaves the folded slots unwritten.
+  std::vector<Operation> folded_ops;
+  std::vector<Term> folded_terms;
   std::vector<Law> laws;
   std::vector<Derivative> derivatives;
   std::vector<PowerTerm> supplied, dissipated;
@@ -142,14 +146,17 @@ struct CompiledBondGraph::Impl {
   double last_supplied = 0, last_dissipated = 0;
 
   template <class T>
-  void run(double t, const T* x, T* v, T* xdot, T& supplied_power, T& dissipated_power) const;
+  void run(const std::vector<Operation>& plan, const std::vector<Term>& plan_terms, double t, const T* x, T* v,
+           T* xdot, T& supplied_power, T& dissipated_power) const;
   void compile();
+  void fold_scalings();
 };
 
 template <class T>
-void CompiledBondGraph::Impl::run(double t, const T* x, T* v, T* xdot, T& supplied_power,
+void CompiledBondGraph::Impl::run(const std::vector<Operation>& plan, const std::vector<Term>& terms,
+                                  double t, const T* x, T* v, T* xdot, T& supplied_power,
                                   T& dissipated_power) const {
-  for (const Operation& op : ops) {
+  for (const Operation& op : plan) {
     switch (op.code) {
       case Code::constant: v[op.out] = T{op.c}; break;
       case Code::state: v[op.out] = op.c * x[op.a]; break;
@@ -542,9 +549,60 @@ void CompiledBondGraph::Impl::compile() {
     throw CausalityError(CausalityError::Kind::algebraic_loop, involved, junction,
                          "algebraic loop through a modulating signal among " + list);
   }
+  fold_scalings();
   values.assign(slot_count, 0.0);
   dual_values.assign(slot_count, Dual{});
   dual_x.assign(state_names.size(), Dual{});
+}
+
+// A scaling y = c*x whose result only junction sums read is folded into them: each term (y, k)
+// becomes (x, k*c). Junction coefficients are +-1, so k*c*x rounds exactly as k*(c*x): the folded
+// plan gives bit-identical derivatives with fewer operations. Slots that derivatives, power terms
+// or signals read keep their operation.
+void CompiledBondGraph::Impl::fold_scalings() {
+  std::vector<bool> needed(slot_count, false);
+  std::vector<bool> read_by_other(slot_count, false);
+  for (const Derivative& d : derivatives) needed[d.slot] = true;
+  for (const auto* list : {&supplied, &dissipated}) {
+    for (const PowerTerm& p : *list) needed[p.effort_slot] = needed[p.flow_slot] = true;
+  }
+  for (const Operation& op : ops) {
+    switch (op.code) {
+      case Code::sum:
+        for (std::uint32_t k = op.begin; k < op.end; ++k) {
+          if (std::abs(terms[k].coefficient) != 1.0) read_by_other[terms[k].slot] = true;
+        }
+        break;
+      case Code::scale: case Code::law: read_by_other[op.a] = true; break;
+      case Code::mul: case Code::div: read_by_other[op.a] = read_by_other[op.m] = true; break;
+      case Code::signal: if (op.source == Source::slot) read_by_other[op.a] = true; break;
+      case Code::constant: case Code::state: break;
+    }
+  }
+  struct Fold {
+    std::uint32_t slot;
+    double coefficient;
+  };
+  std::vector<std::optional<Fold>> fold(slot_count);
+  folded_ops.clear();
+  folded_terms.clear();
+  for (const Operation& op : ops) {
+    if (op.code == Code::scale && !needed[op.out] && !read_by_other[op.out]) {
+      fold[op.out] = Fold{op.a, op.c};
+      continue;
+    }
+    Operation copy = op;
+    if (op.code == Code::sum) {
+      copy.begin = static_cast<std::uint32_t>(folded_terms.size());
+      for (std::uint32_t k = op.begin; k < op.end; ++k) {
+        Term term = terms[k];
+        if (fold[term.slot]) term = Term{fold[term.slot]->slot, term.coefficient * fold[term.slot]->coefficient};
+        folded_terms.push_back(term);
+      }
+      copy.end = static_cast<std::uint32_t>(folded_terms.size());
+    }
+    folded_ops.push_back(copy);
+  }
 }
 
 CompiledBondGraph::CompiledBondGraph(BondGraph graph, CompileOptions options) : impl_(std::make_unique<Impl>()) {
@@ -562,6 +620,7 @@ CompiledBondGraph::~CompiledBondGraph() = default;
 const BondGraph& CompiledBondGraph::graph() const { return impl_->graph; }
 const std::vector<EffortSetter>& CompiledBondGraph::causality() const { return impl_->causality; }
 std::size_t CompiledBondGraph::operation_count() const { return impl_->ops.size(); }
+std::size_t CompiledBondGraph::rhs_operation_count() const { return impl_->folded_ops.size(); }
 std::size_t CompiledBondGraph::state_size() const { return impl_->state_names.size(); }
 std::vector<std::string> CompiledBondGraph::state_names() const { return impl_->state_names; }
 
@@ -598,7 +657,8 @@ void CompiledBondGraph::set_input(std::size_t index, double value) { impl_->inpu
 double CompiledBondGraph::input(std::size_t index) const { return impl_->inputs.at(index); }
 
 void CompiledBondGraph::rhs(double t, std::span<const double> x, std::span<double> xdot) {
-  impl_->run<double>(t, x.data(), impl_->values.data(), xdot.data(), impl_->last_supplied, impl_->last_dissipated);
+  impl_->run<double>(impl_->folded_ops, impl_->folded_terms, t, x.data(), impl_->values.data(), xdot.data(),
+                     impl_->last_supplied, impl_->last_dissipated);
 }
 
 void CompiledBondGraph::jacobian(double t, std::span<const double> x, std::span<double> jac) {
@@ -612,7 +672,7 @@ void CompiledBondGraph::jacobian(double t, std::span<const double> x, std::span<
   for (std::size_t j = 0; j < m.dynamic_states; ++j) {
     m.dual_x[j].d = 1.0;
     Dual sup{}, dis{};
-    m.run<Dual>(t, m.dual_x.data(), m.dual_values.data(), dxdot.data(), sup, dis);
+    m.run<Dual>(m.folded_ops, m.folded_terms, t, m.dual_x.data(), m.dual_values.data(), dxdot.data(), sup, dis);
     for (std::size_t i = 0; i < n; ++i) jac[i + j * n] = dxdot[i].d;
     m.dual_x[j].d = 0.0;
   }
@@ -621,7 +681,8 @@ void CompiledBondGraph::jacobian(double t, std::span<const double> x, std::span<
 void CompiledBondGraph::evaluate(double t, std::span<const double> x) {
   thread_local std::vector<double> scratch;
   scratch.resize(state_size());
-  rhs(t, x, scratch);
+  impl_->run<double>(impl_->ops, impl_->terms, t, x.data(), impl_->values.data(), scratch.data(),
+                     impl_->last_supplied, impl_->last_dissipated);
 }
 
 std::size_t CompiledBondGraph::bond_index(const std::string& name) const {

@@ -179,7 +179,8 @@ class CompiledBondGraph : public OdeSystem {
 
   const BondGraph& graph() const;
   const std::vector<EffortSetter>& causality() const;
-  std::size_t operation_count() const;
+  std::size_t operation_count() const;      // operations evaluate() runs (every effort and flow)
+  std::size_t rhs_operation_count() const;  // operations rhs() runs (scalings folded into sums)
 
   // States: I momenta, C displacements and FI values in element order, then the energy states.
   std::size_t state_size() const override;
