@@ -5,8 +5,10 @@
 //   dense SUNMatrix). Jacobian: the system's analytic one when it has one and the options ask for
 //   it, otherwise CVODE's internal difference quotients.
 //   Tolerances: scalar rtol, per-state atol_i = atol * system.atol_scale(i) (CVodeSVtolerances).
-//   Output: CV_NORMAL with a stop time at every requested output time, so the integrator never
-//   steps past it and the returned state is at exactly that time.
+//   Output: one step per CVode call (CV_ONE_STEP) until CVODE's time reaches the output time, then
+//   CVODE's interpolating polynomial (CVodeGetDky) there. advance_to sets the output time as the
+//   stop time, so the state is at exactly that time; interpolate_to stops only where told
+//   (the next input change), so outputs never cut a step.
 //
 // Every CVODE call's return code is checked where it is made. A failure throws SolverError with
 // CVODE's flag name, the message CVODE reported through its error handler and the time it reached,
@@ -190,6 +192,9 @@ struct Integrator::Impl {
     return stats;
   }
 
+  void integrate(const char* caller, double t_out_s, double stop_s, double first_output_s);
+  [[noreturn]] void fail(int flag, double t_reached);
+
   // Restarts CVODE at the last good (t, x).
   void restart() {
     base_stats = current_stats();
@@ -271,80 +276,119 @@ Integrator::Integrator(OdeSystem& system, double t0_s, std::span<const double> x
 
 Integrator::~Integrator() = default;
 
-void Integrator::advance_to(double t_out_s) {
-  Impl& s = *impl_;
-  if (!std::isfinite(t_out_s)) throw std::invalid_argument("Integrator::advance_to: time is not finite");
-  if (t_out_s < s.t) {
-    throw std::invalid_argument("Integrator::advance_to: t = " + format_time(t_out_s) +
-                                " s is before the current time " + format_time(s.t) + " s");
+void Integrator::advance_to(double t_out_s) { impl_->integrate("advance_to", t_out_s, t_out_s, t_out_s); }
+
+void Integrator::interpolate_to(double t_out_s, double stop_s, double first_output_s) {
+  if (std::isnan(stop_s) || stop_s < t_out_s) {
+    throw std::invalid_argument("Integrator::interpolate_to: stop time " + format_time(stop_s) +
+                                " s is before the output time " + format_time(t_out_s) + " s");
   }
-  if (t_out_s == s.t) return;
-  // An interval at round-off level is below what CVODE can resolve (it reports CV_TOO_CLOSE right
-  // after a re-init); the state cannot change measurably over it.
-  const double too_close = 4 * std::numeric_limits<double>::epsilon() * std::max(std::abs(s.t), std::abs(t_out_s));
-  if (t_out_s - s.t <= too_close) {
-    s.t = t_out_s;
+  impl_->integrate("interpolate_to", t_out_s, stop_s, std::isnan(first_output_s) ? t_out_s : first_output_s);
+}
+
+void Integrator::Impl::integrate(const char* caller, double t_out_s, double stop_s, double first_output_s) {
+  if (!std::isfinite(t_out_s)) throw std::invalid_argument(std::string("Integrator::") + caller + ": time is not finite");
+  if (t_out_s < t) {
+    throw std::invalid_argument(std::string("Integrator::") + caller + ": t = " + format_time(t_out_s) +
+                                " s is before the current time " + format_time(t) + " s");
+  }
+  if (t_out_s == t) return;
+  void* mem = cvode.get();
+  realtype t_internal = t;
+  check(CVodeGetCurrentTime(mem, &t_internal), "CVodeGetCurrentTime");
+  // An interval at round-off level right after a restart is below what CVODE can resolve (it
+  // reports CV_TOO_CLOSE); the state cannot change measurably over it.
+  const double too_close = 4 * std::numeric_limits<double>::epsilon() * std::max(std::abs(t), std::abs(t_out_s));
+  if (t_internal <= t && t_out_s - t <= too_close) {
+    t = t_out_s;
     return;
   }
 
-  void* mem = s.cvode.get();
-  s.callback_error = nullptr;
-  s.last_error_message.clear();
-  s.last_warning_message.clear();
-  s.check(CVodeSetStopTime(mem, t_out_s), "CVodeSetStopTime");
-  realtype t_reached = s.t;
-  const int flag = CVode(mem, t_out_s, s.y.get(), &t_reached, CV_NORMAL);
+  callback_error = nullptr;
+  last_error_message.clear();
+  last_warning_message.clear();
+  if (t_internal < t_out_s) {
+    // CVODE has no way to clear a stop time in 6.4; the largest double is one it never reaches.
+    const double stop = std::isfinite(stop_s) ? stop_s : std::numeric_limits<double>::max();
+    check(CVodeSetStopTime(mem, stop), "CVodeSetStopTime");
+  }
+  // One step per CVode call: the loop, not CVODE's output logic, decides when to stop, so that
+  // where the outputs are taken never changes a step.
+  long steps_taken = 0;
+  realtype t_reached = t_internal;
+  while (t_reached < t_out_s) {
+    if (steps_taken == options.max_num_steps) {
+      const std::string message = "CVode failed at t = " + format_time(t_reached) +
+                                  " s: CV_TOO_MUCH_WORK: more than max_num_steps = " +
+                                  std::to_string(options.max_num_steps) + " steps before t = " +
+                                  format_time(t_out_s) + " s";
+      restart();
+      throw SolverError(message, t_reached, CV_TOO_MUCH_WORK);
+    }
+    const int flag = CVode(mem, first_output_s, y.get(), &t_reached, CV_ONE_STEP);
+    ++steps_taken;
+    if (flag < 0 || callback_error) fail(flag, t_reached);
+    // When the error norm overflows (inputs near the double range), CVODE can pick h = 0 and
+    // report success while the state never moved; that is a failure, not a result.
+    realtype h_last = 0;
+    check(CVodeGetLastStep(mem, &h_last), "CVodeGetLastStep");
+    if (!(std::isfinite(h_last) && h_last > 0)) {
+      std::string message = "CVode reported success at t = " + format_time(t_reached) +
+                            " s but its last step size is " + format_time(h_last) + " s";
+      if (!last_warning_message.empty()) message += " (" + last_warning_message + ")";
+      restart();
+      throw SolverError(message, std::min<double>(t_reached, t_out_s), CV_UNRECOGNIZED_ERR);
+    }
+    if (flag == CV_TSTOP_RETURN) break;
+  }
+  // At a stop CVODE's own time may differ from it by round-off; the output is the stop itself.
+  if (t_reached < t_out_s && !(std::abs(t_reached - t_out_s) <= 1e-10 * std::max(1.0, std::abs(t_out_s)))) {
+    const std::string message = "CVode stopped at t = " + format_time(t_reached) + " s, short of t = " +
+                                format_time(t_out_s) + " s";
+    restart();
+    throw SolverError(message, t_reached, CV_UNRECOGNIZED_ERR);
+  }
+  const int dky = CVodeGetDky(mem, t_out_s, 0, y.get());
+  if (dky < 0) {
+    std::string message = "CVodeGetDky failed at t = " + format_time(t_out_s) + " s: " + flag_name(dky);
+    if (!last_error_message.empty()) message += ": " + last_error_message;
+    restart();
+    throw SolverError(message, t_out_s, dky);
+  }
+  const std::span<const double> y_out = view(y.get());
+  if (!std::all_of(y_out.begin(), y_out.end(), [](double v) { return std::isfinite(v); })) {
+    std::string message = "CVode reported success at t = " + format_time(t_out_s) + " s but the state is not finite";
+    if (!last_warning_message.empty()) message += " (" + last_warning_message + ")";
+    restart();
+    throw SolverError(message, t_out_s, CV_UNRECOGNIZED_ERR);
+  }
+  t = t_out_s;
+  std::copy(y_out.begin(), y_out.end(), x.begin());
+}
 
-  if (flag < 0 || s.callback_error) {
-    std::string message;
-    if (s.callback_error) {
-      message = "model evaluation failed at t = " + format_time(t_reached) +
-                " s: " + describe(s.callback_error) + " (" + flag_name(flag) + ")";
-    } else {
-      message = "CVode failed at t = " + format_time(t_reached) + " s: " + flag_name(flag);
-      if (!s.last_error_message.empty()) {
-        message += ": " + s.last_error_message;
-      } else if (!s.last_warning_message.empty()) {
-        message += ": " + s.last_warning_message;
-      }
+// Puts the integrator back at its last good (t, x) and throws the failure of a CVode call.
+void Integrator::Impl::fail(int flag, double t_reached) {
+  std::string message;
+  if (callback_error) {
+    message = "model evaluation failed at t = " + format_time(t_reached) + " s: " + describe(callback_error) +
+              " (" + flag_name(flag) + ")";
+  } else {
+    message = "CVode failed at t = " + format_time(t_reached) + " s: " + flag_name(flag);
+    if (!last_error_message.empty()) {
+      message += ": " + last_error_message;
+    } else if (!last_warning_message.empty()) {
+      message += ": " + last_warning_message;
     }
-    const std::exception_ptr model_error = s.callback_error;
-    s.callback_error = nullptr;
-    s.restart();
-    // Exceptions that are not std::exception are not ours to translate.
-    try {
-      if (model_error) std::rethrow_exception(model_error);
-    } catch (const std::exception&) {
-    }
-    throw SolverError(message, t_reached, flag);
   }
-  // A success must have stepped up to the stop time with real steps and a finite state. When the
-  // error norm overflows (inputs near the double range), CVODE can pick h = 0, and its "tout
-  // reached" test then passes while the state never moved; that is a failure, not a result.
-  realtype t_internal = 0, h_last = 0;
-  s.check(CVodeGetCurrentTime(mem, &t_internal), "CVodeGetCurrentTime");
-  s.check(CVodeGetLastStep(mem, &h_last), "CVodeGetLastStep");
-  const double time_slack = 1e-10 * std::max(1.0, std::abs(t_out_s));
-  const bool reached = std::abs(t_reached - t_out_s) <= time_slack && std::abs(t_internal - t_out_s) <= time_slack;
-  const bool stepped = std::isfinite(h_last) && h_last > 0;
-  const std::span<const double> y_out = s.view(s.y.get());
-  const bool finite = std::all_of(y_out.begin(), y_out.end(), [](double v) { return std::isfinite(v); });
-  if (!(reached && stepped && finite)) {
-    std::string message = "CVode reported success at t = " + format_time(t_reached) + " s but ";
-    if (!finite) {
-      message += "the state is not finite";
-    } else if (!stepped) {
-      message += "its last step size is " + format_time(h_last) + " s";
-    } else {
-      message += "its internal time is " + format_time(t_internal) + " s, not the stop time " +
-                 format_time(t_out_s) + " s";
-    }
-    if (!s.last_warning_message.empty()) message += " (" + s.last_warning_message + ")";
-    s.restart();
-    throw SolverError(message, std::min(t_internal, t_out_s), CV_UNRECOGNIZED_ERR);
+  const std::exception_ptr model_error = callback_error;
+  callback_error = nullptr;
+  restart();
+  // Exceptions that are not std::exception are not ours to translate.
+  try {
+    if (model_error) std::rethrow_exception(model_error);
+  } catch (const std::exception&) {
   }
-  s.t = t_out_s;
-  std::copy(y_out.begin(), y_out.end(), s.x.begin());
+  throw SolverError(message, t_reached, flag < 0 ? flag : CV_UNRECOGNIZED_ERR);
 }
 
 void Integrator::reinit() { impl_->restart(); }

@@ -1,10 +1,13 @@
 // Simulation: robots with their own model and integrator on one clock.
 //
-// Time is cut at every sample boundary k * sample_dt (computed from k, never summed) and at the end
-// of each advance; all robots reach a cut before any goes past it (lockstep), each one stopping on
-// the way at its own command times (stop, set_input, re-init). Robots never share mutable state, so
-// spreading them over threads cannot change a bit of the result. At every sample each robot's state
-// is kept, and a solver failure puts every robot back at that last common sample.
+// Each robot integrates on its own (robot-major) through a chunk of up to kChunkSamples samples,
+// stopping exactly at its own command times (stop, set_input, re-init) and taking its samples at
+// k * sample_dt from CVODE's dense output, which never cuts a step: so neither the samples nor the
+// ends of advances or chunks change a result. All robots finish a chunk before any starts the next
+// (a barrier per chunk rather than per sample, so that a robot's data stays in cache for a chunk).
+// Robots never share mutable state, so spreading them over threads cannot change a bit of the
+// result. Each robot keeps its state at every sample of the chunk, so a solver failure puts every
+// robot back at the last sample all of them reached.
 #include "twomr/sim/simulation.hpp"
 
 #include <algorithm>
@@ -75,14 +78,20 @@ RobotParams resolve_params(const RobotSpec& spec, const std::string& path) {
   return params;
 }
 
+// Samples per chunk: long enough that the barrier and the cache refill of a robot are paid rarely,
+// short enough that the states kept for a roll-back stay small (kChunkSamples x state size).
+constexpr std::int64_t kChunkSamples = 16;
+
 struct Simulation::Robot {
   RobotSpec spec;                         // as created, commands sorted by time
   std::unique_ptr<RobotModel> model;      // destroyed after the integrator that refers to it
   std::unique_ptr<Integrator> integrator;
   std::map<double, Vec3> commands;  // from the one in force at the last sample on; time -> value
   Trajectory trajectory;
-  std::vector<double> sample_state;  // x at the last sample, for roll-back
-  RobotObservation pending_sample;   // observed at a sample, kept once every robot got there
+  std::vector<double> sample_state;  // x at the last sample before the chunk, for roll-back
+  std::vector<double> chunk_states;  // x at each sample of the chunk so far, one row per sample
+  std::int64_t chunk_samples = 0;    // samples of the chunk this robot has reached
+  std::exception_ptr error;          // the failure that stopped it in the chunk, if any
 
   // Input in force at t: the last command at or before t, zero before the first.
   Vec3 input_at(double t_s) const {
@@ -91,22 +100,7 @@ struct Simulation::Robot {
     return std::prev(it)->second;
   }
 
-  void advance(double t_b_s, bool is_sample) {
-    for (auto it = commands.upper_bound(integrator->t()); it != commands.end() && it->first <= t_b_s; ++it) {
-      integrator->advance_to(it->first);
-      model->set_input(it->second);
-      integrator->reinit();
-    }
-    integrator->advance_to(t_b_s);
-    if (is_sample) pending_sample = model->observe(t_b_s, integrator->x());
-  }
-
   void record(double t_s, const RobotObservation& obs, bool keep_trajectory) {
-    const auto x = integrator->x();
-    sample_state.assign(x.begin(), x.end());
-    // Commands before the one in force can no longer matter, not even for a roll-back.
-    auto in_force = commands.upper_bound(t_s);
-    if (in_force != commands.begin()) commands.erase(commands.begin(), std::prev(in_force));
     if (!keep_trajectory) return;
     trajectory.t_s.push_back(t_s);
     trajectory.x_m.push_back(obs.pose[0]);
@@ -116,6 +110,22 @@ struct Simulation::Robot {
     trajectory.vy_m_s.push_back(obs.velocity[1]);
     trajectory.omega_rad_s.push_back(obs.velocity[2]);
     for (std::size_t k = 0; k < 3; ++k) trajectory.wheel_speed_rad_s[k].push_back(obs.wheel_speed_rad_s[k]);
+  }
+
+  // Drops the last `count` samples of the trajectory.
+  void cut_trajectory(std::size_t count) {
+    const std::size_t keep = trajectory.size() - std::min(count, trajectory.size());
+    for (auto* column : {&trajectory.t_s, &trajectory.x_m, &trajectory.y_m, &trajectory.theta_rad,
+                         &trajectory.vx_m_s, &trajectory.vy_m_s, &trajectory.omega_rad_s}) {
+      column->resize(keep);
+    }
+    for (auto& column : trajectory.wheel_speed_rad_s) column.resize(keep);
+  }
+
+  // Commands before the one in force at t can no longer matter, not even for a roll-back to t.
+  void forget_commands_before(double t_s) {
+    auto in_force = commands.upper_bound(t_s);
+    if (in_force != commands.begin()) commands.erase(commands.begin(), std::prev(in_force));
   }
 };
 
@@ -164,6 +174,8 @@ Simulation::Simulation(SimulationConfig config) : config_(std::move(config)) {
     const std::vector<double> x0 = robot->model->initial_state(spec.pose);
     robot->integrator = std::make_unique<Integrator>(*robot->model, 0.0, x0, config_.solver);
     robot->record(0.0, robot->model->observe(0.0, x0), config_.record_trajectory);
+    robot->sample_state = x0;
+    robot->chunk_states.resize(static_cast<std::size_t>(kChunkSamples) * x0.size());
     ids_.push_back(spec.id);
     robots_.push_back(std::move(robot));
   }
@@ -224,6 +236,16 @@ void Simulation::command(const std::string& robot_id, double at_s, const Vec3& v
   }
 }
 
+std::int64_t Simulation::last_sample_at_or_before(double t_s) const {
+  const double dt = config_.sample_dt_s;
+  const double tolerance = time_tolerance(t_s);
+  auto k = static_cast<std::int64_t>(std::floor(t_s / dt));
+  // The division may round across a boundary; settle k on the last boundary at t (+ round-off).
+  while (static_cast<double>(k + 1) * dt <= t_s + tolerance) k += 1;
+  while (k > 0 && static_cast<double>(k) * dt > t_s + tolerance) k -= 1;
+  return k;
+}
+
 void Simulation::advance_to(double t_end_s, ThreadPool* pool) {
   if (!std::isfinite(t_end_s)) throw InputError("t_end", "end time must be finite");
   t_end_s = snap_to_sample(t_end_s);
@@ -234,57 +256,107 @@ void Simulation::advance_to(double t_end_s, ThreadPool* pool) {
   if (t_end_s / config_.sample_dt_s > 1e15) {
     throw InputError("t_end", "end time is too many samples away");
   }
+  const std::int64_t k_end = last_sample_at_or_before(t_end_s);
   while (t_s_ < t_end_s) {
-    const double next = next_sample_time(t_s_);
-    const bool is_sample = next <= t_end_s;
-    const double t_b = is_sample ? next : t_end_s;
-    advance_interval(t_b, is_sample, pool);
-    t_s_ = t_b;
-    if (is_sample) last_sample_ = static_cast<std::int64_t>(std::llround(t_b / config_.sample_dt_s));
+    const std::int64_t k_first = last_sample_ + 1;
+    const std::int64_t k_last = std::min(k_end, k_first + kChunkSamples - 1);
+    const double chunk_end = k_last == k_end ? t_end_s : static_cast<double>(k_last) * config_.sample_dt_s;
+    advance_chunk(k_first, k_last, chunk_end, pool);
   }
 }
 
-void Simulation::advance_interval(double t_b_s, bool is_sample, ThreadPool* pool) {
-  const std::size_t n = robots_.size();
-  std::vector<std::exception_ptr> errors(n);
-  auto task = [&](std::size_t i) {
-    try {
-      robots_[i]->advance(t_b_s, is_sample);
-    } catch (...) {
-      errors[i] = std::current_exception();
-    }
+void Simulation::integrate_robot_to(Robot& r, double t_s) const {
+  Integrator& integrator = *r.integrator;
+  // After a restart CVODE sizes its first step by the distance to the first output; the next
+  // sample is that output whatever the caller's cut.
+  auto go_to = [&](double t_out_s) {
+    integrator.interpolate_to(t_out_s, std::numeric_limits<double>::infinity(), next_sample_time(integrator.t()));
   };
+  // A command time is not a solver stop either: the step that crosses it used the old input all
+  // along, so the state there is interpolated like any output, and a command given live at the
+  // current time (which the solver may have stepped past) is bit-identical to a scheduled one.
+  for (auto it = r.commands.upper_bound(integrator.t()); it != r.commands.end() && it->first <= t_s; ++it) {
+    go_to(it->first);
+    r.model->set_input(it->second);
+    integrator.reinit();
+  }
+  if (t_s > integrator.t()) go_to(t_s);
+}
+
+void Simulation::advance_robot(Robot& r, std::int64_t k_first, std::int64_t k_last, double t_end_s) const {
+  r.chunk_samples = 0;
+  r.error = nullptr;
+  try {
+    const std::size_t n = r.sample_state.size();
+    for (std::int64_t k = k_first; k <= k_last; ++k) {
+      const double t_k = static_cast<double>(k) * config_.sample_dt_s;
+      integrate_robot_to(r, t_k);
+      const auto x = r.integrator->x();
+      std::copy(x.begin(), x.end(), r.chunk_states.begin() + static_cast<std::ptrdiff_t>(r.chunk_samples * n));
+      r.record(t_k, r.model->observe(t_k, x), config_.record_trajectory);
+      ++r.chunk_samples;
+    }
+    integrate_robot_to(r, t_end_s);
+  } catch (...) {
+    r.error = std::current_exception();
+  }
+}
+
+void Simulation::advance_chunk(std::int64_t k_first, std::int64_t k_last, double t_end_s, ThreadPool* pool) {
+  const std::size_t n = robots_.size();
+  auto task = [&](std::size_t i) { advance_robot(*robots_[i], k_first, k_last, t_end_s); };
   if (pool != nullptr && n > 1) {
     pool->parallel_for(n, task);
   } else {
     for (std::size_t i = 0; i < n; ++i) task(i);
   }
 
-  const auto failed = std::find_if(errors.begin(), errors.end(), [](const auto& e) { return e != nullptr; });
-  if (failed != errors.end()) {
-    const std::string& id = ids_[static_cast<std::size_t>(failed - errors.begin())];
-    const std::exception_ptr error = *failed;
-    roll_back_to_last_sample();
-    try {
-      std::rethrow_exception(error);
-    } catch (const SolverError& e) {
-      throw SolverError("robot '" + id + "': " + e.what() + "; every robot is back at t = " +
-                            format_number(t_s_) + " s",
-                        t_s_, e.cvode_flag());
+  // The failure that came first in sim time decides where everyone goes back to (the lowest
+  // index among equals, so the message is the same on any number of threads).
+  std::optional<std::size_t> failed;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (robots_[i]->error && (!failed || robots_[i]->chunk_samples < robots_[*failed]->chunk_samples)) failed = i;
+  }
+  if (!failed) {
+    if (k_last >= k_first) {
+      last_sample_ = k_last;
+      const double t_sample = static_cast<double>(last_sample_) * config_.sample_dt_s;
+      for (auto& robot : robots_) {
+        const std::size_t size = robot->sample_state.size();
+        const auto row = robot->chunk_states.begin() + static_cast<std::ptrdiff_t>((robot->chunk_samples - 1) * size);
+        std::copy(row, row + static_cast<std::ptrdiff_t>(size), robot->sample_state.begin());
+        robot->forget_commands_before(t_sample);
+      }
     }
+    t_s_ = t_end_s;
+    return;
   }
-  if (is_sample) {
-    for (auto& robot : robots_) robot->record(t_b_s, robot->pending_sample, config_.record_trajectory);
-  }
-}
 
-void Simulation::roll_back_to_last_sample() {
+  // Back to the last sample every robot reached: the failed robot's last one.
+  const std::int64_t reached = robots_[*failed]->chunk_samples;  // samples of this chunk all reached
+  last_sample_ = k_first - 1 + reached;
   const double t_sample = static_cast<double>(last_sample_) * config_.sample_dt_s;
   for (auto& robot : robots_) {
+    const std::size_t size = robot->sample_state.size();
+    if (reached > 0) {
+      const auto row = robot->chunk_states.begin() + static_cast<std::ptrdiff_t>((reached - 1) * size);
+      std::copy(row, row + static_cast<std::ptrdiff_t>(size), robot->sample_state.begin());
+    }
+    if (config_.record_trajectory) robot->cut_trajectory(static_cast<std::size_t>(robot->chunk_samples - reached));
     robot->model->set_input(robot->input_at(t_sample));
     robot->integrator->reset(t_sample, robot->sample_state);
+    robot->forget_commands_before(t_sample);
   }
   t_s_ = t_sample;
+  const std::exception_ptr error = robots_[*failed]->error;
+  for (auto& robot : robots_) robot->error = nullptr;
+  try {
+    std::rethrow_exception(error);
+  } catch (const SolverError& e) {
+    throw SolverError("robot '" + ids_[*failed] + "': " + e.what() + "; every robot is back at t = " +
+                          format_number(t_s_) + " s",
+                      t_s_, e.cvode_flag());
+  }
 }
 
 std::vector<RobotState> Simulation::states() const {

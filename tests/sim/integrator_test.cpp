@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <stdexcept>
 
 #include "twomr/sim/errors.hpp"
@@ -209,6 +210,53 @@ TEST(Integrator, StopTimesAreHitExactlyAndNeverPassed) {
     EXPECT_EQ(integrator.t(), t);
     EXPECT_LE(system.latest_t, t) << "the right-hand side was evaluated past the stop time";
   }
+}
+
+TEST(Integrator, DenseOutputIsAccurateAndNeverCutsAStep) {
+  // Outputs every 0.01 s from the interpolating polynomial: each within the accumulated local
+  // tolerance of the closed form, and the step sequence the same as that of one call to the end.
+  const SolverOptions options;
+  Oscillator system(2.0);
+  const double x0[] = {1.0, 0.0};
+  Integrator sampled(system, 0.0, x0, options);
+  for (int k = 1; k <= 500; ++k) {
+    const double t = k * 0.01;
+    sampled.interpolate_to(t, std::numeric_limits<double>::infinity(), 0.01);
+    EXPECT_EQ(sampled.t(), t);
+    const double bound_now = accumulated_bound(options, 1.0, sampled.stats().steps + 1);
+    EXPECT_NEAR(sampled.x()[0], std::cos(2.0 * t), bound_now) << "t = " << t;
+  }
+  Oscillator again(2.0);
+  Integrator whole(again, 0.0, x0, options);
+  whole.interpolate_to(5.0, std::numeric_limits<double>::infinity(), 0.01);
+  EXPECT_EQ(whole.stats().steps, sampled.stats().steps);
+  EXPECT_EQ(whole.stats().rhs_evals, sampled.stats().rhs_evals);
+  EXPECT_EQ(whole.x()[0], sampled.x()[0]);
+  EXPECT_EQ(whole.x()[1], sampled.x()[1]);
+  // Exact stops after each sample cost steps: the reason dense output is what simulations use.
+  Oscillator stopped_system(2.0);
+  Integrator stopped(stopped_system, 0.0, x0, options);
+  for (int k = 1; k <= 500; ++k) stopped.advance_to(k * 0.01);
+  EXPECT_GT(stopped.stats().steps, whole.stats().steps);
+}
+
+TEST(Integrator, DenseOutputLandsOnItsStopAndNeverPassesIt) {
+  Decay system(1.0);
+  const double x0[] = {1.0};
+  Integrator integrator(system, 0.0, x0, SolverOptions{});
+  integrator.interpolate_to(0.3, 0.7);
+  EXPECT_LE(system.latest_t, 0.7);
+  integrator.interpolate_to(0.7, 0.7);
+  EXPECT_EQ(integrator.t(), 0.7);
+  EXPECT_LE(system.latest_t, 0.7) << "the right-hand side was evaluated past the stop time";
+  EXPECT_NEAR(integrator.x()[0], std::exp(-0.7), bound(SolverOptions{}, std::exp(-0.7)));
+  EXPECT_THROW(integrator.interpolate_to(0.9, 0.8), std::invalid_argument);
+  EXPECT_THROW(integrator.interpolate_to(0.5), std::invalid_argument);
+  // Past the last output but inside the last step: exact advance_to interpolates there too.
+  integrator.interpolate_to(0.75);
+  integrator.advance_to(0.76);
+  EXPECT_EQ(integrator.t(), 0.76);
+  EXPECT_NEAR(integrator.x()[0], std::exp(-0.76), bound(SolverOptions{}, std::exp(-0.76)));
 }
 
 TEST(Integrator, PerStateAbsoluteToleranceUsesScale) {

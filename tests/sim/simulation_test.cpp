@@ -6,6 +6,7 @@
 #include <cmath>
 #include <fstream>
 #include <limits>
+#include <optional>
 #include <stdexcept>
 
 #include "twomr/sim/json.hpp"
@@ -107,15 +108,24 @@ TEST(Simulation, CommandsTakeEffectExactlyAtTheirTimes) {
   EXPECT_EQ(tr.wheel_speed_rad_s[1][50], 0.0);   // t = 0.50
   EXPECT_GT(tr.wheel_speed_rad_s[1][51], 0.1);   // t = 0.51: 5 ms of 1 N m
 
-  // The robot is autonomous, so starting the same push at 0 gives the same motion 0.505 s earlier.
+  // The robot is autonomous, so starting the same push at 0 gives the same motion 0.505 s earlier:
+  // two integrations with different step sequences, each accurate to a small multiple of rtol, so
+  // they agree to 100 rtol of each quantity's scale over the run (as in the Scenarios tests).
   Simulation immediate(config_of({ne_robot("r", Drive::torque, {{0.0, push}})}));
   immediate.advance_to(1.0);
   const RobotObservation a = delayed.state("r").obs, b = immediate.state("r").obs;
-  auto tol = [](double v) { return 1e-5 * std::max(1.0, std::abs(v)); };
+  const Trajectory run = immediate.trajectory("r");
+  auto tol = [&](const std::vector<double>& values) {
+    double scale = 1;
+    for (double v : values) scale = std::max(scale, std::abs(v));
+    return 100 * immediate.solver().rtol * scale;
+  };
+  const std::vector<double>* pose[] = {&run.x_m, &run.y_m, &run.theta_rad};
+  const std::vector<double>* velocity[] = {&run.vx_m_s, &run.vy_m_s, &run.omega_rad_s};
   for (std::size_t k = 0; k < 3; ++k) {
-    EXPECT_NEAR(a.pose[k], b.pose[k], tol(b.pose[k]));
-    EXPECT_NEAR(a.velocity[k], b.velocity[k], tol(b.velocity[k]));
-    EXPECT_NEAR(a.wheel_speed_rad_s[k], b.wheel_speed_rad_s[k], tol(b.wheel_speed_rad_s[k]));
+    EXPECT_NEAR(a.pose[k], b.pose[k], tol(*pose[k]));
+    EXPECT_NEAR(a.velocity[k], b.velocity[k], tol(*velocity[k]));
+    EXPECT_NEAR(a.wheel_speed_rad_s[k], b.wheel_speed_rad_s[k], tol(run.wheel_speed_rad_s[k]));
   }
 }
 
@@ -173,6 +183,26 @@ TEST_P(PerModel, SplittingARunAtSampleBoundariesGivesIdenticalBytes) {
   EXPECT_EQ(stepped.t(), scenario.duration_s);
 }
 
+TEST_P(PerModel, SplittingARunAnywhereGivesIdenticalBytes) {
+  // Ends of advances are dense output, like the samples: cuts off the sample grid (and long
+  // advances spanning many chunks) change nothing either.
+  SKIP_IF_NO_BOND_GRAPH(GetParam());
+  const Scenario scenario = with_model(load_scenario("multi-robot"), GetParam());
+  Simulation whole(scenario.config);
+  whole.advance_to(scenario.duration_s);
+  const std::string expected = dump(whole);
+
+  Simulation irregular(scenario.config);
+  for (double t : {0.0031, 0.0032, 0.25, 0.2549, 1.0001, 1.337, 2.9999}) irregular.advance_to(t);
+  irregular.advance_to(scenario.duration_s);
+  EXPECT_EQ(dump(irregular), expected);
+
+  Simulation small_steps(scenario.config);
+  while (small_steps.t() + 0.0037 < scenario.duration_s) small_steps.step(0.0037);
+  small_steps.advance_to(scenario.duration_s);
+  EXPECT_EQ(dump(small_steps), expected);
+}
+
 TEST_P(PerModel, ResultsAreBitIdenticalForAnyThreadCount) {
   SKIP_IF_NO_BOND_GRAPH(GetParam());
   const Scenario scenario = with_model(load_scenario("multi-robot"), GetParam());
@@ -227,6 +257,40 @@ TEST(Simulation, SolverFailureRollsEveryRobotBackToTheLastSample) {
   EXPECT_EQ(sim.t(), 1.0);
   EXPECT_EQ(sim.trajectory("wild").size(), 11u);
   EXPECT_GT(std::abs(sim.state("wild").obs.wheel_speed_rad_s[1]), 1.0);
+}
+
+TEST(Simulation, SolverFailureManyChunksIntoAnAdvanceRollsBackToTheLastSample) {
+  // 35 samples before the failure: several chunks of robot-major integration are complete before
+  // the one in which "wild" fails, and every robot must come back to the sample at 0.35 s
+  // whatever the number of threads.
+  auto config = [] {
+    return config_of({ne_robot("calm", Drive::torque, {{0.0, {0, 0.1, -0.1}}}),
+                      ne_robot("wild", Drive::voltage, {{0.355, {0, 1e200, 1e200}}}),
+                      ne_robot("busy", Drive::torque, {{0.1, {1, -1, 0.5}}, {0.9, {0, 0, 0}}})},
+                     0.01);
+  };
+  Simulation reference(config());
+  reference.advance_to(0.35);
+  for (std::size_t threads : {0u, 1u, 3u}) {
+    std::optional<ThreadPool> pool;
+    if (threads > 0) pool.emplace(threads);
+    Simulation sim(config());
+    try {
+      sim.advance_to(1.0, pool ? &*pool : nullptr);
+      FAIL() << "the wild robot cannot be integrated past 0.355 s";
+    } catch (const SolverError& e) {
+      EXPECT_EQ(e.t_reached_s(), 35 * 0.01);
+      EXPECT_NE(std::string(e.what()).find("robot 'wild'"), std::string::npos) << e.what();
+    }
+    EXPECT_EQ(sim.t(), 35 * 0.01);
+    EXPECT_EQ(sim.trajectory("busy").size(), 36u);
+    EXPECT_EQ(dump(sim), dump(reference)) << threads << " threads";
+    // Usable afterwards, from the restored states.
+    sim.command("wild", 0.355, {0, 1, 1});
+    sim.advance_to(0.5, pool ? &*pool : nullptr);
+    EXPECT_EQ(sim.t(), 0.5);
+    EXPECT_EQ(sim.trajectory("calm").size(), 51u);
+  }
 }
 
 TEST(Simulation, InputsNearTheDoubleRangeNeverPassSilently) {

@@ -4,6 +4,7 @@
 // order of creation. Every CVODE failure is a SolverError carrying CVODE's own message and the time
 // reached; after a failure the integrator is back at its last good (t, x) and can be used again.
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <span>
 #include <stdexcept>
@@ -50,9 +51,19 @@ class Integrator {
   Integrator(const Integrator&) = delete;
   Integrator& operator=(const Integrator&) = delete;
 
-  // Integrates to exactly t_out_s (a stop time is set, so CVODE never steps past it).
+  // Integrates to exactly t_out_s: a stop time is set, so CVODE never steps past it (unless an
+  // earlier interpolate_to already took it past, in which case the state is interpolated there).
   // Throws SolverError; on failure t() and x() are those before the call.
   void advance_to(double t_out_s);
+  // Dense output: CVODE steps on until its own time reaches t_out_s (possibly beyond it, never
+  // beyond stop_s >= t_out_s, which it lands on exactly) and the state at t_out_s comes from its
+  // interpolating polynomial, accurate to the same tolerances as the steps. The steps then depend
+  // only on restarts and stops, never on where outputs are taken, so cutting an interval into
+  // several calls changes no bit of the result. first_output_s (> t()) is the output time CVODE
+  // sizes its first step by after a restart (ignored otherwise); callers that want cut-invariance
+  // pass one that does not depend on the cut. Throws SolverError as advance_to does.
+  void interpolate_to(double t_out_s, double stop_s = std::numeric_limits<double>::infinity(),
+                      double first_output_s = std::numeric_limits<double>::quiet_NaN());
   // Restart the multistep history at the current (t, x): call after an input discontinuity.
   void reinit();
   // Replace the state (e.g. a restored snapshot) and restart at it.

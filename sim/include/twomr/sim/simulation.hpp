@@ -1,7 +1,8 @@
 #pragma once
 // A simulation: several robots, each with its own model and integrator, advanced together on a
 // common clock. Samples are recorded at exact multiples of sample_dt (k * sample_dt, never a running
-// sum); command times are integration stops with a solver re-init. A simulation is not thread-safe:
+// sum) from CVODE's dense output, so they never cut a step; command times are integration stops
+// with a solver re-init. A simulation is not thread-safe:
 // one caller (one strand) at a time. It may spread the robots of one advance over a ThreadPool;
 // results are bit-identical whatever the number of threads.
 #include <array>
@@ -99,6 +100,8 @@ class Simulation {
   // Advances every robot to exactly t_end_s (> t()), recording samples on the way. A t_end_s
   // within round-off (1e-9 sample_dt) of a sample boundary is that boundary, so t() + dt lands on
   // it. A non-finite or past t_end_s is InputError("t_end"); callers name their own field (dt, until).
+  // Where a run is cut into advances never changes a bit of it: the ends of advances, like the
+  // samples, are dense output, not solver stops.
   // On a SolverError every robot is put back at the last sample time all of them reached, the
   // trajectory is cut there, and the error is rethrown with that time.
   void advance_to(double t_end_s, ThreadPool* pool = nullptr);
@@ -119,9 +122,15 @@ class Simulation {
   // Times within round-off of a sample boundary are that boundary, so that t + dt lands on it.
   double snap_to_sample(double t_s) const;
   double time_tolerance(double t_s) const;
-  // Takes every robot to t_b_s (the next sample time or the end of an advance) in lockstep.
-  void advance_interval(double t_b_s, bool is_sample, ThreadPool* pool);
-  void roll_back_to_last_sample();
+  // The last sample index k with k * sample_dt <= t_s (+ round-off).
+  std::int64_t last_sample_at_or_before(double t_s) const;
+  // Takes every robot through the samples k_first..k_last (none if k_last < k_first) and on to
+  // t_end_s, each robot on its own (robot-major), spread over the pool.
+  void advance_chunk(std::int64_t k_first, std::int64_t k_last, double t_end_s, ThreadPool* pool);
+  // One robot's part of a chunk; exceptions are left in the robot for advance_chunk.
+  void advance_robot(Robot& robot, std::int64_t k_first, std::int64_t k_last, double t_end_s) const;
+  // Takes robot r to t_s: exact stops at its command times on the way, then dense output at t_s.
+  void integrate_robot_to(Robot& robot, double t_s) const;
 
   SimulationConfig config_;
   std::vector<std::string> ids_;
