@@ -8,9 +8,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#include <numbers>
 #include <map>
+#include <memory>
+#include <numbers>
 #include <numeric>
+#include <stdexcept>
 #include <tuple>
 
 #include "bond_graph_internal.hpp"
@@ -118,7 +120,8 @@ inline void law_value(const Law& law, double f, double& phi, double& dphi) {
 
 }  // namespace
 
-struct CompiledBondGraph::Impl {
+// The immutable part of a compiled graph: what every instance running the graph shares.
+struct CompiledBondGraph::Plan {
   BondGraph graph;
   std::vector<EffortSetter> causality;
   CompileOptions options;
@@ -138,24 +141,28 @@ struct CompiledBondGraph::Impl {
   std::vector<double> stored_energy_weight;  // 1/(2*I) or 1/(2*C) per dynamic state, 0 for FI
   std::size_t dynamic_states = 0;
   std::optional<std::size_t> supplied_index, dissipated_index;
-  std::vector<double> inputs;
+  std::size_t input_count = 0;
   std::size_t slot_count = 0;
 
-  std::vector<double> values;
-  std::vector<Dual> dual_values, dual_x;
-  double last_supplied = 0, last_dissipated = 0;
-
   template <class T>
-  void run(const std::vector<Operation>& plan, const std::vector<Term>& plan_terms, double t, const T* x, T* v,
-           T* xdot, T& supplied_power, T& dissipated_power) const;
+  void run(const std::vector<Operation>& plan, const std::vector<Term>& plan_terms, double t, const T* x,
+           const double* inputs, T* v, T* xdot, T& supplied_power, T& dissipated_power) const;
   void compile();
   void fold_scalings();
 };
 
+// What one instance owns: its inputs and the values of its last evaluation.
+struct CompiledBondGraph::Impl {
+  std::shared_ptr<const Plan> plan;
+  std::vector<double> inputs;
+  std::vector<double> values;
+  double last_supplied = 0, last_dissipated = 0;
+};
+
 template <class T>
-void CompiledBondGraph::Impl::run(const std::vector<Operation>& plan, const std::vector<Term>& terms,
-                                  double t, const T* x, T* v, T* xdot, T& supplied_power,
-                                  T& dissipated_power) const {
+void CompiledBondGraph::Plan::run(const std::vector<Operation>& plan, const std::vector<Term>& terms,
+                                  double t, const T* x, const double* inputs, T* v, T* xdot,
+                                  T& supplied_power, T& dissipated_power) const {
   for (const Operation& op : plan) {
     switch (op.code) {
       case Code::constant: v[op.out] = T{op.c}; break;
@@ -226,7 +233,7 @@ struct PendingOp {
 
 }  // namespace
 
-void CompiledBondGraph::Impl::compile() {
+void CompiledBondGraph::Plan::compile() {
   const auto& elements = graph.elements();
   const auto& bonds = graph.bonds();
   const std::size_t B = bonds.size();
@@ -274,7 +281,7 @@ void CompiledBondGraph::Impl::compile() {
     dissipated_index = state_names.size();
     state_names.push_back("energy.dissipated");
   }
-  inputs.assign(graph.inputs().size(), 0.0);
+  input_count = graph.inputs().size();
 
   std::vector<PendingOp> pending;
   std::map<std::tuple<int, std::string, int, double, double>, std::uint32_t> modulus_slots;
@@ -550,16 +557,13 @@ void CompiledBondGraph::Impl::compile() {
                          "algebraic loop through a modulating signal among " + list);
   }
   fold_scalings();
-  values.assign(slot_count, 0.0);
-  dual_values.assign(slot_count, Dual{});
-  dual_x.assign(state_names.size(), Dual{});
 }
 
 // A scaling y = c*x whose result only junction sums read is folded into them: each term (y, k)
 // becomes (x, k*c). Junction coefficients are +-1, so k*c*x rounds exactly as k*(c*x): the folded
 // plan gives bit-identical derivatives with fewer operations. Slots that derivatives, power terms
 // or signals read keep their operation.
-void CompiledBondGraph::Impl::fold_scalings() {
+void CompiledBondGraph::Plan::fold_scalings() {
   std::vector<bool> needed(slot_count, false);
   std::vector<bool> read_by_other(slot_count, false);
   for (const Derivative& d : derivatives) needed[d.slot] = true;
@@ -605,49 +609,63 @@ void CompiledBondGraph::Impl::fold_scalings() {
   }
 }
 
-CompiledBondGraph::CompiledBondGraph(BondGraph graph, CompileOptions options) : impl_(std::make_unique<Impl>()) {
+std::shared_ptr<const CompiledBondGraph::Plan> CompiledBondGraph::compile(BondGraph graph, CompileOptions options) {
   if (!(std::isfinite(options.energy_atol_scale) && options.energy_atol_scale > 0)) {
     throw InputError("energy_atol_scale", "energy_atol_scale must be finite and > 0");
   }
-  impl_->causality = assign_causality(graph);
-  impl_->graph = std::move(graph);
-  impl_->options = options;
-  impl_->compile();
+  auto plan = std::make_shared<Plan>();
+  plan->causality = assign_causality(graph);
+  plan->graph = std::move(graph);
+  plan->options = options;
+  plan->compile();
+  return plan;
+}
+
+CompiledBondGraph::CompiledBondGraph(BondGraph graph, CompileOptions options)
+    : CompiledBondGraph(compile(std::move(graph), options)) {}
+
+CompiledBondGraph::CompiledBondGraph(std::shared_ptr<const Plan> plan) : impl_(std::make_unique<Impl>()) {
+  if (!plan) throw std::invalid_argument("CompiledBondGraph: null plan");
+  impl_->inputs.assign(plan->input_count, 0.0);
+  impl_->values.assign(plan->slot_count, 0.0);
+  impl_->plan = std::move(plan);
 }
 
 CompiledBondGraph::~CompiledBondGraph() = default;
 
-const BondGraph& CompiledBondGraph::graph() const { return impl_->graph; }
-const std::vector<EffortSetter>& CompiledBondGraph::causality() const { return impl_->causality; }
-std::size_t CompiledBondGraph::operation_count() const { return impl_->ops.size(); }
-std::size_t CompiledBondGraph::rhs_operation_count() const { return impl_->folded_ops.size(); }
-std::size_t CompiledBondGraph::state_size() const { return impl_->state_names.size(); }
-std::vector<std::string> CompiledBondGraph::state_names() const { return impl_->state_names; }
+const std::shared_ptr<const CompiledBondGraph::Plan>& CompiledBondGraph::plan() const { return impl_->plan; }
+const BondGraph& CompiledBondGraph::graph() const { return impl_->plan->graph; }
+const std::vector<EffortSetter>& CompiledBondGraph::causality() const { return impl_->plan->causality; }
+std::size_t CompiledBondGraph::operation_count() const { return impl_->plan->ops.size(); }
+std::size_t CompiledBondGraph::rhs_operation_count() const { return impl_->plan->folded_ops.size(); }
+std::size_t CompiledBondGraph::state_size() const { return impl_->plan->state_names.size(); }
+std::vector<std::string> CompiledBondGraph::state_names() const { return impl_->plan->state_names; }
 
 double CompiledBondGraph::atol_scale(std::size_t index) const {
-  return index >= impl_->dynamic_states ? impl_->options.energy_atol_scale : 1.0;
+  return index >= impl_->plan->dynamic_states ? impl_->plan->options.energy_atol_scale : 1.0;
 }
 
 std::size_t CompiledBondGraph::state_index(const std::string& element_name) const {
-  const auto& names = impl_->state_names;
+  const auto& names = impl_->plan->state_names;
   auto it = std::find(names.begin(), names.end(), element_name);
   if (it == names.end()) throw InputError("states." + element_name, "no state named '" + element_name + "'");
   return static_cast<std::size_t>(it - names.begin());
 }
 
 std::vector<double> CompiledBondGraph::initial_state() const {
+  const Plan& p = *impl_->plan;
   std::vector<double> x(state_size(), 0.0);
-  for (std::size_t i = 0; i < impl_->dynamic_states; ++i) {
-    x[i] = impl_->graph.elements()[impl_->state_element[i]].initial;
-  }
+  for (std::size_t i = 0; i < p.dynamic_states; ++i) x[i] = p.graph.elements()[p.state_element[i]].initial;
   return x;
 }
 
-std::optional<std::size_t> CompiledBondGraph::supplied_energy_index() const { return impl_->supplied_index; }
-std::optional<std::size_t> CompiledBondGraph::dissipated_energy_index() const { return impl_->dissipated_index; }
+std::optional<std::size_t> CompiledBondGraph::supplied_energy_index() const { return impl_->plan->supplied_index; }
+std::optional<std::size_t> CompiledBondGraph::dissipated_energy_index() const {
+  return impl_->plan->dissipated_index;
+}
 
 std::size_t CompiledBondGraph::input_index(const std::string& name) const {
-  const auto& names = impl_->graph.inputs();
+  const auto& names = impl_->plan->graph.inputs();
   auto it = std::find(names.begin(), names.end(), name);
   if (it == names.end()) throw InputError("inputs." + name, "no input named '" + name + "'");
   return static_cast<std::size_t>(it - names.begin());
@@ -657,48 +675,59 @@ void CompiledBondGraph::set_input(std::size_t index, double value) { impl_->inpu
 double CompiledBondGraph::input(std::size_t index) const { return impl_->inputs.at(index); }
 
 void CompiledBondGraph::rhs(double t, std::span<const double> x, std::span<double> xdot) {
-  impl_->run<double>(impl_->folded_ops, impl_->folded_terms, t, x.data(), impl_->values.data(), xdot.data(),
-                     impl_->last_supplied, impl_->last_dissipated);
+  Impl& w = *impl_;
+  const Plan& p = *w.plan;
+  p.run<double>(p.folded_ops, p.folded_terms, t, x.data(), w.inputs.data(), w.values.data(), xdot.data(),
+                w.last_supplied, w.last_dissipated);
 }
 
 void CompiledBondGraph::jacobian(double t, std::span<const double> x, std::span<double> jac) {
-  Impl& m = *impl_;
-  const std::size_t n = m.state_names.size();
+  Impl& w = *impl_;
+  const Plan& p = *w.plan;
+  const std::size_t n = p.state_names.size();
   std::fill(jac.begin(), jac.end(), 0.0);
-  for (std::size_t i = 0; i < n; ++i) m.dual_x[i] = Dual{x[i], 0.0};
-  // Nothing depends on the energy states, so only the dynamic columns are non-zero.
-  thread_local std::vector<Dual> dxdot;
+  // The dual workspace is the thread's, not the instance's: the Jacobian is rare, and keeping it
+  // out of every instance keeps instances small.
+  thread_local std::vector<Dual> dual_x, dual_values, dxdot;
+  dual_x.resize(n);
+  dual_values.resize(p.slot_count);
   dxdot.resize(n);
-  for (std::size_t j = 0; j < m.dynamic_states; ++j) {
-    m.dual_x[j].d = 1.0;
+  for (std::size_t i = 0; i < n; ++i) dual_x[i] = Dual{x[i], 0.0};
+  // Nothing depends on the energy states, so only the dynamic columns are non-zero.
+  for (std::size_t j = 0; j < p.dynamic_states; ++j) {
+    dual_x[j].d = 1.0;
     Dual sup{}, dis{};
-    m.run<Dual>(m.folded_ops, m.folded_terms, t, m.dual_x.data(), m.dual_values.data(), dxdot.data(), sup, dis);
+    p.run<Dual>(p.folded_ops, p.folded_terms, t, dual_x.data(), w.inputs.data(), dual_values.data(), dxdot.data(),
+                sup, dis);
     for (std::size_t i = 0; i < n; ++i) jac[i + j * n] = dxdot[i].d;
-    m.dual_x[j].d = 0.0;
+    dual_x[j].d = 0.0;
   }
 }
 
 void CompiledBondGraph::evaluate(double t, std::span<const double> x) {
+  Impl& w = *impl_;
+  const Plan& p = *w.plan;
   thread_local std::vector<double> scratch;
-  scratch.resize(state_size());
-  impl_->run<double>(impl_->ops, impl_->terms, t, x.data(), impl_->values.data(), scratch.data(),
-                     impl_->last_supplied, impl_->last_dissipated);
+  scratch.resize(p.state_names.size());
+  p.run<double>(p.ops, p.terms, t, x.data(), w.inputs.data(), w.values.data(), scratch.data(), w.last_supplied,
+                w.last_dissipated);
 }
 
 std::size_t CompiledBondGraph::bond_index(const std::string& name) const {
-  auto b = impl_->graph.bond_index(name);
+  auto b = impl_->plan->graph.bond_index(name);
   if (!b) throw InputError("bonds." + name, "no bond named '" + name + "'");
   return *b;
 }
 
-double CompiledBondGraph::effort(std::size_t bond) const { return impl_->values[impl_->effort_slot.at(bond)]; }
-double CompiledBondGraph::flow(std::size_t bond) const { return impl_->values[impl_->flow_slot.at(bond)]; }
+double CompiledBondGraph::effort(std::size_t bond) const { return impl_->values[impl_->plan->effort_slot.at(bond)]; }
+double CompiledBondGraph::flow(std::size_t bond) const { return impl_->values[impl_->plan->flow_slot.at(bond)]; }
 double CompiledBondGraph::supplied_power() const { return impl_->last_supplied; }
 double CompiledBondGraph::dissipated_power() const { return impl_->last_dissipated; }
 
 double CompiledBondGraph::stored_energy(std::span<const double> x) const {
+  const Plan& p = *impl_->plan;
   double e = 0;
-  for (std::size_t i = 0; i < impl_->dynamic_states; ++i) e += impl_->stored_energy_weight[i] * x[i] * x[i];
+  for (std::size_t i = 0; i < p.dynamic_states; ++i) e += p.stored_energy_weight[i] * x[i] * x[i];
   return e;
 }
 

@@ -1,9 +1,79 @@
 // make_robot_model: the one place that turns (kind, drive, params) into a running model.
+//
+// Bond-graph robots with the same drive and parameter values share one immutable compiled plan
+// (BondGraphRobotPlan): the cache below maps (kind, drive, the parameters' bit patterns) to the
+// plan that robots alive use. It holds weak references only, so a plan lives exactly as long as a
+// robot runs it, and entries whose plan has gone are pruned as the map grows.
+#include <bit>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <tuple>
+#include <vector>
+
 #include "newton_euler.hpp"
 #include "twomr/sim/robot.hpp"
 #include "twomr/sim/twomr_bond_graph.hpp"
 
 namespace twomr::sim {
+namespace {
+
+// Exact parameter values: bit patterns, so that only identical doubles (not merely equal ones,
+// such as 0.0 and -0.0) share a plan.
+using PlanKey = std::tuple<int, int, std::vector<std::uint64_t>>;
+
+PlanKey plan_key(ModelKind kind, Drive drive, const RobotParams& params) {
+  std::vector<std::uint64_t> bits;
+  bits.reserve(RobotParams::names().size());
+  for (const std::string& name : RobotParams::names()) bits.push_back(std::bit_cast<std::uint64_t>(params.get(name)));
+  return {static_cast<int>(kind), static_cast<int>(drive), std::move(bits)};
+}
+
+class PlanCache {
+ public:
+  std::shared_ptr<const BondGraphRobotPlan> bond_graph(Drive drive, const RobotParams& params) {
+    const PlanKey key = plan_key(ModelKind::bond_graph, drive, params);
+    {
+      std::lock_guard lock(mutex_);
+      if (auto it = entries_.find(key); it != entries_.end()) {
+        if (auto plan = it->second.lock()) return plan;
+      }
+    }
+    // Compiled outside the lock, so that simulations created on other threads do not wait for
+    // it; if another thread compiled the same plan meanwhile, its plan is the one shared.
+    std::shared_ptr<const BondGraphRobotPlan> compiled = compile_bond_graph_robot(drive, params);
+    std::lock_guard lock(mutex_);
+    std::weak_ptr<const BondGraphRobotPlan>& entry = entries_[key];
+    if (auto existing = entry.lock()) return existing;
+    entry = compiled;
+    if (entries_.size() >= prune_at_) {
+      std::erase_if(entries_, [](const auto& e) { return e.second.expired(); });
+      prune_at_ = 2 * entries_.size() + 16;
+    }
+    return compiled;
+  }
+
+  std::size_t live() {
+    std::lock_guard lock(mutex_);
+    std::size_t n = 0;
+    for (const auto& e : entries_) n += e.second.expired() ? 0 : 1;
+    return n;
+  }
+
+ private:
+  std::mutex mutex_;
+  std::map<PlanKey, std::weak_ptr<const BondGraphRobotPlan>> entries_;
+  std::size_t prune_at_ = 16;
+};
+
+// Never destroyed, so that robots may be created and destroyed during static destruction too.
+PlanCache& plan_cache() {
+  static PlanCache* cache = new PlanCache;
+  return *cache;
+}
+
+}  // namespace
 
 std::unique_ptr<RobotModel> make_robot_model(ModelKind kind, Drive drive, const RobotParams& params) {
   params.validate();
@@ -11,9 +81,11 @@ std::unique_ptr<RobotModel> make_robot_model(ModelKind kind, Drive drive, const 
     case ModelKind::newton_euler:
       return make_newton_euler_robot(drive, params);
     case ModelKind::bond_graph:
-      return make_bond_graph_robot(drive, params);
+      return make_bond_graph_robot(plan_cache().bond_graph(drive, params));
   }
   throw std::invalid_argument("make_robot_model: unknown model kind");
 }
+
+std::size_t shared_model_count() { return plan_cache().live(); }
 
 }  // namespace twomr::sim

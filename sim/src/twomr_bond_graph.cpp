@@ -5,7 +5,11 @@
 #include "twomr/sim/twomr_bond_graph.hpp"
 
 #include <cmath>
+#include <memory>
+#include <stdexcept>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "twomr/sim/bond_graph.hpp"
 
@@ -123,26 +127,50 @@ BondGraph assemble(Drive drive, const RobotParams& p, const Pose& pose) {
   return g;
 }
 
+}  // namespace
+
+// Everything robots with the same drive and parameters have in common: the compiled plan (graph,
+// names, evaluation plans) and where the observed quantities live in it. Immutable once built.
+struct BondGraphRobotPlan {
+  BondGraphRobotPlan(Drive drive_, const RobotParams& params_)
+      : drive(drive_), params(params_), plan(CompiledBondGraph::compile(assemble(drive_, params_, Pose{0, 0, 0}))) {
+    // The lookups by name go through a throwaway instance: the plan's own accessors.
+    const CompiledBondGraph probe(plan);
+    const char* input_name = drive == Drive::torque ? "tau" : "V";
+    for (int w = 0; w < 3; ++w) {
+      input[w] = probe.input_index(n(input_name, w + 1));
+      wheel_bond[w] = probe.bond_index(n("b_N_out", w + 1));
+      slip_bond[w] = probe.bond_index(n("b_slip", w + 1));
+      if (drive == Drive::voltage) current_bond[w] = probe.bond_index(n("b_La", w + 1));
+    }
+    vx_bond = probe.bond_index("b_m_x");
+    vy_bond = probe.bond_index("b_m_y");
+    w_bond = probe.bond_index("b_Iz");
+    x = probe.state_index("X");
+    y = probe.state_index("Y");
+    theta = probe.state_index("theta");
+    supplied = *probe.supplied_energy_index();
+    dissipated = *probe.dissipated_energy_index();
+    initial = probe.initial_state();
+  }
+
+  Drive drive;
+  RobotParams params;
+  std::shared_ptr<const CompiledBondGraph::Plan> plan;
+  std::vector<double> initial;  // the plan's initial state (pose zero)
+  std::size_t input[3]{}, wheel_bond[3]{}, slip_bond[3]{}, current_bond[3]{};
+  std::size_t vx_bond = 0, vy_bond = 0, w_bond = 0, x = 0, y = 0, theta = 0, supplied = 0, dissipated = 0;
+};
+
+namespace {
+
+// A robot owns its inputs and the plan's workspace; the rest is its shared BondGraphRobotPlan.
 class BondGraphRobot final : public RobotModel {
  public:
-  BondGraphRobot(Drive drive, const RobotParams& params)
-      : drive_(drive), params_(params), plan_(assemble(drive, params, Pose{0, 0, 0})) {
-    const char* input = drive == Drive::torque ? "tau" : "V";
-    for (int w = 0; w < 3; ++w) {
-      input_[w] = plan_.input_index(n(input, w + 1));
-      wheel_bond_[w] = plan_.bond_index(n("b_N_out", w + 1));
-      slip_bond_[w] = plan_.bond_index(n("b_slip", w + 1));
-      if (drive == Drive::voltage) current_bond_[w] = plan_.bond_index(n("b_La", w + 1));
-    }
-    vx_bond_ = plan_.bond_index("b_m_x");
-    vy_bond_ = plan_.bond_index("b_m_y");
-    w_bond_ = plan_.bond_index("b_Iz");
-    x_ = plan_.state_index("X");
-    y_ = plan_.state_index("Y");
-    theta_ = plan_.state_index("theta");
-    supplied_ = *plan_.supplied_energy_index();
-    dissipated_ = *plan_.dissipated_energy_index();
-  }
+  explicit BondGraphRobot(std::shared_ptr<const BondGraphRobotPlan> shared)
+      : shared_(std::move(shared)), s_(*shared_), plan_(s_.plan) {}
+
+  const BondGraphRobotPlan* shared() const { return shared_.get(); }
 
   std::size_t state_size() const override { return plan_.state_size(); }
   void rhs(double t, std::span<const double> x, std::span<double> xdot) override { plan_.rhs(t, x, xdot); }
@@ -151,44 +179,42 @@ class BondGraphRobot final : public RobotModel {
   std::vector<std::string> state_names() const override { return plan_.state_names(); }
   double atol_scale(std::size_t index) const override { return plan_.atol_scale(index); }
 
-  Drive drive() const override { return drive_; }
+  Drive drive() const override { return s_.drive; }
   ModelKind kind() const override { return ModelKind::bond_graph; }
-  const RobotParams& params() const override { return params_; }
+  const RobotParams& params() const override { return s_.params; }
   void set_input(const Vec3& input) override {
-    for (int w = 0; w < 3; ++w) plan_.set_input(input_[w], input[w]);
+    for (int w = 0; w < 3; ++w) plan_.set_input(s_.input[w], input[w]);
   }
-  Vec3 input() const override { return {plan_.input(input_[0]), plan_.input(input_[1]), plan_.input(input_[2])}; }
+  Vec3 input() const override { return {plan_.input(s_.input[0]), plan_.input(s_.input[1]), plan_.input(s_.input[2])}; }
 
   std::vector<double> initial_state(const Pose& pose) const override {
-    std::vector<double> x = plan_.initial_state();
-    x[x_] = pose[0];
-    x[y_] = pose[1];
-    x[theta_] = pose[2];
+    std::vector<double> x = s_.initial;
+    x[s_.x] = pose[0];
+    x[s_.y] = pose[1];
+    x[s_.theta] = pose[2];
     return x;
   }
 
   RobotObservation observe(double t, std::span<const double> x) override {
     plan_.evaluate(t, x);
     RobotObservation o;
-    o.pose = {x[x_], x[y_], x[theta_]};
-    o.velocity = {plan_.flow(vx_bond_), plan_.flow(vy_bond_), plan_.flow(w_bond_)};
+    o.pose = {x[s_.x], x[s_.y], x[s_.theta]};
+    o.velocity = {plan_.flow(s_.vx_bond), plan_.flow(s_.vy_bond), plan_.flow(s_.w_bond)};
     for (int w = 0; w < 3; ++w) {
-      o.wheel_speed_rad_s[w] = plan_.flow(wheel_bond_[w]);
-      o.slip_m_s[w] = plan_.flow(slip_bond_[w]);
-      o.current_A[w] = drive_ == Drive::voltage ? plan_.flow(current_bond_[w]) : 0.0;
+      o.wheel_speed_rad_s[w] = plan_.flow(s_.wheel_bond[w]);
+      o.slip_m_s[w] = plan_.flow(s_.slip_bond[w]);
+      o.current_A[w] = s_.drive == Drive::voltage ? plan_.flow(s_.current_bond[w]) : 0.0;
     }
-    o.energy = {plan_.stored_energy(x), x[supplied_], x[dissipated_]};
+    o.energy = {plan_.stored_energy(x), x[s_.supplied], x[s_.dissipated]};
     o.supplied_power_W = plan_.supplied_power();
     o.dissipated_power_W = plan_.dissipated_power();
     return o;
   }
 
  private:
-  Drive drive_;
-  RobotParams params_;
+  std::shared_ptr<const BondGraphRobotPlan> shared_;
+  const BondGraphRobotPlan& s_;
   CompiledBondGraph plan_;
-  std::size_t input_[3]{}, wheel_bond_[3]{}, slip_bond_[3]{}, current_bond_[3]{};
-  std::size_t vx_bond_ = 0, vy_bond_ = 0, w_bond_ = 0, x_ = 0, y_ = 0, theta_ = 0, supplied_ = 0, dissipated_ = 0;
 };
 
 }  // namespace
@@ -197,8 +223,22 @@ BondGraph build_twomr_bond_graph(Drive drive, const RobotParams& params) {
   return assemble(drive, params, Pose{0, 0, 0});
 }
 
+std::shared_ptr<const BondGraphRobotPlan> compile_bond_graph_robot(Drive drive, const RobotParams& params) {
+  return std::make_shared<const BondGraphRobotPlan>(drive, params);
+}
+
+std::unique_ptr<RobotModel> make_bond_graph_robot(std::shared_ptr<const BondGraphRobotPlan> plan) {
+  if (!plan) throw std::invalid_argument("make_bond_graph_robot: null plan");
+  return std::make_unique<BondGraphRobot>(std::move(plan));
+}
+
 std::unique_ptr<RobotModel> make_bond_graph_robot(Drive drive, const RobotParams& params) {
-  return std::make_unique<BondGraphRobot>(drive, params);
+  return make_bond_graph_robot(compile_bond_graph_robot(drive, params));
+}
+
+const BondGraphRobotPlan* shared_plan_of(const RobotModel& model) {
+  const auto* robot = dynamic_cast<const BondGraphRobot*>(&model);
+  return robot != nullptr ? robot->shared() : nullptr;
 }
 
 nlohmann::json describe_twomr_bond_graph(Drive drive, const RobotParams& params) {

@@ -18,6 +18,7 @@
 #include <cstddef>
 #include <functional>
 #include <map>
+#include <memory>
 #include <optional>
 #include <span>
 #include <string>
@@ -169,13 +170,24 @@ struct CompileOptions {
 };
 
 // The compiled plan. Evaluating rhs() allocates nothing and looks nothing up by name.
-// Not thread-safe (it owns its workspace); use one per integrator.
+// An instance is an immutable Plan (the graph, its causality, names and evaluation plans), which
+// instances running the same graph share, and the instance's own inputs and workspace. An instance
+// is not thread-safe (use one per integrator); a Plan is never modified after compile(), so
+// instances on one Plan may run on different threads.
 class CompiledBondGraph : public OdeSystem {
  public:
+  struct Plan;  // defined in bond_graph_plan.cpp
+
+  // Compiles the graph (assign_causality, then the plans); throws InputError / CausalityError.
+  static std::shared_ptr<const Plan> compile(BondGraph graph, CompileOptions options = {});
   explicit CompiledBondGraph(BondGraph graph, CompileOptions options = {});
+  // A new instance on an existing plan, with its own inputs (all zero) and workspace.
+  explicit CompiledBondGraph(std::shared_ptr<const Plan> plan);
   ~CompiledBondGraph() override;
   CompiledBondGraph(const CompiledBondGraph&) = delete;
   CompiledBondGraph& operator=(const CompiledBondGraph&) = delete;
+
+  const std::shared_ptr<const Plan>& plan() const;
 
   const BondGraph& graph() const;
   const std::vector<EffortSetter>& causality() const;

@@ -91,7 +91,11 @@ class RobotModel : public OdeSystem {
   virtual RobotObservation observe(double t, std::span<const double> x) = 0;
 };
 
-// Builds a validated model; throws InputError naming the parameter at fault.
+// Builds a validated model; throws InputError naming the parameter at fault. Bond-graph robots of
+// the same drive and parameter values (bit for bit) share one immutable compiled plan and each own
+// only their inputs and workspace; the plan lives as long as a robot runs it. Thread-safe.
 std::unique_ptr<RobotModel> make_robot_model(ModelKind kind, Drive drive, const RobotParams& params);
+// The number of shared plans that robots made by make_robot_model run now (for tests, diagnostics).
+std::size_t shared_model_count();
 
 }  // namespace twomr::sim
