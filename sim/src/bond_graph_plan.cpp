@@ -92,30 +92,85 @@ T apply_function(Signal::Function f, T x) {
   }
 }
 
-// e = phi(f) and its derivative for the nonlinear laws.
-inline void law_value(const Law& law, double f, double& phi, double& dphi) {
-  switch (law.kind) {
-    case ResistorLaw::Kind::atan: {
-      const double kf = law.sharpness * f;
-      phi = law.saturation * (2.0 / std::numbers::pi) * std::atan(kf);
-      dphi = law.saturation * (2.0 / std::numbers::pi) * law.sharpness / (1.0 + kf * kf);
-      return;
-    }
-    case ResistorLaw::Kind::tanh: {
-      const double th = std::tanh(law.sharpness * f);
-      phi = law.saturation * th;
-      dphi = law.saturation * law.sharpness * (1.0 - th * th);
-      return;
-    }
-    case ResistorLaw::Kind::custom:
-      phi = law.custom->phi(f);
-      dphi = law.custom->dphi_df(f);
-      return;
-    case ResistorLaw::Kind::linear:
-      break;
-  }
-  phi = 0;
-  dphi = 0;
+}  // namespace
+
+// A plan as it runs: batches of operations of one kind, none of which reads another's result, so
+// that each batch is a tight loop over a compact array of its kind (no dispatch per operation).
+// Constants and signals of inputs are not in it: they change only when an instance is created or
+// its inputs are set, and are written into the instance's values then (see hoisted_*).
+namespace {
+
+enum class BatchKind : std::uint8_t { state, scale, sum, signal, mul, div, law };
+
+struct Batch {
+  BatchKind kind;
+  std::uint32_t count;
+};
+
+struct UnaryOp {  // state: v[out] = c * x[a]; scale: v[out] = c * v[a]
+  std::uint32_t out;
+  std::uint32_t a;
+  double c;
+};
+
+struct BinaryOp {  // mul: v[out] = c * (v[m] * v[a]); div: v[out] = c * (v[a] / v[m])
+  std::uint32_t out;
+  std::uint32_t a;
+  std::uint32_t m;
+  double c;
+};
+
+struct SumOp {  // v[out] = sum of the next `count` terms, in order, from +0
+  std::uint32_t out;
+  std::uint32_t count;
+};
+
+struct SignalOp {  // v[out] = c * function(source) + offset; source time, state or slot
+  std::uint32_t out;
+  std::uint32_t a;
+  Source source;
+  Signal::Function function;
+  double c;
+  double offset;
+};
+
+struct LawOp {  // v[out] = phi(sign * v[a])
+  std::uint32_t out;
+  std::uint32_t a;
+  ResistorLaw::Kind kind;
+  std::uint32_t law;  // index into Plan::laws (custom laws)
+  double sign;
+  double sharpness;
+  double scale;   // atan: saturation * (2/pi); tanh: saturation
+  double dscale;  // atan: saturation * (2/pi) * sharpness; tanh: saturation * sharpness
+};
+
+struct Program {
+  std::vector<Batch> batches;
+  std::vector<UnaryOp> states, scales;
+  std::vector<BinaryOp> muls, divs;
+  std::vector<SumOp> sums;
+  std::vector<Term> terms;
+  std::vector<SignalOp> signals;
+  std::vector<LawOp> laws;
+};
+
+struct HoistedConstant {
+  std::uint32_t slot;
+  double value;
+};
+
+struct HoistedSignal {  // v[slot] = gain * function(inputs[input]) + offset
+  std::uint32_t slot;
+  std::uint32_t input;
+  Signal::Function function;
+  double gain;
+  double offset;
+};
+
+template <class T>
+T signal_value(const HoistedSignal& s, T input) {
+  return s.gain * apply_function(s.function, input) + T{s.offset};
 }
 
 }  // namespace
@@ -126,12 +181,19 @@ struct CompiledBondGraph::Plan {
   std::vector<EffortSetter> causality;
   CompileOptions options;
 
-  std::vector<Operation> ops;  // every effort and flow: what evaluate() runs
+  // Compilation: every effort and flow, scheduled (ops), and the same with scalings folded into
+  // the junction sums that read them (folded_ops, fold_scalings), which leaves the folded slots
+  // unwritten. Both are lowered into Programs and then dropped.
+  std::vector<Operation> ops;
   std::vector<Term> terms;
-  // The same plan with scalings folded into the junction sums that read them (fold_scalings):
-  // what rhs() and jacobian() run. It leaves the folded slots unwritten.
   std::vector<Operation> folded_ops;
   std::vector<Term> folded_terms;
+  std::size_t operation_count = 0, folded_operation_count = 0;
+
+  Program full;    // what evaluate() runs
+  Program folded;  // what rhs() and jacobian() run
+  std::vector<HoistedConstant> hoisted_constants;
+  std::vector<HoistedSignal> hoisted_signals;
   std::vector<Law> laws;
   std::vector<Derivative> derivatives;
   std::vector<PowerTerm> supplied, dissipated;
@@ -145,13 +207,15 @@ struct CompiledBondGraph::Plan {
   std::size_t slot_count = 0;
 
   template <class T>
-  void run(const std::vector<Operation>& plan, const std::vector<Term>& plan_terms, double t, const T* x,
-           const double* inputs, T* v, T* xdot, T& supplied_power, T& dissipated_power) const;
+  void run(const Program& program, double t, const T* x, T* v, T* xdot, T& supplied_power,
+           T& dissipated_power) const;
   void compile();
   void fold_scalings();
+  Program lower(const std::vector<Operation>& plan, const std::vector<Term>& plan_terms) const;
 };
 
-// What one instance owns: its inputs and the values of its last evaluation.
+// What one instance owns: its inputs and the values of its last evaluation (the hoisted slots
+// always hold their current values).
 struct CompiledBondGraph::Impl {
   std::shared_ptr<const Plan> plan;
   std::vector<double> inputs;
@@ -160,45 +224,87 @@ struct CompiledBondGraph::Impl {
 };
 
 template <class T>
-void CompiledBondGraph::Plan::run(const std::vector<Operation>& plan, const std::vector<Term>& terms,
-                                  double t, const T* x, const double* inputs, T* v, T* xdot,
+void CompiledBondGraph::Plan::run(const Program& program, double t, const T* x, T* v, T* xdot,
                                   T& supplied_power, T& dissipated_power) const {
-  for (const Operation& op : plan) {
-    switch (op.code) {
-      case Code::constant: v[op.out] = T{op.c}; break;
-      case Code::state: v[op.out] = op.c * x[op.a]; break;
-      case Code::scale: v[op.out] = op.c * v[op.a]; break;
-      case Code::sum: {
-        T acc{};
-        for (std::uint32_t k = op.begin; k < op.end; ++k) acc = acc + terms[k].coefficient * v[terms[k].slot];
-        v[op.out] = acc;
+  const UnaryOp* state = program.states.data();
+  const UnaryOp* scale = program.scales.data();
+  const BinaryOp* mul = program.muls.data();
+  const BinaryOp* div = program.divs.data();
+  const SumOp* sum = program.sums.data();
+  const Term* term = program.terms.data();
+  const SignalOp* signal = program.signals.data();
+  const LawOp* law = program.laws.data();
+  for (const Batch& batch : program.batches) {
+    const std::uint32_t count = batch.count;
+    switch (batch.kind) {
+      case BatchKind::state:
+        for (const UnaryOp* end = state + count; state != end; ++state) v[state->out] = state->c * x[state->a];
         break;
-      }
-      case Code::signal: {
-        T s{};
-        switch (op.source) {
-          case Source::time: s = T{t}; break;
-          case Source::input: s = T{inputs[op.a]}; break;
-          case Source::state: s = x[op.a]; break;
-          case Source::slot: s = v[op.a]; break;
-        }
-        v[op.out] = op.c * apply_function(op.function, s) + T{op.offset};
+      case BatchKind::scale:
+        for (const UnaryOp* end = scale + count; scale != end; ++scale) v[scale->out] = scale->c * v[scale->a];
         break;
-      }
-      case Code::mul: v[op.out] = op.c * (v[op.m] * v[op.a]); break;
-      case Code::div: v[op.out] = op.c * (v[op.a] / v[op.m]); break;
-      case Code::law: {
-        // e = phi(s*f), the law applied to the flow into the resistor: op.c carries s.
-        const T f = op.c * v[op.a];
-        double phi = 0, dphi = 0;
-        law_value(laws[op.m], value_of(f), phi, dphi);
-        if constexpr (std::is_same_v<T, double>) {
-          v[op.out] = phi;
-        } else {
-          v[op.out] = Dual{phi, dphi * f.d};
+      case BatchKind::mul:
+        for (const BinaryOp* end = mul + count; mul != end; ++mul) v[mul->out] = mul->c * (v[mul->m] * v[mul->a]);
+        break;
+      case BatchKind::div:
+        for (const BinaryOp* end = div + count; div != end; ++div) v[div->out] = div->c * (v[div->a] / v[div->m]);
+        break;
+      case BatchKind::sum:
+        for (const SumOp* end = sum + count; sum != end; ++sum) {
+          T acc{};
+          for (const Term* last = term + sum->count; term != last; ++term) acc = acc + term->coefficient * v[term->slot];
+          v[sum->out] = acc;
         }
         break;
-      }
+      case BatchKind::signal:
+        for (const SignalOp* end = signal + count; signal != end; ++signal) {
+          T s{};
+          switch (signal->source) {
+            case Source::time: s = T{t}; break;
+            case Source::state: s = x[signal->a]; break;
+            case Source::slot: s = v[signal->a]; break;
+            case Source::input: break;  // hoisted
+          }
+          v[signal->out] = signal->c * apply_function(signal->function, s) + T{signal->offset};
+        }
+        break;
+      case BatchKind::law:
+        for (const LawOp* end = law + count; law != end; ++law) {
+          // e = phi(s*f), the law applied to the flow into the resistor.
+          const T f = law->sign * v[law->a];
+          const double fv = value_of(f);
+          if constexpr (std::is_same_v<T, double>) {
+            switch (law->kind) {
+              case ResistorLaw::Kind::atan: v[law->out] = law->scale * std::atan(law->sharpness * fv); break;
+              case ResistorLaw::Kind::tanh: v[law->out] = law->scale * std::tanh(law->sharpness * fv); break;
+              case ResistorLaw::Kind::custom: v[law->out] = laws[law->law].custom->phi(fv); break;
+              case ResistorLaw::Kind::linear: v[law->out] = 0; break;
+            }
+          } else {
+            double phi = 0, dphi = 0;
+            switch (law->kind) {
+              case ResistorLaw::Kind::atan: {
+                const double kf = law->sharpness * fv;
+                phi = law->scale * std::atan(kf);
+                dphi = law->dscale / (1.0 + kf * kf);
+                break;
+              }
+              case ResistorLaw::Kind::tanh: {
+                const double th = std::tanh(law->sharpness * fv);
+                phi = law->scale * th;
+                dphi = law->dscale * (1.0 - th * th);
+                break;
+              }
+              case ResistorLaw::Kind::custom:
+                phi = laws[law->law].custom->phi(fv);
+                dphi = laws[law->law].custom->dphi_df(fv);
+                break;
+              case ResistorLaw::Kind::linear: break;
+            }
+            v[law->out] = Dual{phi, dphi * f.d};
+          }
+        }
+        break;
     }
   }
   for (const Derivative& d : derivatives) xdot[d.state] = d.sign * v[d.slot];
@@ -557,6 +663,134 @@ void CompiledBondGraph::Plan::compile() {
                          "algebraic loop through a modulating signal among " + list);
   }
   fold_scalings();
+
+  // Constants and signals of inputs leave the per-call plans: an instance writes them into its
+  // values when it is created and when its inputs are set. Each slot has one writer, so nothing
+  // else overwrites them.
+  for (const Operation& op : ops) {
+    if (op.code == Code::constant) {
+      hoisted_constants.push_back({op.out, op.c});
+    } else if (op.code == Code::signal && op.source == Source::input) {
+      hoisted_signals.push_back({op.out, op.a, op.function, op.c, op.offset});
+    }
+  }
+  operation_count = ops.size();
+  folded_operation_count = folded_ops.size();
+  full = lower(ops, terms);
+  folded = lower(folded_ops, folded_terms);
+  ops = {};
+  terms = {};
+  folded_ops = {};
+  folded_terms = {};
+}
+
+// Lowers a scheduled plan into batches. Hoisted operations are dropped, and so are sum terms that
+// read a constant zero: k * (+-0) is +-0 for a finite k, and a sum, which starts from +0, is never
+// -0, so adding +-0 leaves it unchanged bit for bit. The rest is list-scheduled: of the operations
+// whose inputs are all written, those of the kind with the most of them form the next batch, in
+// their order in the plan. Operations of one batch never read each other, and each reads only
+// slots written before it, so the values are those of the plan operation by operation.
+Program CompiledBondGraph::Plan::lower(const std::vector<Operation>& plan, const std::vector<Term>& plan_terms) const {
+  std::vector<bool> zero_constant(slot_count, false);
+  for (const HoistedConstant& c : hoisted_constants) zero_constant[c.slot] = c.value == 0.0;
+  struct Node {
+    BatchKind kind;
+    std::size_t op;
+    std::vector<Term> terms;  // sum: the terms kept
+    std::vector<std::uint32_t> reads;
+  };
+  std::vector<Node> nodes;
+  for (std::size_t n = 0; n < plan.size(); ++n) {
+    const Operation& op = plan[n];
+    Node node{BatchKind::state, n, {}, {}};
+    switch (op.code) {
+      case Code::constant: continue;
+      case Code::state: node.kind = BatchKind::state; break;
+      case Code::scale: node.kind = BatchKind::scale; node.reads = {op.a}; break;
+      case Code::mul: node.kind = BatchKind::mul; node.reads = {op.a, op.m}; break;
+      case Code::div: node.kind = BatchKind::div; node.reads = {op.a, op.m}; break;
+      case Code::law: node.kind = BatchKind::law; node.reads = {op.a}; break;
+      case Code::signal:
+        if (op.source == Source::input) continue;
+        node.kind = BatchKind::signal;
+        if (op.source == Source::slot) node.reads = {op.a};
+        break;
+      case Code::sum:
+        node.kind = BatchKind::sum;
+        for (std::uint32_t k = op.begin; k < op.end; ++k) {
+          const Term& term = plan_terms[k];
+          if (zero_constant[term.slot] && std::isfinite(term.coefficient)) continue;
+          node.terms.push_back(term);
+          node.reads.push_back(term.slot);
+        }
+        break;
+    }
+    nodes.push_back(std::move(node));
+  }
+
+  std::vector<std::int64_t> writer(slot_count, -1);
+  for (std::size_t n = 0; n < nodes.size(); ++n) writer[plan[nodes[n].op].out] = static_cast<std::int64_t>(n);
+  std::vector<std::vector<std::size_t>> readers(nodes.size());
+  std::vector<std::size_t> missing(nodes.size(), 0);
+  for (std::size_t n = 0; n < nodes.size(); ++n) {
+    for (std::uint32_t r : nodes[n].reads) {
+      if (writer[r] < 0) continue;  // hoisted, or (folded plan) never read before it is written
+      readers[static_cast<std::size_t>(writer[r])].push_back(n);
+      ++missing[n];
+    }
+  }
+  constexpr std::size_t kKinds = static_cast<std::size_t>(BatchKind::law) + 1;
+  std::vector<std::size_t> ready[kKinds];
+  for (std::size_t n = 0; n < nodes.size(); ++n) {
+    if (missing[n] == 0) ready[static_cast<std::size_t>(nodes[n].kind)].push_back(n);
+  }
+  Program program;
+  for (std::size_t scheduled = 0; scheduled < nodes.size();) {
+    std::size_t best = 0;
+    for (std::size_t k = 1; k < kKinds; ++k) {
+      if (ready[k].size() > ready[best].size()) best = k;
+    }
+    std::vector<std::size_t> batch = std::move(ready[best]);
+    ready[best].clear();
+    std::sort(batch.begin(), batch.end());
+    program.batches.push_back({static_cast<BatchKind>(best), static_cast<std::uint32_t>(batch.size())});
+    for (std::size_t n : batch) {
+      const Node& node = nodes[n];
+      const Operation& op = plan[node.op];
+      switch (node.kind) {
+        case BatchKind::state: program.states.push_back({op.out, op.a, op.c}); break;
+        case BatchKind::scale: program.scales.push_back({op.out, op.a, op.c}); break;
+        case BatchKind::mul: program.muls.push_back({op.out, op.a, op.m, op.c}); break;
+        case BatchKind::div: program.divs.push_back({op.out, op.a, op.m, op.c}); break;
+        case BatchKind::signal:
+          program.signals.push_back({op.out, op.a, op.source, op.function, op.c, op.offset});
+          break;
+        case BatchKind::sum:
+          program.sums.push_back({op.out, static_cast<std::uint32_t>(node.terms.size())});
+          program.terms.insert(program.terms.end(), node.terms.begin(), node.terms.end());
+          break;
+        case BatchKind::law: {
+          const Law& law = laws[op.m];
+          LawOp l{op.out, op.a, law.kind, op.m, op.c, law.sharpness, law.saturation, law.saturation * law.sharpness};
+          if (law.kind == ResistorLaw::Kind::atan) {
+            // The same products, in the same order, as saturation * (2/pi) * atan(sharpness * f)
+            // and saturation * (2/pi) * sharpness / (1 + (sharpness * f)^2).
+            l.scale = law.saturation * (2.0 / std::numbers::pi);
+            l.dscale = law.saturation * (2.0 / std::numbers::pi) * law.sharpness;
+          }
+          program.laws.push_back(l);
+          break;
+        }
+      }
+    }
+    scheduled += batch.size();
+    for (std::size_t n : batch) {
+      for (std::size_t r : readers[n]) {
+        if (--missing[r] == 0) ready[static_cast<std::size_t>(nodes[r].kind)].push_back(r);
+      }
+    }
+  }
+  return program;
 }
 
 // A scaling y = c*x whose result only junction sums read is folded into them: each term (y, k)
@@ -628,6 +862,8 @@ CompiledBondGraph::CompiledBondGraph(std::shared_ptr<const Plan> plan) : impl_(s
   if (!plan) throw std::invalid_argument("CompiledBondGraph: null plan");
   impl_->inputs.assign(plan->input_count, 0.0);
   impl_->values.assign(plan->slot_count, 0.0);
+  for (const HoistedConstant& c : plan->hoisted_constants) impl_->values[c.slot] = c.value;
+  for (const HoistedSignal& s : plan->hoisted_signals) impl_->values[s.slot] = signal_value(s, 0.0);
   impl_->plan = std::move(plan);
 }
 
@@ -636,8 +872,8 @@ CompiledBondGraph::~CompiledBondGraph() = default;
 const std::shared_ptr<const CompiledBondGraph::Plan>& CompiledBondGraph::plan() const { return impl_->plan; }
 const BondGraph& CompiledBondGraph::graph() const { return impl_->plan->graph; }
 const std::vector<EffortSetter>& CompiledBondGraph::causality() const { return impl_->plan->causality; }
-std::size_t CompiledBondGraph::operation_count() const { return impl_->plan->ops.size(); }
-std::size_t CompiledBondGraph::rhs_operation_count() const { return impl_->plan->folded_ops.size(); }
+std::size_t CompiledBondGraph::operation_count() const { return impl_->plan->operation_count; }
+std::size_t CompiledBondGraph::rhs_operation_count() const { return impl_->plan->folded_operation_count; }
 std::size_t CompiledBondGraph::state_size() const { return impl_->plan->state_names.size(); }
 std::vector<std::string> CompiledBondGraph::state_names() const { return impl_->plan->state_names; }
 
@@ -671,14 +907,19 @@ std::size_t CompiledBondGraph::input_index(const std::string& name) const {
   return static_cast<std::size_t>(it - names.begin());
 }
 
-void CompiledBondGraph::set_input(std::size_t index, double value) { impl_->inputs.at(index) = value; }
+void CompiledBondGraph::set_input(std::size_t index, double value) {
+  Impl& w = *impl_;
+  w.inputs.at(index) = value;
+  for (const HoistedSignal& s : w.plan->hoisted_signals) {
+    if (s.input == index) w.values[s.slot] = signal_value(s, value);
+  }
+}
 double CompiledBondGraph::input(std::size_t index) const { return impl_->inputs.at(index); }
 
 void CompiledBondGraph::rhs(double t, std::span<const double> x, std::span<double> xdot) {
   Impl& w = *impl_;
   const Plan& p = *w.plan;
-  p.run<double>(p.folded_ops, p.folded_terms, t, x.data(), w.inputs.data(), w.values.data(), xdot.data(),
-                w.last_supplied, w.last_dissipated);
+  p.run<double>(p.folded, t, x.data(), w.values.data(), xdot.data(), w.last_supplied, w.last_dissipated);
 }
 
 void CompiledBondGraph::jacobian(double t, std::span<const double> x, std::span<double> jac) {
@@ -693,12 +934,14 @@ void CompiledBondGraph::jacobian(double t, std::span<const double> x, std::span<
   dual_values.resize(p.slot_count);
   dxdot.resize(n);
   for (std::size_t i = 0; i < n; ++i) dual_x[i] = Dual{x[i], 0.0};
+  // The hoisted slots, as the plan would compute them on dual numbers.
+  for (const HoistedConstant& c : p.hoisted_constants) dual_values[c.slot] = Dual{c.value};
+  for (const HoistedSignal& s : p.hoisted_signals) dual_values[s.slot] = signal_value(s, Dual{w.inputs[s.input]});
   // Nothing depends on the energy states, so only the dynamic columns are non-zero.
   for (std::size_t j = 0; j < p.dynamic_states; ++j) {
     dual_x[j].d = 1.0;
     Dual sup{}, dis{};
-    p.run<Dual>(p.folded_ops, p.folded_terms, t, dual_x.data(), w.inputs.data(), dual_values.data(), dxdot.data(),
-                sup, dis);
+    p.run<Dual>(p.folded, t, dual_x.data(), dual_values.data(), dxdot.data(), sup, dis);
     for (std::size_t i = 0; i < n; ++i) jac[i + j * n] = dxdot[i].d;
     dual_x[j].d = 0.0;
   }
@@ -709,8 +952,7 @@ void CompiledBondGraph::evaluate(double t, std::span<const double> x) {
   const Plan& p = *w.plan;
   thread_local std::vector<double> scratch;
   scratch.resize(p.state_names.size());
-  p.run<double>(p.ops, p.terms, t, x.data(), w.inputs.data(), w.values.data(), scratch.data(), w.last_supplied,
-                w.last_dissipated);
+  p.run<double>(p.full, t, x.data(), w.values.data(), scratch.data(), w.last_supplied, w.last_dissipated);
 }
 
 std::size_t CompiledBondGraph::bond_index(const std::string& name) const {
