@@ -4,7 +4,7 @@ add_library(twomr_sim ${twomr_sim_sources})
 target_include_directories(twomr_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(twomr_sim
   PUBLIC nlohmann_json::nlohmann_json Threads::Threads
-  PRIVATE SUNDIALS::cvode SUNDIALS::nvecserial SUNDIALS::sunmatrixdense SUNDIALS::sunlinsoldense
+  PRIVATE SUNDIALS::cvode SUNDIALS::nvecserial SUNDIALS::sunmatrixdense
           Eigen3::Eigen)
 
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/tools/twomr_sim_main.cpp)

@@ -1,9 +1,10 @@
 // CVODE integration of an OdeSystem (SUNDIALS 6.4).
 //
 //   x' = f(t, x), x(t0) = x0, with f and (optionally) df/dx from the OdeSystem.
-//   Method: variable-order BDF, Newton iteration, dense direct linear solver (SUNLinSol_Dense on a
-//   dense SUNMatrix). Jacobian: the system's analytic one when it has one and the options ask for
-//   it, otherwise CVODE's internal difference quotients.
+//   Method: variable-order BDF, Newton iteration, dense direct linear solver (twomr's LU on a
+//   dense SUNMatrix, with twomr's serial vector kernels: cvode_kernels.hpp says why).
+//   Jacobian: the system's analytic one when it has one and the options ask for it, otherwise
+//   CVODE's internal difference quotients.
 //   Tolerances: scalar rtol, per-state atol_i = atol * system.atol_scale(i) (CVodeSVtolerances).
 //   Output: one step per CVode call (CV_ONE_STEP) until CVODE's time reaches the output time, then
 //   CVODE's interpolating polynomial (CVodeGetDky) there. advance_to sets the output time as the
@@ -30,6 +31,7 @@
 #include <sstream>
 #include <type_traits>
 
+#include "cvode_kernels.hpp"
 #include "twomr/sim/errors.hpp"
 
 namespace twomr::sim {
@@ -103,6 +105,8 @@ struct Integrator::Impl {
   std::exception_ptr callback_error;
   std::string last_error_message;
   std::string last_warning_message;
+
+  kernels::DenseLuState lu_state;  // the pivots of linear_solver, which must not outlive it
 
   // Creation order; members are destroyed in reverse, so CVODE memory goes first, the context last.
   ContextPtr context;
@@ -239,10 +243,12 @@ Integrator::Integrator(OdeSystem& system, double t0_s, std::span<const double> x
 
   s.y.reset(N_VNew_Serial(length, context));
   s.check_pointer(s.y.get(), "N_VNew_Serial");
+  kernels::use_fast_vector_ops(s.y.get());
   std::copy(x0.begin(), x0.end(), s.view(s.y.get()).begin());
 
   s.abstol.reset(N_VNew_Serial(length, context));
   s.check_pointer(s.abstol.get(), "N_VNew_Serial");
+  kernels::use_fast_vector_ops(s.abstol.get());
   const std::span<double> abstol = s.view(s.abstol.get());
   for (std::size_t i = 0; i < s.n; ++i) {
     const double scale = system.atol_scale(i);
@@ -254,8 +260,9 @@ Integrator::Integrator(OdeSystem& system, double t0_s, std::span<const double> x
 
   s.matrix.reset(SUNDenseMatrix(length, length, context));
   s.check_pointer(s.matrix.get(), "SUNDenseMatrix");
-  s.linear_solver.reset(SUNLinSol_Dense(s.y.get(), s.matrix.get(), context));
-  s.check_pointer(s.linear_solver.get(), "SUNLinSol_Dense");
+  kernels::use_fast_matrix_ops(s.matrix.get());
+  s.linear_solver.reset(kernels::make_dense_lu_solver(context, s.lu_state, length));
+  s.check_pointer(s.linear_solver.get(), "SUNLinSolNewEmpty");
 
   s.cvode.reset(CVodeCreate(CV_BDF, context));
   s.check_pointer(s.cvode.get(), "CVodeCreate");

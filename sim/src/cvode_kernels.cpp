@@ -1,0 +1,195 @@
+// Vector operations and a small dense LU solver for CVODE; see cvode_kernels.hpp for why.
+#include "cvode_kernels.hpp"
+
+#include <sunmatrix/sunmatrix_dense.h>
+
+#include <cmath>
+#include <utility>
+
+namespace twomr::sim::kernels {
+namespace {
+
+double* data(N_Vector v) { return NV_DATA_S(v); }
+sunindextype length(N_Vector v) { return NV_LENGTH_S(v); }
+
+// z = a x + b y; z may be x or y.
+void linear_sum(realtype a, N_Vector x, realtype b, N_Vector y, N_Vector z) {
+  const double* xd = data(x);
+  const double* yd = data(y);
+  double* zd = data(z);
+  const sunindextype n = length(x);
+  for (sunindextype i = 0; i < n; ++i) zd[i] = a * xd[i] + b * yd[i];
+}
+
+void scale(realtype c, N_Vector x, N_Vector z) {
+  const double* xd = data(x);
+  double* zd = data(z);
+  const sunindextype n = length(x);
+  for (sunindextype i = 0; i < n; ++i) zd[i] = c * xd[i];
+}
+
+void constant(realtype c, N_Vector z) {
+  double* zd = data(z);
+  const sunindextype n = length(z);
+  for (sunindextype i = 0; i < n; ++i) zd[i] = c;
+}
+
+realtype weighted_square_sum(N_Vector x, N_Vector w) {
+  const double* xd = data(x);
+  const double* wd = data(w);
+  const sunindextype n = length(x);
+  double sum = 0;
+  for (sunindextype i = 0; i < n; ++i) {
+    const double p = xd[i] * wd[i];
+    sum += p * p;
+  }
+  return sum;
+}
+
+realtype weighted_rms_norm(N_Vector x, N_Vector w) {
+  return std::sqrt(weighted_square_sum(x, w) / static_cast<double>(length(x)));
+}
+
+// B = A, both dense n x n (CVODE saving the Jacobian it just computed).
+int matrix_copy(SUNMatrix a, SUNMatrix b) {
+  const sunindextype entries = SUNDenseMatrix_LData(a);
+  if (SUNDenseMatrix_LData(b) != entries) return SUNMAT_ILL_INPUT;
+  const double* ad = SUNDenseMatrix_Data(a);
+  double* bd = SUNDenseMatrix_Data(b);
+  for (sunindextype i = 0; i < entries; ++i) bd[i] = ad[i];
+  return SUNMAT_SUCCESS;
+}
+
+// A = c A + I (CVODE forming I - gamma J).
+int matrix_scale_add_identity(realtype c, SUNMatrix a) {
+  const sunindextype rows = SUNDenseMatrix_Rows(a), columns = SUNDenseMatrix_Columns(a);
+  double* ad = SUNDenseMatrix_Data(a);
+  for (sunindextype j = 0; j < columns; ++j) {
+    double* col_j = ad + j * rows;
+    for (sunindextype i = 0; i < rows; ++i) col_j[i] *= c;
+    if (j < rows) col_j[j] += 1;
+  }
+  return SUNMAT_SUCCESS;
+}
+
+DenseLuState& state_of(SUNLinearSolver s) { return *static_cast<DenseLuState*>(s->content); }
+
+SUNLinearSolver_Type lu_type(SUNLinearSolver) { return SUNLINEARSOLVER_DIRECT; }
+SUNLinearSolver_ID lu_id(SUNLinearSolver) { return SUNLINEARSOLVER_CUSTOM; }
+int lu_initialize(SUNLinearSolver s) {
+  state_of(s).last_flag = 0;
+  return SUNLS_SUCCESS;
+}
+
+int lu_setup(SUNLinearSolver s, SUNMatrix a) {
+  DenseLuState& state = state_of(s);
+  const sunindextype n = SUNDenseMatrix_Columns(a);
+  if (SUNDenseMatrix_Rows(a) != n || static_cast<sunindextype>(state.pivots.size()) != n) {
+    state.last_flag = SUNLS_ILL_INPUT;
+    return SUNLS_ILL_INPUT;
+  }
+  state.last_flag = lu_factor(SUNDenseMatrix_Data(a), n, state.pivots.data());
+  // A zero pivot is recoverable for CVODE: it retries with a smaller step.
+  return state.last_flag > 0 ? SUNLS_LUFACT_FAIL : SUNLS_SUCCESS;
+}
+
+int lu_solve_op(SUNLinearSolver s, SUNMatrix a, N_Vector x, N_Vector b, realtype /*tol*/) {
+  DenseLuState& state = state_of(s);
+  const sunindextype n = SUNDenseMatrix_Columns(a);
+  double* xd = data(x);
+  const double* bd = data(b);
+  if (xd != bd) {
+    for (sunindextype i = 0; i < n; ++i) xd[i] = bd[i];
+  }
+  lu_solve(SUNDenseMatrix_Data(a), n, state.pivots.data(), xd);
+  state.last_flag = SUNLS_SUCCESS;
+  return SUNLS_SUCCESS;
+}
+
+sunindextype lu_last_flag(SUNLinearSolver s) { return state_of(s).last_flag; }
+
+int lu_free(SUNLinearSolver s) {
+  if (s == nullptr) return SUNLS_SUCCESS;
+  s->content = nullptr;  // owned by the caller
+  SUNLinSolFreeEmpty(s);
+  return SUNLS_SUCCESS;
+}
+
+}  // namespace
+
+void use_fast_vector_ops(N_Vector v) {
+  v->ops->nvlinearsum = &linear_sum;
+  v->ops->nvscale = &scale;
+  v->ops->nvconst = &constant;
+  v->ops->nvwsqrsumlocal = &weighted_square_sum;
+  v->ops->nvwrmsnorm = &weighted_rms_norm;
+}
+
+void use_fast_matrix_ops(SUNMatrix a) {
+  a->ops->copy = &matrix_copy;
+  a->ops->scaleaddi = &matrix_scale_add_identity;
+}
+
+sunindextype lu_factor(double* a, sunindextype n, sunindextype* pivots) {
+  for (sunindextype k = 0; k < n; ++k) {
+    double* col_k = a + k * n;
+    sunindextype pivot = k;
+    double largest = std::abs(col_k[k]);
+    for (sunindextype i = k + 1; i < n; ++i) {
+      if (std::abs(col_k[i]) > largest) {
+        largest = std::abs(col_k[i]);
+        pivot = i;
+      }
+    }
+    pivots[k] = pivot;
+    if (col_k[pivot] == 0) return k + 1;
+    if (pivot != k) {
+      for (sunindextype j = 0; j < n; ++j) std::swap(a[j * n + pivot], a[j * n + k]);
+    }
+    const double inverse = 1.0 / col_k[k];
+    for (sunindextype i = k + 1; i < n; ++i) col_k[i] *= inverse;
+    for (sunindextype j = k + 1; j < n; ++j) {
+      double* col_j = a + j * n;
+      const double a_kj = col_j[k];
+      if (a_kj == 0) continue;
+      for (sunindextype i = k + 1; i < n; ++i) col_j[i] -= a_kj * col_k[i];
+    }
+  }
+  return 0;
+}
+
+void lu_solve(const double* a, sunindextype n, const sunindextype* pivots, double* b) {
+  for (sunindextype k = 0; k < n; ++k) {
+    if (pivots[k] != k) std::swap(b[k], b[pivots[k]]);
+  }
+  for (sunindextype k = 0; k + 1 < n; ++k) {
+    const double* col_k = a + k * n;
+    const double b_k = b[k];
+    for (sunindextype i = k + 1; i < n; ++i) b[i] -= col_k[i] * b_k;
+  }
+  for (sunindextype k = n - 1; k > 0; --k) {
+    const double* col_k = a + k * n;
+    b[k] /= col_k[k];
+    const double b_k = b[k];
+    for (sunindextype i = 0; i < k; ++i) b[i] -= col_k[i] * b_k;
+  }
+  b[0] /= a[0];
+}
+
+SUNLinearSolver make_dense_lu_solver(SUNContext context, DenseLuState& state, sunindextype n) {
+  SUNLinearSolver s = SUNLinSolNewEmpty(context);
+  if (s == nullptr) return nullptr;
+  state.pivots.assign(static_cast<std::size_t>(n), 0);
+  state.last_flag = 0;
+  s->content = &state;
+  s->ops->gettype = &lu_type;
+  s->ops->getid = &lu_id;
+  s->ops->initialize = &lu_initialize;
+  s->ops->setup = &lu_setup;
+  s->ops->solve = &lu_solve_op;
+  s->ops->lastflag = &lu_last_flag;
+  s->ops->free = &lu_free;
+  return s;
+}
+
+}  // namespace twomr::sim::kernels

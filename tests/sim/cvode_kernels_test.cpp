@@ -1,0 +1,170 @@
+// The vector, matrix and LU kernels twomr gives CVODE, against plain arithmetic and SUNDIALS' own
+// dense solver.
+#include <gtest/gtest.h>
+
+#include <nvector/nvector_serial.h>
+#include <sundials/sundials_context.h>
+#include <sunlinsol/sunlinsol_dense.h>
+#include <sunmatrix/sunmatrix_dense.h>
+
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+#include "cvode_kernels.hpp"
+
+namespace twomr::sim::kernels {
+namespace {
+
+constexpr double kEps = std::numeric_limits<double>::epsilon();
+
+class Context {
+ public:
+  Context() { SUNContext_Create(nullptr, &context_); }
+  ~Context() { SUNContext_Free(&context_); }
+  Context(const Context&) = delete;
+  Context& operator=(const Context&) = delete;
+  operator SUNContext() const { return context_; }
+
+ private:
+  SUNContext context_ = nullptr;
+};
+
+// A deterministic, diagonally weak (so pivoting matters) n x n matrix, column-major.
+std::vector<double> test_matrix(sunindextype n, std::uint64_t seed) {
+  std::vector<double> a(static_cast<std::size_t>(n * n));
+  for (double& v : a) {
+    seed = seed * 6364136223846793005ull + 1442695040888963407ull;
+    v = static_cast<double>(seed >> 11) / static_cast<double>(1ull << 53) * 2.0 - 1.0;
+  }
+  return a;
+}
+
+TEST(CvodeKernels, LuSolvesSystemsToRoundOffAndMatchesSundials) {
+  for (sunindextype n : {1, 2, 3, 9, 11, 14}) {
+    const std::vector<double> a = test_matrix(n, 42 + static_cast<std::uint64_t>(n));
+    std::vector<double> x_true(static_cast<std::size_t>(n));
+    for (sunindextype i = 0; i < n; ++i) x_true[static_cast<std::size_t>(i)] = 1.0 + 0.5 * static_cast<double>(i);
+    std::vector<double> b(static_cast<std::size_t>(n), 0.0);
+    for (sunindextype j = 0; j < n; ++j) {
+      for (sunindextype i = 0; i < n; ++i) b[i] += a[j * n + i] * x_true[j];
+    }
+
+    std::vector<double> lu = a;
+    std::vector<sunindextype> pivots(static_cast<std::size_t>(n));
+    ASSERT_EQ(lu_factor(lu.data(), n, pivots.data()), 0) << n;
+    std::vector<double> x = b;
+    lu_solve(lu.data(), n, pivots.data(), x.data());
+
+    // Residual of a backward-stable LU: a small multiple of n eps |A| |x|.
+    double a_norm = 0, x_norm = 0;
+    for (double v : a) a_norm = std::max(a_norm, std::abs(v));
+    for (double v : x) x_norm = std::max(x_norm, std::abs(v));
+    for (sunindextype i = 0; i < n; ++i) {
+      double r = -b[i];
+      for (sunindextype j = 0; j < n; ++j) r += a[j * n + i] * x[j];
+      EXPECT_LE(std::abs(r), 8.0 * static_cast<double>(n * n) * kEps * a_norm * x_norm) << n << " row " << i;
+    }
+
+    // SUNDIALS' dense LU on the same matrix: the same pivots, and the same solution to round-off.
+    Context context;
+    SUNMatrix m = SUNDenseMatrix(n, n, context);
+    N_Vector rhs = N_VNew_Serial(n, context);
+    N_Vector sol = N_VNew_Serial(n, context);
+    for (sunindextype k = 0; k < n * n; ++k) SUNDenseMatrix_Data(m)[k] = a[k];
+    for (sunindextype i = 0; i < n; ++i) NV_Ith_S(rhs, i) = b[i];
+    SUNLinearSolver dense = SUNLinSol_Dense(rhs, m, context);
+    ASSERT_EQ(SUNLinSolSetup(dense, m), 0);
+    ASSERT_EQ(SUNLinSolSolve(dense, m, sol, rhs, 0.0), 0);
+    const sunindextype* sundials_pivots = static_cast<SUNLinearSolverContent_Dense>(dense->content)->pivots;
+    for (sunindextype i = 0; i < n; ++i) {
+      EXPECT_EQ(pivots[i], sundials_pivots[i]) << n;
+      EXPECT_NEAR(x[i], NV_Ith_S(sol, i), 64 * kEps * x_norm * static_cast<double>(n)) << n;
+    }
+    SUNLinSolFree(dense);
+    N_VDestroy(sol);
+    N_VDestroy(rhs);
+    SUNMatDestroy(m);
+  }
+}
+
+TEST(CvodeKernels, LuReportsTheFirstZeroPivot) {
+  // Second column is twice the first: after one elimination step the rest of column 1 is zero.
+  std::vector<double> a = {1, 2, 3, 2, 4, 6, 0, 1, 5};
+  std::vector<sunindextype> pivots(3);
+  EXPECT_EQ(lu_factor(a.data(), 3, pivots.data()), 2);
+}
+
+TEST(CvodeKernels, LinearSolverObjectSolvesAndReportsSingularity) {
+  Context context;
+  const sunindextype n = 4;
+  DenseLuState state;
+  SUNLinearSolver solver = make_dense_lu_solver(context, state, n);
+  ASSERT_NE(solver, nullptr);
+  EXPECT_EQ(SUNLinSolGetType(solver), SUNLINEARSOLVER_DIRECT);
+  SUNMatrix m = SUNDenseMatrix(n, n, context);
+  N_Vector b = N_VNew_Serial(n, context);
+  N_Vector x = N_VNew_Serial(n, context);
+  for (sunindextype i = 0; i < n; ++i) {
+    for (sunindextype j = 0; j < n; ++j) SM_ELEMENT_D(m, i, j) = i == j ? 2.0 : 0.0;
+    NV_Ith_S(b, i) = 1.0 + static_cast<double>(i);
+  }
+  ASSERT_EQ(SUNLinSolInitialize(solver), SUNLS_SUCCESS);
+  ASSERT_EQ(SUNLinSolSetup(solver, m), SUNLS_SUCCESS);
+  ASSERT_EQ(SUNLinSolSolve(solver, m, x, b, 0.0), SUNLS_SUCCESS);
+  for (sunindextype i = 0; i < n; ++i) EXPECT_EQ(NV_Ith_S(x, i), 0.5 * (1.0 + static_cast<double>(i)));
+  // A singular matrix is a recoverable failure for CVODE (it retries with a smaller step).
+  SUNMatZero(m);
+  EXPECT_GT(SUNLinSolSetup(solver, m), 0);
+  EXPECT_EQ(SUNLinSolLastFlag(solver), 1);
+  EXPECT_EQ(SUNLinSolFree(solver), SUNLS_SUCCESS);
+  N_VDestroy(x);
+  N_VDestroy(b);
+  SUNMatDestroy(m);
+}
+
+TEST(CvodeKernels, VectorAndMatrixOpsComputeWhatSundialsDefines) {
+  Context context;
+  const sunindextype n = 11;
+  N_Vector x = N_VNew_Serial(n, context);
+  use_fast_vector_ops(x);
+  N_Vector y = N_VClone(x);  // a clone carries the operations, as CVODE's vectors do
+  N_Vector z = N_VClone(x);
+  for (sunindextype i = 0; i < n; ++i) {
+    NV_Ith_S(x, i) = 0.25 * static_cast<double>(i) - 1.0;
+    NV_Ith_S(y, i) = 3.0 - 0.5 * static_cast<double>(i);
+  }
+  N_VLinearSum(2.0, x, -3.0, y, z);
+  for (sunindextype i = 0; i < n; ++i) EXPECT_EQ(NV_Ith_S(z, i), 2.0 * NV_Ith_S(x, i) - 3.0 * NV_Ith_S(y, i));
+  // In place, z = x: the aliasing CVODE relies on.
+  N_VScale(1.0, x, z);
+  N_VLinearSum(1.0, z, 0.5, y, z);
+  for (sunindextype i = 0; i < n; ++i) EXPECT_EQ(NV_Ith_S(z, i), NV_Ith_S(x, i) + 0.5 * NV_Ith_S(y, i));
+  N_VConst(0.5, z);
+  double sum = 0;
+  for (sunindextype i = 0; i < n; ++i) sum += std::pow(NV_Ith_S(x, i) * 0.5, 2);
+  EXPECT_DOUBLE_EQ(N_VWrmsNorm(x, z), std::sqrt(sum / static_cast<double>(n)));
+  EXPECT_DOUBLE_EQ(N_VWSqrSumLocal(x, z), sum);
+
+  SUNMatrix a = SUNDenseMatrix(3, 3, context);
+  use_fast_matrix_ops(a);
+  for (sunindextype k = 0; k < 9; ++k) SUNDenseMatrix_Data(a)[k] = static_cast<double>(k);
+  SUNMatrix b = SUNDenseMatrix(3, 3, context);
+  ASSERT_EQ(SUNMatCopy(a, b), 0);
+  ASSERT_EQ(SUNMatScaleAddI(-2.0, a), 0);
+  for (sunindextype i = 0; i < 3; ++i) {
+    for (sunindextype j = 0; j < 3; ++j) {
+      EXPECT_EQ(SM_ELEMENT_D(b, i, j), static_cast<double>(j * 3 + i));
+      EXPECT_EQ(SM_ELEMENT_D(a, i, j), -2.0 * SM_ELEMENT_D(b, i, j) + (i == j ? 1.0 : 0.0));
+    }
+  }
+  SUNMatDestroy(b);
+  SUNMatDestroy(a);
+  N_VDestroy(z);
+  N_VDestroy(y);
+  N_VDestroy(x);
+}
+
+}  // namespace
+}  // namespace twomr::sim::kernels
