@@ -4,6 +4,7 @@
 #include <sunmatrix/sunmatrix_dense.h>
 
 #include <cmath>
+#include <type_traits>
 #include <utility>
 
 namespace twomr::sim::kernels {
@@ -12,13 +13,31 @@ namespace {
 double* data(N_Vector v) { return NV_DATA_S(v); }
 sunindextype length(N_Vector v) { return NV_LENGTH_S(v); }
 
+// The state sizes of the TWOMR models (torque drive 11, voltage drive 14, each with its two energy
+// states) get loops of a length known at compile time, which the compiler unrolls completely; any
+// other size takes the same loop with the length at run time.
+template <typename Kernel>
+void for_state_size(sunindextype n, Kernel&& kernel) {
+  switch (n) {
+    case 11:
+      kernel(std::integral_constant<sunindextype, 11>{});
+      break;
+    case 14:
+      kernel(std::integral_constant<sunindextype, 14>{});
+      break;
+    default:
+      kernel(n);
+  }
+}
+
 // z = a x + b y; z may be x or y.
 void linear_sum(realtype a, N_Vector x, realtype b, N_Vector y, N_Vector z) {
   const double* xd = data(x);
   const double* yd = data(y);
   double* zd = data(z);
-  const sunindextype n = length(x);
-  for (sunindextype i = 0; i < n; ++i) zd[i] = a * xd[i] + b * yd[i];
+  for_state_size(length(x), [&](auto n) {
+    for (sunindextype i = 0; i < n; ++i) zd[i] = a * xd[i] + b * yd[i];
+  });
 }
 
 void scale(realtype c, N_Vector x, N_Vector z) {
@@ -158,22 +177,45 @@ sunindextype lu_factor(double* a, sunindextype n, sunindextype* pivots) {
   return 0;
 }
 
-void lu_solve(const double* a, sunindextype n, const sunindextype* pivots, double* b) {
+namespace {
+
+// One solve per Newton iteration, so the hot one: fully unrolled for the TWOMR sizes, with the
+// right-hand side in a local array so that it can live in registers (b may alias nothing, but
+// through a pointer the compiler cannot know that).
+template <typename Size>
+void lu_solve_sized(const double* __restrict a, Size n, const sunindextype* __restrict pivots,
+                    double* __restrict b) {
+  constexpr bool fixed = !std::is_same_v<Size, sunindextype>;
+  double local[fixed ? static_cast<std::size_t>(Size{}) : 1];
+  double* x = b;
+  if constexpr (fixed) {
+    for (sunindextype i = 0; i < n; ++i) local[i] = b[i];
+    x = local;
+  }
   for (sunindextype k = 0; k < n; ++k) {
-    if (pivots[k] != k) std::swap(b[k], b[pivots[k]]);
+    if (pivots[k] != k) std::swap(x[k], x[pivots[k]]);
   }
   for (sunindextype k = 0; k + 1 < n; ++k) {
     const double* col_k = a + k * n;
-    const double b_k = b[k];
-    for (sunindextype i = k + 1; i < n; ++i) b[i] -= col_k[i] * b_k;
+    const double x_k = x[k];
+    for (sunindextype i = k + 1; i < n; ++i) x[i] -= col_k[i] * x_k;
   }
   for (sunindextype k = n - 1; k > 0; --k) {
     const double* col_k = a + k * n;
-    b[k] /= col_k[k];
-    const double b_k = b[k];
-    for (sunindextype i = 0; i < k; ++i) b[i] -= col_k[i] * b_k;
+    x[k] /= col_k[k];
+    const double x_k = x[k];
+    for (sunindextype i = 0; i < k; ++i) x[i] -= col_k[i] * x_k;
   }
-  b[0] /= a[0];
+  x[0] /= a[0];
+  if constexpr (fixed) {
+    for (sunindextype i = 0; i < n; ++i) b[i] = local[i];
+  }
+}
+
+}  // namespace
+
+void lu_solve(const double* a, sunindextype n, const sunindextype* pivots, double* b) {
+  for_state_size(n, [&](auto size) { lu_solve_sized(a, size, pivots, b); });
 }
 
 SUNLinearSolver make_dense_lu_solver(SUNContext context, DenseLuState& state, sunindextype n) {

@@ -293,7 +293,8 @@ void Simulation::advance_robot(Robot& r, std::int64_t k_first, std::int64_t k_la
       integrate_robot_to(r, t_k);
       const auto x = r.integrator->x();
       std::copy(x.begin(), x.end(), r.chunk_states.begin() + static_cast<std::ptrdiff_t>(r.chunk_samples * n));
-      r.record(t_k, r.model->observe(t_k, x), config_.record_trajectory);
+      // Observing a sample costs a full evaluation of the model: only worth it when it is kept.
+      if (config_.record_trajectory) r.record(t_k, r.model->observe(t_k, x), true);
       ++r.chunk_samples;
     }
     integrate_robot_to(r, t_end_s);
