@@ -53,6 +53,23 @@ void constant(realtype c, N_Vector z) {
   for (sunindextype i = 0; i < n; ++i) zd[i] = c;
 }
 
+// CVODE's error weights, once a step: 1 / (rtol |y| + atol) from abs, linear sum and inverse.
+void absolute(N_Vector x, N_Vector z) {
+  const double* xd = data(x);
+  double* zd = data(z);
+  for_state_size(length(x), [&](auto n) {
+    for (sunindextype i = 0; i < n; ++i) zd[i] = std::abs(xd[i]);
+  });
+}
+
+void inverse(N_Vector x, N_Vector z) {
+  const double* xd = data(x);
+  double* zd = data(z);
+  for_state_size(length(x), [&](auto n) {
+    for (sunindextype i = 0; i < n; ++i) zd[i] = 1.0 / xd[i];
+  });
+}
+
 realtype weighted_square_sum(N_Vector x, N_Vector w) {
   const double* xd = data(x);
   const double* wd = data(w);
@@ -89,6 +106,14 @@ int matrix_scale_add_identity(realtype c, SUNMatrix a) {
     if (j < rows) col_j[j] += 1;
   }
   return SUNMAT_SUCCESS;
+}
+
+// CVODE keeps its saved Jacobian in a clone of the matrix it was given; the clone gets these
+// operations too, since copying the saved Jacobian back is the more frequent of the two copies.
+SUNMatrix matrix_clone(SUNMatrix a) {
+  SUNMatrix b = SUNMatClone_Dense(a);
+  if (b != nullptr) use_fast_matrix_ops(b);
+  return b;
 }
 
 DenseLuState& state_of(SUNLinearSolver s) { return *static_cast<DenseLuState*>(s->content); }
@@ -142,11 +167,14 @@ void use_fast_vector_ops(N_Vector v) {
   v->ops->nvconst = &constant;
   v->ops->nvwsqrsumlocal = &weighted_square_sum;
   v->ops->nvwrmsnorm = &weighted_rms_norm;
+  v->ops->nvabs = &absolute;
+  v->ops->nvinv = &inverse;
 }
 
 void use_fast_matrix_ops(SUNMatrix a) {
   a->ops->copy = &matrix_copy;
   a->ops->scaleaddi = &matrix_scale_add_identity;
+  a->ops->clone = &matrix_clone;
 }
 
 sunindextype lu_factor(double* a, sunindextype n, sunindextype* pivots) {

@@ -80,7 +80,7 @@ RobotParams resolve_params(const RobotSpec& spec, const std::string& path) {
 
 // Samples per chunk: long enough that the barrier and the cache refill of a robot are paid rarely,
 // short enough that the states kept for a roll-back stay small (kChunkSamples x state size).
-constexpr std::int64_t kChunkSamples = 16;
+constexpr std::int64_t kChunkSamples = 32;
 
 struct Simulation::Robot {
   RobotSpec spec;                         // as created, commands sorted by time

@@ -141,6 +141,10 @@ TEST(CvodeKernels, VectorAndMatrixOpsComputeWhatSundialsDefines) {
   N_VScale(1.0, x, z);
   N_VLinearSum(1.0, z, 0.5, y, z);
   for (sunindextype i = 0; i < n; ++i) EXPECT_EQ(NV_Ith_S(z, i), NV_Ith_S(x, i) + 0.5 * NV_Ith_S(y, i));
+  N_VAbs(y, z);
+  for (sunindextype i = 0; i < n; ++i) EXPECT_EQ(NV_Ith_S(z, i), std::abs(NV_Ith_S(y, i)));
+  N_VInv(y, z);
+  for (sunindextype i = 0; i < n; ++i) EXPECT_EQ(NV_Ith_S(z, i), 1.0 / NV_Ith_S(y, i));
   N_VConst(0.5, z);
   double sum = 0;
   for (sunindextype i = 0; i < n; ++i) sum += std::pow(NV_Ith_S(x, i) * 0.5, 2);
@@ -150,7 +154,10 @@ TEST(CvodeKernels, VectorAndMatrixOpsComputeWhatSundialsDefines) {
   SUNMatrix a = SUNDenseMatrix(3, 3, context);
   use_fast_matrix_ops(a);
   for (sunindextype k = 0; k < 9; ++k) SUNDenseMatrix_Data(a)[k] = static_cast<double>(k);
-  SUNMatrix b = SUNDenseMatrix(3, 3, context);
+  SUNMatrix b = SUNMatClone(a);  // CVODE's saved Jacobian is such a clone: same operations
+  ASSERT_NE(b, nullptr);
+  EXPECT_EQ(b->ops->copy, a->ops->copy);
+  EXPECT_EQ(b->ops->scaleaddi, a->ops->scaleaddi);
   ASSERT_EQ(SUNMatCopy(a, b), 0);
   ASSERT_EQ(SUNMatScaleAddI(-2.0, a), 0);
   for (sunindextype i = 0; i < 3; ++i) {
