@@ -7,13 +7,16 @@
 // (one Jacobian column per pass, forward-mode differentiation).
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <map>
 #include <memory>
 #include <numbers>
 #include <numeric>
 #include <stdexcept>
 #include <tuple>
+#include <utility>
 
 #include "bond_graph_internal.hpp"
 #include "twomr/sim/bond_graph.hpp"
@@ -95,64 +98,48 @@ T apply_function(Signal::Function f, T x) {
 }  // namespace
 
 // A plan as it runs: batches of operations of one kind, none of which reads another's result, so
-// that each batch is a tight loop over a compact array of its kind (no dispatch per operation).
+// that each batch is a tight loop (no dispatch per operation). The batches are one byte stream,
+// walked by one pointer: a header (kind, count), then `count` records of that kind. Every record
+// is a multiple of 8 bytes, its doubles 8-byte aligned:
+//   state, scale   u32 out, u32 a, f64 c                          v[out] = c * x[a] | c * v[a]
+//   mul, div       u32 out, u32 a, u32 m, pad, f64 c               c * (v[m] * v[a]) | c * (v[a] / v[m])
+//   sum of n       u32 out, u32 n, n x u32 slot (padded to 8), n x f64 coefficient
+//                  v[out] = sum of coefficient * v[slot], in order, from +0
+//   signal         u32 out, u32 a, u8 source, u8 function, pad, f64 c, f64 offset
+//   law            u32 out, u32 a, u8 kind, pad, u32 law, f64 sign, f64 sharpness, f64 scale, f64 dscale
+// Sums of one batch are grouped by their number of terms (sum1 .. sum4 run unrolled).
 // Constants and signals of inputs are not in it: they change only when an instance is created or
 // its inputs are set, and are written into the instance's values then (see hoisted_*).
 namespace {
 
-enum class BatchKind : std::uint8_t { state, scale, sum, signal, mul, div, law };
+enum class BatchKind : std::uint8_t { state, scale, mul, div, signal, law, sum, sum1, sum2, sum3, sum4 };
+constexpr std::size_t kScheduledKinds = static_cast<std::size_t>(BatchKind::sum) + 1;
 
-struct Batch {
-  BatchKind kind;
-  std::uint32_t count;
-};
+constexpr std::size_t kUnarySize = 16, kBinarySize = 24, kSignalSize = 32, kLawSize = 48;
+constexpr std::size_t sum_coefficients_at(std::size_t n) { return 8 + 8 * ((n + 1) / 2); }
+constexpr std::size_t sum_size(std::size_t n) { return sum_coefficients_at(n) + 8 * n; }
 
-struct UnaryOp {  // state: v[out] = c * x[a]; scale: v[out] = c * v[a]
-  std::uint32_t out;
-  std::uint32_t a;
-  double c;
-};
-
-struct BinaryOp {  // mul: v[out] = c * (v[m] * v[a]); div: v[out] = c * (v[a] / v[m])
-  std::uint32_t out;
-  std::uint32_t a;
-  std::uint32_t m;
-  double c;
-};
-
-struct SumOp {  // v[out] = sum of the next `count` terms, in order, from +0
-  std::uint32_t out;
-  std::uint32_t count;
-};
-
-struct SignalOp {  // v[out] = c * function(source) + offset; source time, state or slot
-  std::uint32_t out;
-  std::uint32_t a;
-  Source source;
-  Signal::Function function;
-  double c;
-  double offset;
-};
-
-struct LawOp {  // v[out] = phi(sign * v[a])
-  std::uint32_t out;
-  std::uint32_t a;
-  ResistorLaw::Kind kind;
-  std::uint32_t law;  // index into Plan::laws (custom laws)
-  double sign;
-  double sharpness;
-  double scale;   // atan: saturation * (2/pi); tanh: saturation
-  double dscale;  // atan: saturation * (2/pi) * sharpness; tanh: saturation * sharpness
-};
+template <class U>
+inline U load(const std::byte* p) {
+  U u;
+  std::memcpy(&u, p, sizeof u);
+  return u;
+}
 
 struct Program {
-  std::vector<Batch> batches;
-  std::vector<UnaryOp> states, scales;
-  std::vector<BinaryOp> muls, divs;
-  std::vector<SumOp> sums;
-  std::vector<Term> terms;
-  std::vector<SignalOp> signals;
-  std::vector<LawOp> laws;
+  std::vector<std::byte> code;
+
+  template <class U>
+  void put(std::size_t at, U value) {
+    if (code.size() < at + sizeof value) code.resize(at + sizeof value);
+    std::memcpy(code.data() + at, &value, sizeof value);
+  }
+  // Appends a zeroed record of `size` bytes and returns its offset.
+  std::size_t record(std::size_t size) {
+    const std::size_t at = code.size();
+    code.resize(at + size);
+    return at;
+  }
 };
 
 struct HoistedConstant {
@@ -223,94 +210,171 @@ struct CompiledBondGraph::Impl {
   double last_supplied = 0, last_dissipated = 0;
 };
 
+// f(n), f(n - 1), ..., f(1): the first n - 16 calls in a loop, the last (up to) 16 unrolled, so
+// that f addresses its item at a constant offset from the end of an array.
+template <class F>
+[[gnu::always_inline]] inline void for_each_from_end(std::size_t n, F&& f) {
+  for (; n > 16; --n) f(n);
+  switch (n) {
+    case 16: f(16); [[fallthrough]];
+    case 15: f(15); [[fallthrough]];
+    case 14: f(14); [[fallthrough]];
+    case 13: f(13); [[fallthrough]];
+    case 12: f(12); [[fallthrough]];
+    case 11: f(11); [[fallthrough]];
+    case 10: f(10); [[fallthrough]];
+    case 9: f(9); [[fallthrough]];
+    case 8: f(8); [[fallthrough]];
+    case 7: f(7); [[fallthrough]];
+    case 6: f(6); [[fallthrough]];
+    case 5: f(5); [[fallthrough]];
+    case 4: f(4); [[fallthrough]];
+    case 3: f(3); [[fallthrough]];
+    case 2: f(2); [[fallthrough]];
+    case 1: f(1); [[fallthrough]];
+    default: break;
+  }
+}
+
+// `count` sums of K terms each, unrolled; K = 0: any number, read from the record.
+template <std::uint32_t K, class T>
+inline const std::byte* run_sums(const std::byte* pc, std::uint32_t count, T* v) {
+  for (std::uint32_t i = 0; i < count; ++i) {
+    T acc{};
+    if constexpr (K > 0) {
+      constexpr std::size_t coefficients = sum_coefficients_at(K);
+      [&]<std::size_t... k>(std::index_sequence<k...>) {
+        ((acc = acc + load<double>(pc + coefficients + 8 * k) * v[load<std::uint32_t>(pc + 8 + 4 * k)]), ...);
+      }(std::make_index_sequence<K>{});
+      v[load<std::uint32_t>(pc)] = acc;
+      pc += sum_size(K);
+    } else {
+      // Any number of terms, in order, addressed from the ends of the slots and coefficients.
+      const std::uint32_t n = load<std::uint32_t>(pc + 4);
+      const std::byte* slot = pc + 8 + 4 * std::size_t{n};
+      const std::byte* coefficient = pc + sum_coefficients_at(n) + 8 * std::size_t{n};
+      for_each_from_end(n, [&](std::size_t k) __attribute__((always_inline)) {  // the k-th term from the end
+        acc = acc + load<double>(coefficient - 8 * k) * v[load<std::uint32_t>(slot - 4 * k)];
+      });
+      v[load<std::uint32_t>(pc)] = acc;
+      pc += sum_size(n);
+    }
+  }
+  return pc;
+}
+
 template <class T>
 void CompiledBondGraph::Plan::run(const Program& program, double t, const T* x, T* v, T* xdot,
                                   T& supplied_power, T& dissipated_power) const {
-  const UnaryOp* state = program.states.data();
-  const UnaryOp* scale = program.scales.data();
-  const BinaryOp* mul = program.muls.data();
-  const BinaryOp* div = program.divs.data();
-  const SumOp* sum = program.sums.data();
-  const Term* term = program.terms.data();
-  const SignalOp* signal = program.signals.data();
-  const LawOp* law = program.laws.data();
-  for (const Batch& batch : program.batches) {
-    const std::uint32_t count = batch.count;
-    switch (batch.kind) {
+  const std::byte* pc = program.code.data();
+  const std::byte* const end = pc + program.code.size();
+  while (pc != end) {
+    const auto kind = load<BatchKind>(pc);
+    const auto count = load<std::uint32_t>(pc + 4);
+    pc += 8;
+    switch (kind) {
       case BatchKind::state:
-        for (const UnaryOp* end = state + count; state != end; ++state) v[state->out] = state->c * x[state->a];
-        break;
-      case BatchKind::scale:
-        for (const UnaryOp* end = scale + count; scale != end; ++scale) v[scale->out] = scale->c * v[scale->a];
-        break;
-      case BatchKind::mul:
-        for (const BinaryOp* end = mul + count; mul != end; ++mul) v[mul->out] = mul->c * (v[mul->m] * v[mul->a]);
-        break;
-      case BatchKind::div:
-        for (const BinaryOp* end = div + count; div != end; ++div) v[div->out] = div->c * (v[div->a] / v[div->m]);
-        break;
-      case BatchKind::sum:
-        for (const SumOp* end = sum + count; sum != end; ++sum) {
-          T acc{};
-          for (const Term* last = term + sum->count; term != last; ++term) acc = acc + term->coefficient * v[term->slot];
-          v[sum->out] = acc;
+        for (std::uint32_t i = 0; i < count; ++i, pc += kUnarySize) {
+          v[load<std::uint32_t>(pc)] = load<double>(pc + 8) * x[load<std::uint32_t>(pc + 4)];
         }
         break;
+      case BatchKind::scale:
+        for (std::uint32_t i = 0; i < count; ++i, pc += kUnarySize) {
+          v[load<std::uint32_t>(pc)] = load<double>(pc + 8) * v[load<std::uint32_t>(pc + 4)];
+        }
+        break;
+      case BatchKind::mul:
+        for (std::uint32_t i = 0; i < count; ++i, pc += kBinarySize) {
+          v[load<std::uint32_t>(pc)] =
+              load<double>(pc + 16) * (v[load<std::uint32_t>(pc + 8)] * v[load<std::uint32_t>(pc + 4)]);
+        }
+        break;
+      case BatchKind::div:
+        for (std::uint32_t i = 0; i < count; ++i, pc += kBinarySize) {
+          v[load<std::uint32_t>(pc)] =
+              load<double>(pc + 16) * (v[load<std::uint32_t>(pc + 4)] / v[load<std::uint32_t>(pc + 8)]);
+        }
+        break;
+      case BatchKind::sum1: pc = run_sums<1>(pc, count, v); break;
+      case BatchKind::sum2: pc = run_sums<2>(pc, count, v); break;
+      case BatchKind::sum3: pc = run_sums<3>(pc, count, v); break;
+      case BatchKind::sum4: pc = run_sums<4>(pc, count, v); break;
+      case BatchKind::sum: pc = run_sums<0>(pc, count, v); break;
       case BatchKind::signal:
-        for (const SignalOp* end = signal + count; signal != end; ++signal) {
+        for (std::uint32_t i = 0; i < count; ++i, pc += kSignalSize) {
+          const std::uint32_t a = load<std::uint32_t>(pc + 4);
           T s{};
-          switch (signal->source) {
+          switch (load<Source>(pc + 8)) {
             case Source::time: s = T{t}; break;
-            case Source::state: s = x[signal->a]; break;
-            case Source::slot: s = v[signal->a]; break;
+            case Source::state: s = x[a]; break;
+            case Source::slot: s = v[a]; break;
             case Source::input: break;  // hoisted
           }
-          v[signal->out] = signal->c * apply_function(signal->function, s) + T{signal->offset};
+          v[load<std::uint32_t>(pc)] =
+              load<double>(pc + 16) * apply_function(load<Signal::Function>(pc + 9), s) + T{load<double>(pc + 24)};
         }
         break;
       case BatchKind::law:
-        for (const LawOp* end = law + count; law != end; ++law) {
+        for (std::uint32_t i = 0; i < count; ++i, pc += kLawSize) {
           // e = phi(s*f), the law applied to the flow into the resistor.
-          const T f = law->sign * v[law->a];
+          const T f = load<double>(pc + 16) * v[load<std::uint32_t>(pc + 4)];
           const double fv = value_of(f);
+          const double sharpness = load<double>(pc + 24), scale = load<double>(pc + 32);
+          const auto law_kind = load<ResistorLaw::Kind>(pc + 8);
+          T& out = v[load<std::uint32_t>(pc)];
           if constexpr (std::is_same_v<T, double>) {
-            switch (law->kind) {
-              case ResistorLaw::Kind::atan: v[law->out] = law->scale * std::atan(law->sharpness * fv); break;
-              case ResistorLaw::Kind::tanh: v[law->out] = law->scale * std::tanh(law->sharpness * fv); break;
-              case ResistorLaw::Kind::custom: v[law->out] = laws[law->law].custom->phi(fv); break;
-              case ResistorLaw::Kind::linear: v[law->out] = 0; break;
+            switch (law_kind) {
+              case ResistorLaw::Kind::atan: out = scale * std::atan(sharpness * fv); break;
+              case ResistorLaw::Kind::tanh: out = scale * std::tanh(sharpness * fv); break;
+              case ResistorLaw::Kind::custom: out = laws[load<std::uint32_t>(pc + 12)].custom->phi(fv); break;
+              case ResistorLaw::Kind::linear: out = 0; break;
             }
           } else {
+            const double dscale = load<double>(pc + 40);
             double phi = 0, dphi = 0;
-            switch (law->kind) {
+            switch (law_kind) {
               case ResistorLaw::Kind::atan: {
-                const double kf = law->sharpness * fv;
-                phi = law->scale * std::atan(kf);
-                dphi = law->dscale / (1.0 + kf * kf);
+                const double kf = sharpness * fv;
+                phi = scale * std::atan(kf);
+                dphi = dscale / (1.0 + kf * kf);
                 break;
               }
               case ResistorLaw::Kind::tanh: {
-                const double th = std::tanh(law->sharpness * fv);
-                phi = law->scale * th;
-                dphi = law->dscale * (1.0 - th * th);
+                const double th = std::tanh(sharpness * fv);
+                phi = scale * th;
+                dphi = dscale * (1.0 - th * th);
                 break;
               }
-              case ResistorLaw::Kind::custom:
-                phi = laws[law->law].custom->phi(fv);
-                dphi = laws[law->law].custom->dphi_df(fv);
+              case ResistorLaw::Kind::custom: {
+                const detail::CustomLaw& custom = *laws[load<std::uint32_t>(pc + 12)].custom;
+                phi = custom.phi(fv);
+                dphi = custom.dphi_df(fv);
                 break;
+              }
               case ResistorLaw::Kind::linear: break;
             }
-            v[law->out] = Dual{phi, dphi * f.d};
+            out = Dual{phi, dphi * f.d};
           }
         }
         break;
     }
   }
-  for (const Derivative& d : derivatives) xdot[d.state] = d.sign * v[d.slot];
+  const Derivative* derivatives_end = derivatives.data() + derivatives.size();
+  for_each_from_end(derivatives.size(), [&](std::size_t k) __attribute__((always_inline)) {
+    const Derivative& d = derivatives_end[-static_cast<std::ptrdiff_t>(k)];
+    xdot[d.state] = d.sign * v[d.slot];
+  });
   T sup{}, dis{};
-  for (const PowerTerm& p : supplied) sup = sup + p.sign * (v[p.effort_slot] * v[p.flow_slot]);
-  for (const PowerTerm& p : dissipated) dis = dis + p.sign * (v[p.effort_slot] * v[p.flow_slot]);
+  const PowerTerm* supplied_end = supplied.data() + supplied.size();
+  for_each_from_end(supplied.size(), [&](std::size_t k) __attribute__((always_inline)) {
+    const PowerTerm& p = supplied_end[-static_cast<std::ptrdiff_t>(k)];
+    sup = sup + p.sign * (v[p.effort_slot] * v[p.flow_slot]);
+  });
+  const PowerTerm* dissipated_end = dissipated.data() + dissipated.size();
+  for_each_from_end(dissipated.size(), [&](std::size_t k) __attribute__((always_inline)) {
+    const PowerTerm& p = dissipated_end[-static_cast<std::ptrdiff_t>(k)];
+    dis = dis + p.sign * (v[p.effort_slot] * v[p.flow_slot]);
+  });
   supplied_power = sup;
   dissipated_power = dis;
   if (supplied_index) xdot[*supplied_index] = sup;
@@ -739,49 +803,103 @@ Program CompiledBondGraph::Plan::lower(const std::vector<Operation>& plan, const
       ++missing[n];
     }
   }
-  constexpr std::size_t kKinds = static_cast<std::size_t>(BatchKind::law) + 1;
-  std::vector<std::size_t> ready[kKinds];
+  std::vector<std::size_t> ready[kScheduledKinds];
   for (std::size_t n = 0; n < nodes.size(); ++n) {
     if (missing[n] == 0) ready[static_cast<std::size_t>(nodes[n].kind)].push_back(n);
   }
   Program program;
+  auto header = [&](BatchKind kind, std::size_t count) {
+    const std::size_t at = program.record(8);
+    program.put(at, kind);
+    program.put(at + 4, static_cast<std::uint32_t>(count));
+  };
+  auto emit = [&](const Node& node) {
+    const Operation& op = plan[node.op];
+    switch (node.kind) {
+      case BatchKind::state:
+      case BatchKind::scale: {
+        const std::size_t at = program.record(kUnarySize);
+        program.put(at, op.out);
+        program.put(at + 4, op.a);
+        program.put(at + 8, op.c);
+        break;
+      }
+      case BatchKind::mul:
+      case BatchKind::div: {
+        const std::size_t at = program.record(kBinarySize);
+        program.put(at, op.out);
+        program.put(at + 4, op.a);
+        program.put(at + 8, op.m);
+        program.put(at + 16, op.c);
+        break;
+      }
+      case BatchKind::signal: {
+        const std::size_t at = program.record(kSignalSize);
+        program.put(at, op.out);
+        program.put(at + 4, op.a);
+        program.put(at + 8, op.source);
+        program.put(at + 9, op.function);
+        program.put(at + 16, op.c);
+        program.put(at + 24, op.offset);
+        break;
+      }
+      case BatchKind::law: {
+        const Law& law = laws[op.m];
+        double scale = law.saturation, dscale = law.saturation * law.sharpness;
+        if (law.kind == ResistorLaw::Kind::atan) {
+          // The same products, in the same order, as saturation * (2/pi) * atan(sharpness * f)
+          // and saturation * (2/pi) * sharpness / (1 + (sharpness * f)^2).
+          scale = law.saturation * (2.0 / std::numbers::pi);
+          dscale = law.saturation * (2.0 / std::numbers::pi) * law.sharpness;
+        }
+        const std::size_t at = program.record(kLawSize);
+        program.put(at, op.out);
+        program.put(at + 4, op.a);
+        program.put(at + 8, law.kind);
+        program.put(at + 12, op.m);
+        program.put(at + 16, op.c);
+        program.put(at + 24, law.sharpness);
+        program.put(at + 32, scale);
+        program.put(at + 40, dscale);
+        break;
+      }
+      default: {  // a sum
+        const std::size_t n = node.terms.size();
+        const std::size_t at = program.record(sum_size(n));
+        program.put(at, op.out);
+        program.put(at + 4, static_cast<std::uint32_t>(n));
+        for (std::size_t k = 0; k < n; ++k) {
+          program.put(at + 8 + 4 * k, node.terms[k].slot);
+          program.put(at + sum_coefficients_at(n) + 8 * k, node.terms[k].coefficient);
+        }
+        break;
+      }
+    }
+  };
   for (std::size_t scheduled = 0; scheduled < nodes.size();) {
     std::size_t best = 0;
-    for (std::size_t k = 1; k < kKinds; ++k) {
+    for (std::size_t k = 1; k < kScheduledKinds; ++k) {
       if (ready[k].size() > ready[best].size()) best = k;
     }
     std::vector<std::size_t> batch = std::move(ready[best]);
     ready[best].clear();
     std::sort(batch.begin(), batch.end());
-    program.batches.push_back({static_cast<BatchKind>(best), static_cast<std::uint32_t>(batch.size())});
-    for (std::size_t n : batch) {
-      const Node& node = nodes[n];
-      const Operation& op = plan[node.op];
-      switch (node.kind) {
-        case BatchKind::state: program.states.push_back({op.out, op.a, op.c}); break;
-        case BatchKind::scale: program.scales.push_back({op.out, op.a, op.c}); break;
-        case BatchKind::mul: program.muls.push_back({op.out, op.a, op.m, op.c}); break;
-        case BatchKind::div: program.divs.push_back({op.out, op.a, op.m, op.c}); break;
-        case BatchKind::signal:
-          program.signals.push_back({op.out, op.a, op.source, op.function, op.c, op.offset});
-          break;
-        case BatchKind::sum:
-          program.sums.push_back({op.out, static_cast<std::uint32_t>(node.terms.size())});
-          program.terms.insert(program.terms.end(), node.terms.begin(), node.terms.end());
-          break;
-        case BatchKind::law: {
-          const Law& law = laws[op.m];
-          LawOp l{op.out, op.a, law.kind, op.m, op.c, law.sharpness, law.saturation, law.saturation * law.sharpness};
-          if (law.kind == ResistorLaw::Kind::atan) {
-            // The same products, in the same order, as saturation * (2/pi) * atan(sharpness * f)
-            // and saturation * (2/pi) * sharpness / (1 + (sharpness * f)^2).
-            l.scale = law.saturation * (2.0 / std::numbers::pi);
-            l.dscale = law.saturation * (2.0 / std::numbers::pi) * law.sharpness;
-          }
-          program.laws.push_back(l);
-          break;
-        }
+    if (static_cast<BatchKind>(best) == BatchKind::sum) {
+      // One batch per number of terms; the sums of a batch are independent, so their order is free.
+      std::stable_sort(batch.begin(), batch.end(),
+                       [&](std::size_t a, std::size_t b) { return nodes[a].terms.size() < nodes[b].terms.size(); });
+      for (std::size_t first = 0; first < batch.size();) {
+        const std::size_t n = nodes[batch[first]].terms.size();
+        std::size_t last = first;
+        while (last < batch.size() && nodes[batch[last]].terms.size() == n) ++last;
+        header(n >= 1 && n <= 4 ? static_cast<BatchKind>(static_cast<std::size_t>(BatchKind::sum) + n) : BatchKind::sum,
+               last - first);
+        for (std::size_t k = first; k < last; ++k) emit(nodes[batch[k]]);
+        first = last;
       }
+    } else {
+      header(static_cast<BatchKind>(best), batch.size());
+      for (std::size_t n : batch) emit(nodes[n]);
     }
     scheduled += batch.size();
     for (std::size_t n : batch) {
