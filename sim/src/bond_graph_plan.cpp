@@ -107,12 +107,16 @@ T apply_function(Signal::Function f, T x) {
 //                  v[out] = sum of coefficient * v[slot], in order, from +0
 //   signal         u32 out, u32 a, u8 source, u8 function, pad, f64 c, f64 offset
 //   law            u32 out, u32 a, u8 kind, pad, u32 law, f64 sign, f64 sharpness, f64 scale, f64 dscale
-// Sums of one batch are grouped by their number of terms (sum1 .. sum4 run unrolled).
+// Sums of one batch are grouped by their number of terms (sum1 .. sum4 run unrolled), laws by
+// their kind.
 // Constants and signals of inputs are not in it: they change only when an instance is created or
 // its inputs are set, and are written into the instance's values then (see hoisted_*).
 namespace {
 
-enum class BatchKind : std::uint8_t { state, scale, mul, div, signal, law, sum, sum1, sum2, sum3, sum4 };
+// law is scheduled as one kind and emitted as law_atan, law_tanh or law_custom batches.
+enum class BatchKind : std::uint8_t {
+  state, scale, mul, div, signal, law, sum, sum1, sum2, sum3, sum4, law_atan, law_tanh, law_custom
+};
 constexpr std::size_t kScheduledKinds = static_cast<std::size_t>(BatchKind::sum) + 1;
 
 constexpr std::size_t kUnarySize = 16, kBinarySize = 24, kSignalSize = 32, kLawSize = 48;
@@ -196,6 +200,8 @@ struct CompiledBondGraph::Plan {
   template <class T>
   void run(const Program& program, double t, const T* x, T* v, T* xdot, T& supplied_power,
            T& dissipated_power) const;
+  template <ResistorLaw::Kind L, class T>
+  const std::byte* run_laws(const std::byte* pc, std::uint32_t count, T* v) const;
   void compile();
   void fold_scalings();
   Program lower(const std::vector<Operation>& plan, const std::vector<Term>& plan_terms) const;
@@ -263,6 +269,45 @@ inline const std::byte* run_sums(const std::byte* pc, std::uint32_t count, T* v)
   return pc;
 }
 
+// `count` resistors with laws of kind L: e = phi(s*f), the law applied to the flow into the
+// resistor (s, the sign, is +-1).
+template <ResistorLaw::Kind L, class T>
+inline const std::byte* CompiledBondGraph::Plan::run_laws(const std::byte* pc, std::uint32_t count, T* v) const {
+  for (std::uint32_t i = 0; i < count; ++i, pc += kLawSize) {
+    const T f = load<double>(pc + 16) * v[load<std::uint32_t>(pc + 4)];
+    const double fv = value_of(f);
+    const double sharpness = load<double>(pc + 24), scale = load<double>(pc + 32);
+    T& out = v[load<std::uint32_t>(pc)];
+    if constexpr (std::is_same_v<T, double>) {
+      if constexpr (L == ResistorLaw::Kind::atan) {
+        out = scale * std::atan(sharpness * fv);
+      } else if constexpr (L == ResistorLaw::Kind::tanh) {
+        out = scale * std::tanh(sharpness * fv);
+      } else {
+        out = laws[load<std::uint32_t>(pc + 12)].custom->phi(fv);
+      }
+    } else {
+      const double dscale = load<double>(pc + 40);
+      double phi = 0, dphi = 0;
+      if constexpr (L == ResistorLaw::Kind::atan) {
+        const double kf = sharpness * fv;
+        phi = scale * std::atan(kf);
+        dphi = dscale / (1.0 + kf * kf);
+      } else if constexpr (L == ResistorLaw::Kind::tanh) {
+        const double th = std::tanh(sharpness * fv);
+        phi = scale * th;
+        dphi = dscale * (1.0 - th * th);
+      } else {
+        const detail::CustomLaw& custom = *laws[load<std::uint32_t>(pc + 12)].custom;
+        phi = custom.phi(fv);
+        dphi = custom.dphi_df(fv);
+      }
+      out = Dual{phi, dphi * f.d};
+    }
+  }
+  return pc;
+}
+
 template <class T>
 void CompiledBondGraph::Plan::run(const Program& program, double t, const T* x, T* v, T* xdot,
                                   T& supplied_power, T& dissipated_power) const {
@@ -314,49 +359,10 @@ void CompiledBondGraph::Plan::run(const Program& program, double t, const T* x, 
               load<double>(pc + 16) * apply_function(load<Signal::Function>(pc + 9), s) + T{load<double>(pc + 24)};
         }
         break;
-      case BatchKind::law:
-        for (std::uint32_t i = 0; i < count; ++i, pc += kLawSize) {
-          // e = phi(s*f), the law applied to the flow into the resistor.
-          const T f = load<double>(pc + 16) * v[load<std::uint32_t>(pc + 4)];
-          const double fv = value_of(f);
-          const double sharpness = load<double>(pc + 24), scale = load<double>(pc + 32);
-          const auto law_kind = load<ResistorLaw::Kind>(pc + 8);
-          T& out = v[load<std::uint32_t>(pc)];
-          if constexpr (std::is_same_v<T, double>) {
-            switch (law_kind) {
-              case ResistorLaw::Kind::atan: out = scale * std::atan(sharpness * fv); break;
-              case ResistorLaw::Kind::tanh: out = scale * std::tanh(sharpness * fv); break;
-              case ResistorLaw::Kind::custom: out = laws[load<std::uint32_t>(pc + 12)].custom->phi(fv); break;
-              case ResistorLaw::Kind::linear: out = 0; break;
-            }
-          } else {
-            const double dscale = load<double>(pc + 40);
-            double phi = 0, dphi = 0;
-            switch (law_kind) {
-              case ResistorLaw::Kind::atan: {
-                const double kf = sharpness * fv;
-                phi = scale * std::atan(kf);
-                dphi = dscale / (1.0 + kf * kf);
-                break;
-              }
-              case ResistorLaw::Kind::tanh: {
-                const double th = std::tanh(sharpness * fv);
-                phi = scale * th;
-                dphi = dscale * (1.0 - th * th);
-                break;
-              }
-              case ResistorLaw::Kind::custom: {
-                const detail::CustomLaw& custom = *laws[load<std::uint32_t>(pc + 12)].custom;
-                phi = custom.phi(fv);
-                dphi = custom.dphi_df(fv);
-                break;
-              }
-              case ResistorLaw::Kind::linear: break;
-            }
-            out = Dual{phi, dphi * f.d};
-          }
-        }
-        break;
+      case BatchKind::law_atan: pc = run_laws<ResistorLaw::Kind::atan>(pc, count, v); break;
+      case BatchKind::law_tanh: pc = run_laws<ResistorLaw::Kind::tanh>(pc, count, v); break;
+      case BatchKind::law_custom: pc = run_laws<ResistorLaw::Kind::custom>(pc, count, v); break;
+      case BatchKind::law: break;  // only a scheduling kind
     }
   }
   const Derivative* derivatives_end = derivatives.data() + derivatives.size();
@@ -893,6 +899,23 @@ Program CompiledBondGraph::Plan::lower(const std::vector<Operation>& plan, const
         std::size_t last = first;
         while (last < batch.size() && nodes[batch[last]].terms.size() == n) ++last;
         header(n >= 1 && n <= 4 ? static_cast<BatchKind>(static_cast<std::size_t>(BatchKind::sum) + n) : BatchKind::sum,
+               last - first);
+        for (std::size_t k = first; k < last; ++k) emit(nodes[batch[k]]);
+        first = last;
+      }
+    } else if (static_cast<BatchKind>(best) == BatchKind::law) {
+      // One batch per kind of law.
+      auto law_kind = [&](std::size_t n) { return laws[plan[nodes[n].op].m].kind; };
+      std::stable_sort(batch.begin(), batch.end(), [&](std::size_t a, std::size_t b) {
+        return static_cast<int>(law_kind(a)) < static_cast<int>(law_kind(b));
+      });
+      for (std::size_t first = 0; first < batch.size();) {
+        const ResistorLaw::Kind kind = law_kind(batch[first]);
+        std::size_t last = first;
+        while (last < batch.size() && law_kind(batch[last]) == kind) ++last;
+        header(kind == ResistorLaw::Kind::atan   ? BatchKind::law_atan
+               : kind == ResistorLaw::Kind::tanh ? BatchKind::law_tanh
+                                                 : BatchKind::law_custom,
                last - first);
         for (std::size_t k = first; k < last; ++k) emit(nodes[batch[k]]);
         first = last;
