@@ -1,16 +1,19 @@
 // One robot, the paper's circle experiment (model.md section 6): torque drive, wheel torques
-// [0, 1, 1] N m, 2 s of sim time, integrated sample by sample at sample_dt 0.01 s with the default
-// solver settings (CVODE BDF, rtol 1e-6, atol 1e-9, analytic Jacobian).
+// [0, 1, 1] N m, 2 s of sim time, sampled every 0.01 s, with the default solver settings (CVODE
+// BDF, rtol 1e-6, atol 1e-9, analytic Jacobian).
 //
-//   BM_CircleIntegrator/<model>   the Integrator alone, tout = k * 0.01 s
-//   BM_CircleIntegratorFD/<model> the same with CVODE's difference-quotient Jacobian
-//   BM_CircleIntegratorNoSampleStops/bond_graph  one advance to 2 s (what the sample stops cost)
 //   BM_CircleSimulation           a Simulation (bond graph, trajectory recorded): what the server runs
+//   BM_CircleIntegrator/<model>   the Integrator alone, samples from dense output (interpolate_to)
+//   BM_CircleIntegratorFD/<model> the same with CVODE's difference-quotient Jacobian
+//   BM_CircleIntegratorSampleStops/<model>  a solver stop at every sample (advance_to k * 0.01 s):
+//                                 how twomr sampled before dense output, for the comparison
+//   BM_CircleIntegratorNoSampleStops/bond_graph  one advance to 2 s, no samples at all
 //
 // Counters are per run: steps, rhs and Jacobian evaluations; the real-time factor is 2 s divided by
 // the time of one run (scripts/bench-sim.sh computes it from the medians).
-// --final prints the final observation of each model as JSON (to compare with the SciPy baseline).
-// --count=N runs N bond-graph circles in circles_for_count(), for
+// --final prints the final observation of each model's Simulation as JSON (to compare with the
+// SciPy baseline).
+// --count=N runs N bond-graph circle Simulations in circles_for_count(), for
 //   valgrind --tool=callgrind --toggle-collect='*circles_for_count*' bench_circle --count=N
 // (instructions per circle: reproducible on a shared machine, unlike seconds).
 #include <benchmark/benchmark.h>
@@ -18,6 +21,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <limits>
 
 #include "bench_support.hpp"
 #include "twomr/sim/simulation.hpp"
@@ -34,17 +38,29 @@ void report(benchmark::State& state, const twomr::sim::IntegratorStats& stats) {
   state.counters["sim_s"] = tb::kCircleDuration_s;
 }
 
-// stops: kCircleSamples (tout = k * sample_dt, exactly as Simulation computes it) or 1 (tout = 2 s).
-void run_integrator(benchmark::State& state, ModelKind kind, bool analytic_jacobian, int stops) {
+enum class Sampling { dense, stops, none };
+
+void run_integrator(benchmark::State& state, ModelKind kind, bool analytic_jacobian, Sampling sampling) {
   auto model = tb::circle_model(kind);
   twomr::sim::SolverOptions options;
   options.analytic_jacobian = analytic_jacobian;
   twomr::sim::IntegratorStats stats;
+  constexpr double kNoStop = std::numeric_limits<double>::infinity();
   for (auto _ : state) {
     const std::vector<double> x0 = model->initial_state({0, 0, 0});
     twomr::sim::Integrator integrator(*model, 0.0, x0, options);
-    for (int k = 1; k <= stops; ++k) {
-      integrator.advance_to(stops == 1 ? tb::kCircleDuration_s : k * tb::kCircleSampleDt_s);
+    if (sampling == Sampling::none) {
+      integrator.advance_to(tb::kCircleDuration_s);
+    } else {
+      // Sample times k * sample_dt, exactly as Simulation computes them.
+      for (int k = 1; k <= tb::kCircleSamples; ++k) {
+        const double t = k * tb::kCircleSampleDt_s;
+        if (sampling == Sampling::stops) {
+          integrator.advance_to(t);
+        } else {
+          integrator.interpolate_to(t, kNoStop, tb::kCircleSampleDt_s);
+        }
+      }
     }
     benchmark::DoNotOptimize(integrator.x().data());
     stats = integrator.stats();
@@ -53,15 +69,16 @@ void run_integrator(benchmark::State& state, ModelKind kind, bool analytic_jacob
 }
 
 void BM_CircleIntegrator(benchmark::State& state, ModelKind kind) {
-  run_integrator(state, kind, true, tb::kCircleSamples);
+  run_integrator(state, kind, true, Sampling::dense);
 }
 void BM_CircleIntegratorFD(benchmark::State& state, ModelKind kind) {
-  run_integrator(state, kind, false, tb::kCircleSamples);
+  run_integrator(state, kind, false, Sampling::dense);
 }
-// No stop at the samples: what the 200 sample stops cost (the server never runs this way, since a
-// stop at every sample is what makes results independent of how a run is split).
+void BM_CircleIntegratorSampleStops(benchmark::State& state, ModelKind kind) {
+  run_integrator(state, kind, true, Sampling::stops);
+}
 void BM_CircleIntegratorNoSampleStops(benchmark::State& state, ModelKind kind) {
-  run_integrator(state, kind, true, 1);
+  run_integrator(state, kind, true, Sampling::none);
 }
 
 twomr::sim::SimulationConfig circle_config() {
@@ -91,17 +108,25 @@ BENCHMARK_CAPTURE(BM_CircleIntegrator, bond_graph, ModelKind::bond_graph)->Unit(
 BENCHMARK_CAPTURE(BM_CircleIntegrator, newton_euler, ModelKind::newton_euler)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_CircleIntegratorFD, bond_graph, ModelKind::bond_graph)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_CircleIntegratorFD, newton_euler, ModelKind::newton_euler)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_CircleIntegratorSampleStops, bond_graph, ModelKind::bond_graph)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_CircleIntegratorSampleStops, newton_euler, ModelKind::newton_euler)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_CircleIntegratorNoSampleStops, bond_graph, ModelKind::bond_graph)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_CircleSimulation)->Unit(benchmark::kMicrosecond);
+
+twomr::sim::SimulationConfig circle_config(ModelKind kind) {
+  twomr::sim::SimulationConfig config = circle_config();
+  config.robots[0].model = kind;
+  return config;
+}
 
 int print_final() {
   std::printf("{");
   const char* sep = "";
   for (ModelKind kind : {ModelKind::bond_graph, ModelKind::newton_euler}) {
-    auto model = tb::circle_model(kind);
-    std::vector<double> x;
-    const twomr::sim::IntegratorStats stats = tb::run_circle(*model, &x);
-    const twomr::sim::RobotObservation o = model->observe(tb::kCircleDuration_s, x);
+    twomr::sim::Simulation sim(circle_config(kind));
+    sim.advance_to(tb::kCircleDuration_s);
+    const twomr::sim::IntegratorStats stats = sim.stats("r1");
+    const twomr::sim::RobotObservation o = sim.state("r1").obs;
     std::printf(
         "%s\"%s\": {\"pose\": [%.17g, %.17g, %.17g], \"velocity\": [%.17g, %.17g, %.17g], "
         "\"wheel_speed\": [%.17g, %.17g, %.17g], \"steps\": %lld, \"rhs_evals\": %lld, \"jac_evals\": %lld}",
@@ -115,11 +140,11 @@ int print_final() {
   return 0;
 }
 
-__attribute__((noinline)) void circles_for_count(twomr::sim::RobotModel& model, long count) {
+__attribute__((noinline)) void circles_for_count(const twomr::sim::SimulationConfig& config, long count) {
   for (long i = 0; i < count; ++i) {
-    std::vector<double> x;
-    tb::run_circle(model, &x);
-    benchmark::DoNotOptimize(x.data());
+    twomr::sim::Simulation sim(config);
+    sim.advance_to(tb::kCircleDuration_s);
+    benchmark::DoNotOptimize(sim.t());
   }
 }
 
@@ -129,8 +154,7 @@ int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--final") == 0) return print_final();
     if (std::strncmp(argv[i], "--count=", 8) == 0) {
-      auto model = tb::circle_model(ModelKind::bond_graph);
-      circles_for_count(*model, std::strtol(argv[i] + 8, nullptr, 10));
+      circles_for_count(circle_config(), std::strtol(argv[i] + 8, nullptr, 10));
       return 0;
     }
   }

@@ -24,15 +24,6 @@ inline std::unique_ptr<sim::RobotModel> circle_model(sim::ModelKind kind) {
   return model;
 }
 
-// Integrates sample by sample (tout = k * sample_dt, as Simulation does) and returns the stats.
-inline sim::IntegratorStats run_circle(sim::RobotModel& model, std::vector<double>* final_state = nullptr) {
-  const std::vector<double> x0 = model.initial_state({0, 0, 0});
-  sim::Integrator integrator(model, 0.0, x0, sim::SolverOptions{});
-  for (int k = 1; k <= kCircleSamples; ++k) integrator.advance_to(k * kCircleSampleDt_s);
-  if (final_state != nullptr) final_state->assign(integrator.x().begin(), integrator.x().end());
-  return integrator.stats();
-}
-
 // The model's own state at sim time t_s of the circle run.
 inline std::vector<double> circle_state_at(sim::RobotModel& model, double t_s) {
   const std::vector<double> x0 = model.initial_state({0, 0, 0});
