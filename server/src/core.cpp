@@ -80,10 +80,10 @@ std::size_t worker_count(const ServerConfig& config) {
 
 ServerCore::ServerCore(ServerConfig c)
     : config(std::move(c)),
+      log(config.log),
       worker_threads(worker_count(config)),
       workers(worker_threads),
       registry(config.limits.max_simulations),
-      log(config.log),
       pictures(config.limits.max_image_px) {
   request_limits.max_robots = config.limits.max_robots;
   request_limits.max_step_s = config.limits.max_step_s;

@@ -58,17 +58,20 @@ class Registry {
   std::uint64_t next_id_ = 1;
 };
 
+// Members are destroyed in reverse order: the registry (and its simulations) first, then the
+// worker pool and the io_context, which destroy the handlers left queued at shutdown. Those may
+// still log (an unanswered Reply does), so the log is declared before both.
 struct ServerCore {
   explicit ServerCore(ServerConfig config);
 
   ServerConfig config;
+  Logger log;
   protocol::RequestLimits request_limits;
   std::size_t worker_threads;
   std::chrono::steady_clock::time_point started = std::chrono::steady_clock::now();
   boost::asio::io_context io;
   boost::asio::thread_pool workers;
   Registry registry;
-  Logger log;
   Pictures pictures;  // immutable; any thread may draw
   std::atomic<bool> stopping{false};
   std::atomic<std::uint64_t> next_subscription{1};

@@ -20,7 +20,13 @@ namespace twomr::server {
 namespace asio = boost::asio;
 using asio::ip::tcp;
 
-struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
+// Handlers given to core.io hold a plain pointer to the Impl, never a shared_ptr: the io_context
+// is a member of the Impl, so a handler left queued in it when stop() halts the I/O threads (an
+// aborted accept, the acceptor-closing post) would otherwise own the object that owns it. That
+// cycle kept the whole server (the registry and every Simulation in it) alive after ~Server.
+// A plain pointer is safe: stop(), which ~Server calls, joins the I/O threads before the Impl
+// goes, and handlers never run are destroyed (not invoked) with the io_context.
+struct Server::Impl {
   explicit Impl(ServerConfig config) : core(std::move(config)), acceptor(core.io), retry_timer(core.io) {}
 
   void do_accept();
@@ -45,7 +51,7 @@ struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
 };
 
 void Server::Impl::do_accept() {
-  acceptor.async_accept(core.io, [self = shared_from_this()](const boost::system::error_code& ec, tcp::socket socket) {
+  acceptor.async_accept(core.io, [self = this](const boost::system::error_code& ec, tcp::socket socket) {
     if (ec) {
       if (ec == asio::error::operation_aborted || !self->acceptor.is_open()) return;
       // Out of descriptors and the like: say so and try again shortly instead of spinning.
@@ -103,7 +109,7 @@ void Server::Impl::refuse(tcp::socket socket) {
   });
 }
 
-Server::Server(ServerConfig config) : impl_(std::make_shared<Impl>(std::move(config))) {
+Server::Server(ServerConfig config) : impl_(std::make_unique<Impl>(std::move(config))) {
   impl_->core.methods = available_methods();
 }
 
@@ -178,7 +184,7 @@ void Server::stop() {
   }
   ServerCore& core = s.core;
   core.stopping.store(true);
-  asio::post(core.io, [impl = impl_] {
+  asio::post(core.io, [impl = impl_.get()] {
     boost::system::error_code ignored;
     impl->acceptor.close(ignored);
     impl->retry_timer.cancel();
@@ -221,6 +227,12 @@ void Server::stop() {
   core.io.stop();
   for (auto& thread : s.io_threads) thread.join();
   s.io_threads.clear();
+  // The posted close may not have run before io.stop(); no I/O thread is left to race with now.
+  {
+    boost::system::error_code ignored;
+    s.acceptor.close(ignored);
+    s.retry_timer.cancel();
+  }
   {
     std::lock_guard lock(s.state_mutex);
     s.stopped = true;
