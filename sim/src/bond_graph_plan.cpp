@@ -106,6 +106,8 @@ T apply_function(Signal::Function f, T x) {
 //   sum of n       u32 out, u32 n, n x u32 slot (padded to 8), n x f64 coefficient
 //                  v[out] = sum of coefficient * v[slot], in order, from +0
 //   signal         u32 out, u32 a, u8 source, u8 function, pad, f64 c, f64 offset
+//   sincos         u32 out_sin, u32 out_cos, u32 a, u8 source, pad, f64 c_sin, f64 offset_sin,
+//                  f64 c_cos, f64 offset_cos: the two signals of one source, one sincos evaluation
 //   law            u32 out, u32 a, u8 kind, pad, u32 law, f64 sign, f64 sharpness, f64 scale, f64 dscale
 // Sums of one batch are grouped by their number of terms (sum1 .. sum4 run unrolled), laws by
 // their kind.
@@ -113,13 +115,14 @@ T apply_function(Signal::Function f, T x) {
 // its inputs are set, and are written into the instance's values then (see hoisted_*).
 namespace {
 
-// law is scheduled as one kind and emitted as law_atan, law_tanh or law_custom batches.
+// law is scheduled as one kind and emitted as law_atan, law_tanh or law_custom batches; signal as
+// signal and sincos (a sine and a cosine of one source) batches.
 enum class BatchKind : std::uint8_t {
-  state, scale, mul, div, signal, law, sum, sum1, sum2, sum3, sum4, law_atan, law_tanh, law_custom
+  state, scale, mul, div, signal, law, sum, sum1, sum2, sum3, sum4, law_atan, law_tanh, law_custom, sincos
 };
 constexpr std::size_t kScheduledKinds = static_cast<std::size_t>(BatchKind::sum) + 1;
 
-constexpr std::size_t kUnarySize = 16, kBinarySize = 24, kSignalSize = 32, kLawSize = 48;
+constexpr std::size_t kUnarySize = 16, kBinarySize = 24, kSignalSize = 32, kSinCosSize = 48, kLawSize = 48;
 constexpr std::size_t sum_coefficients_at(std::size_t n) { return 8 + 8 * ((n + 1) / 2); }
 constexpr std::size_t sum_size(std::size_t n) { return sum_coefficients_at(n) + 8 * n; }
 
@@ -357,6 +360,24 @@ void CompiledBondGraph::Plan::run(const Program& program, double t, const T* x, 
           }
           v[load<std::uint32_t>(pc)] =
               load<double>(pc + 16) * apply_function(load<Signal::Function>(pc + 9), s) + T{load<double>(pc + 24)};
+        }
+        break;
+      case BatchKind::sincos:
+        for (std::uint32_t i = 0; i < count; ++i, pc += kSinCosSize) {
+          const std::uint32_t a = load<std::uint32_t>(pc + 8);
+          T s{};
+          switch (load<Source>(pc + 12)) {
+            case Source::time: s = T{t}; break;
+            case Source::state: s = x[a]; break;
+            case Source::slot: s = v[a]; break;
+            case Source::input: break;  // hoisted
+          }
+          // Adjacent sin and cos of one argument: the compiler makes them one sincos call, whose
+          // results are those of sin and cos.
+          const T sine = apply_function(Signal::Function::sin, s);
+          const T cosine = apply_function(Signal::Function::cos, s);
+          v[load<std::uint32_t>(pc)] = load<double>(pc + 16) * sine + T{load<double>(pc + 24)};
+          v[load<std::uint32_t>(pc + 4)] = load<double>(pc + 32) * cosine + T{load<double>(pc + 40)};
         }
         break;
       case BatchKind::law_atan: pc = run_laws<ResistorLaw::Kind::atan>(pc, count, v); break;
@@ -902,6 +923,47 @@ Program CompiledBondGraph::Plan::lower(const std::vector<Operation>& plan, const
                last - first);
         for (std::size_t k = first; k < last; ++k) emit(nodes[batch[k]]);
         first = last;
+      }
+    } else if (static_cast<BatchKind>(best) == BatchKind::signal) {
+      // A sine and a cosine of the same source become one sincos record; the rest stay signals.
+      std::vector<std::size_t> single, pairs;
+      std::vector<bool> paired(batch.size(), false);
+      for (std::size_t i = 0; i < batch.size(); ++i) {
+        const Operation& a = plan[nodes[batch[i]].op];
+        if (paired[i] || a.function != Signal::Function::sin) continue;
+        for (std::size_t j = 0; j < batch.size(); ++j) {
+          const Operation& b = plan[nodes[batch[j]].op];
+          if (!paired[j] && b.function == Signal::Function::cos && b.source == a.source &&
+              (a.source == Source::time || b.a == a.a)) {
+            paired[i] = paired[j] = true;
+            pairs.push_back(batch[i]);
+            pairs.push_back(batch[j]);
+            break;
+          }
+        }
+      }
+      for (std::size_t i = 0; i < batch.size(); ++i) {
+        if (!paired[i]) single.push_back(batch[i]);
+      }
+      if (!pairs.empty()) {
+        header(BatchKind::sincos, pairs.size() / 2);
+        for (std::size_t k = 0; k < pairs.size(); k += 2) {
+          const Operation& sine = plan[nodes[pairs[k]].op];
+          const Operation& cosine = plan[nodes[pairs[k + 1]].op];
+          const std::size_t at = program.record(kSinCosSize);
+          program.put(at, sine.out);
+          program.put(at + 4, cosine.out);
+          program.put(at + 8, sine.a);
+          program.put(at + 12, sine.source);
+          program.put(at + 16, sine.c);
+          program.put(at + 24, sine.offset);
+          program.put(at + 32, cosine.c);
+          program.put(at + 40, cosine.offset);
+        }
+      }
+      if (!single.empty()) {
+        header(BatchKind::signal, single.size());
+        for (std::size_t n : single) emit(nodes[n]);
       }
     } else if (static_cast<BatchKind>(best) == BatchKind::law) {
       // One batch per kind of law.

@@ -1,6 +1,7 @@
 // The compiled plan's evaluation shortcuts keep results exact: junction sums of any length (the
 // unrolled short sums and the long ones), signals of inputs evaluated when the input is set rather
-// than at every call, and constant zero efforts left out of the sums that read them.
+// than at every call, constant zero efforts left out of the sums that read them, and sines and
+// cosines of one source evaluated together.
 #include <bit>
 #include <cmath>
 #include <cstdint>
@@ -92,6 +93,35 @@ TEST(BondGraphPlan, ZeroEffortsOfFlowIntegratorsChangeNoSumBitForBit) {
     b.rhs(0.0, std::vector<double>{p, 0, 0}, db);
     EXPECT_EQ(Bits(da[0]), Bits(db[0])) << p;
     EXPECT_EQ(Bits(da[1]), Bits((1.0 / 1.1) * p)) << "the position integrates the junction's flow";
+  }
+}
+
+TEST(BondGraphPlan, SineAndCosineOfOneSourceAreThoseOfSinAndCos) {
+  // Sine and cosine signals of one source are evaluated together (one sincos): the values must be
+  // those of std::sin and std::cos, bit for bit, for state and time sources.
+  BondGraph g("sincos");
+  g.one("j").i("mass", 1.3).bond("b_mass", "j", "mass").fi("angle").bond("b_angle", "j", "angle");
+  Signal sa = Signal::state("angle", Signal::Function::sin, 0.7), ca = Signal::state("angle", Signal::Function::cos, -0.3);
+  sa.offset = 0.1;
+  Signal st = Signal::time(2.0), ct = Signal::time(0.5);
+  st.function = Signal::Function::sin;
+  ct.function = Signal::Function::cos;
+  ct.offset = -0.2;
+  g.mse("sa", sa).bond("b_sa", "sa", "j").mse("ca", ca).bond("b_ca", "ca", "j");
+  g.mse("st", st).bond("b_st", "st", "j").mse("ct", ct).bond("b_ct", "ct", "j");
+  CompiledBondGraph sys(g);
+  std::vector<double> xdot(sys.state_size());
+  for (double angle : {0.0, -0.0, 0.3, -2.5, 1e5, 1e-310}) {
+    for (double t : {0.0, 1.25, -7.0}) {
+      const std::vector<double> x = {0.4, angle, 0, 0};
+      sys.evaluate(t, x);
+      EXPECT_EQ(Bits(sys.effort(sys.bond_index("b_sa"))), Bits(0.7 * std::sin(angle) + 0.1)) << angle;
+      EXPECT_EQ(Bits(sys.effort(sys.bond_index("b_ca"))), Bits(-0.3 * std::cos(angle) + 0.0)) << angle;
+      EXPECT_EQ(Bits(sys.effort(sys.bond_index("b_st"))), Bits(2.0 * std::sin(t) + 0.0)) << t;
+      EXPECT_EQ(Bits(sys.effort(sys.bond_index("b_ct"))), Bits(0.5 * std::cos(t) + -0.2)) << t;
+      sys.rhs(t, x, xdot);
+      EXPECT_EQ(Bits(xdot[0]), Bits(sys.effort(sys.bond_index("b_mass")))) << angle << " " << t;
+    }
   }
 }
 
