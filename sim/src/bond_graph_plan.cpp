@@ -177,7 +177,8 @@ struct CompiledBondGraph::Plan {
 
   // Compilation: every effort and flow, scheduled (ops), and the same with scalings folded into
   // the junction sums that read them (folded_ops, fold_scalings), which leaves the folded slots
-  // unwritten. Both are lowered into Programs and then dropped.
+  // unwritten. Both are lowered into Programs; the folded ones are then dropped, the full ones
+  // kept for flow probes.
   std::vector<Operation> ops;
   std::vector<Term> terms;
   std::vector<Operation> folded_ops;
@@ -203,6 +204,9 @@ struct CompiledBondGraph::Plan {
   template <class T>
   void run(const Program& program, double t, const T* x, T* v, T* xdot, T& supplied_power,
            T& dissipated_power) const;
+  // The batches of a program alone: the values of its slots, no derivatives or powers.
+  template <class T>
+  void run_batches(const Program& program, double t, const T* x, T* v) const;
   template <ResistorLaw::Kind L, class T>
   const std::byte* run_laws(const std::byte* pc, std::uint32_t count, T* v) const;
   void compile();
@@ -312,8 +316,7 @@ inline const std::byte* CompiledBondGraph::Plan::run_laws(const std::byte* pc, s
 }
 
 template <class T>
-void CompiledBondGraph::Plan::run(const Program& program, double t, const T* x, T* v, T* xdot,
-                                  T& supplied_power, T& dissipated_power) const {
+void CompiledBondGraph::Plan::run_batches(const Program& program, double t, const T* x, T* v) const {
   const std::byte* pc = program.code.data();
   const std::byte* const end = pc + program.code.size();
   while (pc != end) {
@@ -386,6 +389,12 @@ void CompiledBondGraph::Plan::run(const Program& program, double t, const T* x, 
       case BatchKind::law: break;  // only a scheduling kind
     }
   }
+}
+
+template <class T>
+void CompiledBondGraph::Plan::run(const Program& program, double t, const T* x, T* v, T* xdot,
+                                  T& supplied_power, T& dissipated_power) const {
+  run_batches(program, t, x, v);
   const Derivative* derivatives_end = derivatives.data() + derivatives.size();
   for_each_from_end(derivatives.size(), [&](std::size_t k) __attribute__((always_inline)) {
     const Derivative& d = derivatives_end[-static_cast<std::ptrdiff_t>(k)];
@@ -769,8 +778,7 @@ void CompiledBondGraph::Plan::compile() {
   folded_operation_count = folded_ops.size();
   full = lower(ops, terms);
   folded = lower(folded_ops, folded_terms);
-  ops = {};
-  terms = {};
+  // ops and terms stay: flow probes are slices of them (a few kB per plan, which robots share).
   folded_ops = {};
   folded_terms = {};
 }
@@ -1156,6 +1164,58 @@ void CompiledBondGraph::evaluate(double t, std::span<const double> x) {
   thread_local std::vector<double> scratch;
   scratch.resize(p.state_names.size());
   p.run<double>(p.full, t, x.data(), w.values.data(), scratch.data(), w.last_supplied, w.last_dissipated);
+}
+
+// A slice of the full plan: the operations that the wanted flows depend on, in plan order, lowered
+// like any plan. Each kept operation reads what it reads in the full plan, so its value is the same
+// bit for bit.
+struct CompiledBondGraph::FlowProbe {
+  const Plan* plan = nullptr;
+  Program program;
+  std::size_t operation_count = 0;
+};
+
+std::shared_ptr<const CompiledBondGraph::FlowProbe> CompiledBondGraph::flow_probe(std::span<const std::size_t> bonds) const {
+  const Plan& p = *impl_->plan;
+  std::vector<bool> needed(p.slot_count, false);
+  for (std::size_t bond : bonds) needed[p.flow_slot.at(bond)] = true;
+  std::vector<bool> keep(p.ops.size(), false);
+  for (std::size_t n = p.ops.size(); n-- > 0;) {
+    const Operation& op = p.ops[n];
+    if (!needed[op.out]) continue;
+    keep[n] = true;
+    switch (op.code) {
+      case Code::constant:
+      case Code::state: break;
+      case Code::mul:
+      case Code::div: needed[op.m] = true; needed[op.a] = true; break;
+      case Code::scale:
+      case Code::law: needed[op.a] = true; break;
+      case Code::signal:
+        if (op.source == Source::slot) needed[op.a] = true;
+        break;
+      case Code::sum:
+        for (std::uint32_t k = op.begin; k < op.end; ++k) needed[p.terms[k].slot] = true;
+        break;
+    }
+  }
+  std::vector<Operation> slice;
+  for (std::size_t n = 0; n < p.ops.size(); ++n) {
+    if (keep[n]) slice.push_back(p.ops[n]);
+  }
+  auto probe = std::make_shared<FlowProbe>();
+  probe->plan = &p;
+  probe->operation_count = slice.size();
+  probe->program = p.lower(slice, p.terms);
+  return probe;
+}
+
+std::size_t CompiledBondGraph::operation_count(const FlowProbe& probe) { return probe.operation_count; }
+
+void CompiledBondGraph::evaluate_flows(const FlowProbe& probe, double t, std::span<const double> x) {
+  const Plan& p = *impl_->plan;
+  if (probe.plan != &p) throw std::invalid_argument("evaluate_flows: the probe belongs to another plan");
+  p.run_batches<double>(probe.program, t, x.data(), impl_->values.data());
 }
 
 std::size_t CompiledBondGraph::bond_index(const std::string& name) const {

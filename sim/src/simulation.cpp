@@ -100,7 +100,7 @@ struct Simulation::Robot {
     return std::prev(it)->second;
   }
 
-  void record(double t_s, const RobotObservation& obs, bool keep_trajectory) {
+  void record(double t_s, const RobotMotion& obs, bool keep_trajectory) {
     if (!keep_trajectory) return;
     trajectory.t_s.push_back(t_s);
     trajectory.x_m.push_back(obs.pose[0]);
@@ -173,7 +173,7 @@ Simulation::Simulation(SimulationConfig config) : config_(std::move(config)) {
     robot->model->set_input(robot->input_at(0.0));
     const std::vector<double> x0 = robot->model->initial_state(spec.pose);
     robot->integrator = std::make_unique<Integrator>(*robot->model, 0.0, x0, config_.solver);
-    robot->record(0.0, robot->model->observe(0.0, x0), config_.record_trajectory);
+    robot->record(0.0, robot->model->observe_motion(0.0, x0), config_.record_trajectory);
     robot->sample_state = x0;
     robot->chunk_states.resize(static_cast<std::size_t>(kChunkSamples) * x0.size());
     ids_.push_back(spec.id);
@@ -293,8 +293,7 @@ void Simulation::advance_robot(Robot& r, std::int64_t k_first, std::int64_t k_la
       integrate_robot_to(r, t_k);
       const auto x = r.integrator->x();
       std::copy(x.begin(), x.end(), r.chunk_states.begin() + static_cast<std::ptrdiff_t>(r.chunk_samples * n));
-      // Observing a sample costs a full evaluation of the model: only worth it when it is kept.
-      if (config_.record_trajectory) r.record(t_k, r.model->observe(t_k, x), true);
+      if (config_.record_trajectory) r.record(t_k, r.model->observe_motion(t_k, x), true);
       ++r.chunk_samples;
     }
     integrate_robot_to(r, t_end_s);

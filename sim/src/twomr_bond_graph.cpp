@@ -152,12 +152,15 @@ struct BondGraphRobotPlan {
     supplied = *probe.supplied_energy_index();
     dissipated = *probe.dissipated_energy_index();
     initial = probe.initial_state();
+    const std::size_t motion_bonds[] = {vx_bond, vy_bond, w_bond, wheel_bond[0], wheel_bond[1], wheel_bond[2]};
+    motion = probe.flow_probe(motion_bonds);
   }
 
   Drive drive;
   RobotParams params;
   std::shared_ptr<const CompiledBondGraph::Plan> plan;
   std::vector<double> initial;  // the plan's initial state (pose zero)
+  std::shared_ptr<const CompiledBondGraph::FlowProbe> motion;  // body and wheel speeds only
   std::size_t input[3]{}, wheel_bond[3]{}, slip_bond[3]{}, current_bond[3]{};
   std::size_t vx_bond = 0, vy_bond = 0, w_bond = 0, x = 0, y = 0, theta = 0, supplied = 0, dissipated = 0;
 };
@@ -193,6 +196,15 @@ class BondGraphRobot final : public RobotModel {
     x[s_.y] = pose[1];
     x[s_.theta] = pose[2];
     return x;
+  }
+
+  RobotMotion observe_motion(double t, std::span<const double> x) override {
+    plan_.evaluate_flows(*s_.motion, t, x);
+    RobotMotion m;
+    m.pose = {x[s_.x], x[s_.y], x[s_.theta]};
+    m.velocity = {plan_.flow(s_.vx_bond), plan_.flow(s_.vy_bond), plan_.flow(s_.w_bond)};
+    for (int w = 0; w < 3; ++w) m.wheel_speed_rad_s[w] = plan_.flow(s_.wheel_bond[w]);
+    return m;
   }
 
   RobotObservation observe(double t, std::span<const double> x) override {

@@ -221,6 +221,16 @@ class CompiledBondGraph : public OdeSystem {
   double dissipated_power() const;  // W: sum of power taken by the resistors (after evaluate)
   double stored_energy(std::span<const double> x) const;  // J: sum of p^2/2I and q^2/2C
 
+  // A reduced evaluation for callers that read a few flows often (a trajectory's velocities at
+  // every sample): only the operations those flows depend on. After evaluate_flows(probe, t, x),
+  // flow(b) for each of `bonds` is what evaluate(t, x) gives, bit for bit; other efforts and flows
+  // are unspecified until the next evaluate(). A probe is immutable and serves every instance of
+  // the plan it was made from.
+  struct FlowProbe;  // defined in bond_graph_plan.cpp
+  std::shared_ptr<const FlowProbe> flow_probe(std::span<const std::size_t> bonds) const;
+  static std::size_t operation_count(const FlowProbe& probe);
+  void evaluate_flows(const FlowProbe& probe, double t, std::span<const double> x);
+
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;

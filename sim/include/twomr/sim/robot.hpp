@@ -77,6 +77,13 @@ struct RobotObservation {
   double dissipated_power_W = 0;
 };
 
+// What a trajectory keeps of each sample (protocol.md "trajectory").
+struct RobotMotion {
+  Pose pose{};               // [X m, Y m, theta rad]
+  Vec3 velocity{};           // [vx m/s, vy m/s, omega rad/s], body frame
+  Vec3 wheel_speed_rad_s{};  // phi_dot_i of each wheel shaft
+};
+
 // One robot as an ODE. The input is the wheel-shaft torque (N m) in torque drive or the armature
 // voltage (V) in voltage drive, held constant until the next set_input.
 class RobotModel : public OdeSystem {
@@ -89,6 +96,12 @@ class RobotModel : public OdeSystem {
   // State at rest at the given pose, with zero accumulated energy.
   virtual std::vector<double> initial_state(const Pose& pose) const = 0;
   virtual RobotObservation observe(double t, std::span<const double> x) = 0;
+  // The motion part of observe(), bit-identical to it; models override it when it is cheaper than
+  // the whole observation (a trajectory takes it at every sample).
+  virtual RobotMotion observe_motion(double t, std::span<const double> x) {
+    const RobotObservation o = observe(t, x);
+    return {o.pose, o.velocity, o.wheel_speed_rad_s};
+  }
 };
 
 // Builds a validated model; throws InputError naming the parameter at fault. Bond-graph robots of
