@@ -247,10 +247,10 @@ void lu_solve(const double* a, sunindextype n, const sunindextype* pivots, doubl
 }
 
 SUNLinearSolver make_dense_lu_solver(SUNContext context, DenseLuState& state, sunindextype n) {
+  state.pivots.assign(static_cast<std::size_t>(n), 0);  // before the C object: may throw
+  state.last_flag = 0;
   SUNLinearSolver s = SUNLinSolNewEmpty(context);
   if (s == nullptr) return nullptr;
-  state.pivots.assign(static_cast<std::size_t>(n), 0);
-  state.last_flag = 0;
   s->content = &state;
   s->ops->gettype = &lu_type;
   s->ops->getid = &lu_id;

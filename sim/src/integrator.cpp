@@ -8,8 +8,8 @@
 //   Tolerances: scalar rtol, per-state atol_i = atol * system.atol_scale(i) (CVodeSVtolerances).
 //   Output: one step per CVode call (CV_ONE_STEP) until CVODE's time reaches the output time, then
 //   CVODE's interpolating polynomial (CVodeGetDky) there. advance_to sets the output time as the
-//   stop time, so the state is at exactly that time; interpolate_to stops only where told
-//   (the next input change), so outputs never cut a step.
+//   stop time, so the state is at exactly that time; interpolate_to stops only where its caller
+//   asks (Simulation never does), so outputs never cut a step.
 //
 // Every CVODE call's return code is checked where it is made. A failure throws SolverError with
 // CVODE's flag name, the message CVODE reported through its error handler and the time it reached,
@@ -106,7 +106,8 @@ struct Integrator::Impl {
   std::string last_error_message;
   std::string last_warning_message;
 
-  kernels::DenseLuState lu_state;  // the pivots of linear_solver, which must not outlive it
+  kernels::DenseLuState lu_state;  // linear_solver's pivots: declared first, so it outlives it
+  long budget_steps = 0;  // steps counted against options.max_num_steps since the last reset
 
   // Creation order; members are destroyed in reverse, so CVODE memory goes first, the context last.
   ContextPtr context;
@@ -201,6 +202,7 @@ struct Integrator::Impl {
 
   // Restarts CVODE at the last good (t, x).
   void restart() {
+    budget_steps = 0;
     base_stats = current_stats();
     std::copy(x.begin(), x.end(), view(y.get()).begin());
     last_error_message.clear();
@@ -283,15 +285,25 @@ Integrator::Integrator(OdeSystem& system, double t0_s, std::span<const double> x
 
 Integrator::~Integrator() = default;
 
-void Integrator::advance_to(double t_out_s) { impl_->integrate("advance_to", t_out_s, t_out_s, t_out_s); }
+void Integrator::advance_to(double t_out_s) {
+  impl_->budget_steps = 0;
+  impl_->integrate("advance_to", t_out_s, t_out_s, t_out_s);
+}
 
 void Integrator::interpolate_to(double t_out_s, double stop_s, double first_output_s) {
   if (std::isnan(stop_s) || stop_s < t_out_s) {
     throw std::invalid_argument("Integrator::interpolate_to: stop time " + format_time(stop_s) +
                                 " s is before the output time " + format_time(t_out_s) + " s");
   }
-  impl_->integrate("interpolate_to", t_out_s, stop_s, std::isnan(first_output_s) ? t_out_s : first_output_s);
+  if (std::isnan(first_output_s)) first_output_s = t_out_s;
+  if (!(first_output_s > impl_->t)) {
+    throw std::invalid_argument("Integrator::interpolate_to: first output time " + format_time(first_output_s) +
+                                " s is not after the current time " + format_time(impl_->t) + " s");
+  }
+  impl_->integrate("interpolate_to", t_out_s, stop_s, first_output_s);
 }
+
+void Integrator::reset_step_budget() { impl_->budget_steps = 0; }
 
 void Integrator::Impl::integrate(const char* caller, double t_out_s, double stop_s, double first_output_s) {
   if (!std::isfinite(t_out_s)) throw std::invalid_argument(std::string("Integrator::") + caller + ": time is not finite");
@@ -319,21 +331,23 @@ void Integrator::Impl::integrate(const char* caller, double t_out_s, double stop
     const double stop = std::isfinite(stop_s) ? stop_s : std::numeric_limits<double>::max();
     check(CVodeSetStopTime(mem, stop), "CVodeSetStopTime");
   }
+  // CVODE sizes its first step after a restart by the distance to this time; one within
+  // round-off of t would make it give up (CV_TOO_CLOSE) however far the output is.
+  if (first_output_s - t <= too_close) first_output_s = t_out_s;
   // One step per CVode call: the loop, not CVODE's output logic, decides when to stop, so that
   // where the outputs are taken never changes a step.
-  long steps_taken = 0;
   realtype t_reached = t_internal;
   while (t_reached < t_out_s) {
-    if (steps_taken == options.max_num_steps) {
+    if (budget_steps >= options.max_num_steps) {
       const std::string message = "CVode failed at t = " + format_time(t_reached) +
                                   " s: CV_TOO_MUCH_WORK: more than max_num_steps = " +
-                                  std::to_string(options.max_num_steps) + " steps before t = " +
+                                  std::to_string(options.max_num_steps) + " steps on the way to t = " +
                                   format_time(t_out_s) + " s";
       restart();
       throw SolverError(message, t_reached, CV_TOO_MUCH_WORK);
     }
     const int flag = CVode(mem, first_output_s, y.get(), &t_reached, CV_ONE_STEP);
-    ++steps_taken;
+    ++budget_steps;
     if (flag < 0 || callback_error) fail(flag, t_reached);
     // When the error norm overflows (inputs near the double range), CVODE can pick h = 0 and
     // report success while the state never moved; that is a failure, not a result.

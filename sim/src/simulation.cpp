@@ -1,8 +1,8 @@
 // Simulation: robots with their own model and integrator on one clock.
 //
 // Each robot integrates on its own (robot-major) through a chunk of up to kChunkSamples samples,
-// stopping exactly at its own command times (stop, set_input, re-init) and taking its samples at
-// k * sample_dt from CVODE's dense output, which never cuts a step: so neither the samples nor the
+// restarting at its own command times (state interpolated there, set_input, re-init) and taking
+// its samples at k * sample_dt from CVODE's dense output, which never cuts a step: so neither the samples nor the
 // ends of advances or chunks change a result. All robots finish a chunk before any starts the next
 // (a barrier per chunk rather than per sample, so that a robot's data stays in cache for a chunk).
 // Robots never share mutable state, so spreading them over threads cannot change a bit of the
@@ -91,6 +91,7 @@ struct Simulation::Robot {
   std::vector<double> sample_state;  // x at the last sample before the chunk, for roll-back
   std::vector<double> chunk_states;  // x at each sample of the chunk so far, one row per sample
   std::int64_t chunk_samples = 0;    // samples of the chunk this robot has reached
+  std::size_t chunk_start_size = 0;  // trajectory samples before the chunk
   std::exception_ptr error;          // the failure that stopped it in the chunk, if any
 
   // Input in force at t: the last command at or before t, zero before the first.
@@ -112,9 +113,9 @@ struct Simulation::Robot {
     for (std::size_t k = 0; k < 3; ++k) trajectory.wheel_speed_rad_s[k].push_back(obs.wheel_speed_rad_s[k]);
   }
 
-  // Drops the last `count` samples of the trajectory.
-  void cut_trajectory(std::size_t count) {
-    const std::size_t keep = trajectory.size() - std::min(count, trajectory.size());
+  // Keeps the first `keep` samples of the trajectory (every column, even if a failure left one
+  // longer than the others).
+  void cut_trajectory(std::size_t keep) {
     for (auto* column : {&trajectory.t_s, &trajectory.x_m, &trajectory.y_m, &trajectory.theta_rad,
                          &trajectory.vx_m_s, &trajectory.vy_m_s, &trajectory.omega_rad_s}) {
       column->resize(keep);
@@ -285,12 +286,15 @@ void Simulation::integrate_robot_to(Robot& r, double t_s) const {
 
 void Simulation::advance_robot(Robot& r, std::int64_t k_first, std::int64_t k_last, double t_end_s) const {
   r.chunk_samples = 0;
+  r.chunk_start_size = r.trajectory.size();
   r.error = nullptr;
   try {
     const std::size_t n = r.sample_state.size();
     for (std::int64_t k = k_first; k <= k_last; ++k) {
       const double t_k = static_cast<double>(k) * config_.sample_dt_s;
       integrate_robot_to(r, t_k);
+      // solver.max_num_steps is a budget per sample interval: never split by an advance's end.
+      r.integrator->reset_step_budget();
       const auto x = r.integrator->x();
       std::copy(x.begin(), x.end(), r.chunk_states.begin() + static_cast<std::ptrdiff_t>(r.chunk_samples * n));
       if (config_.record_trajectory) r.record(t_k, r.model->observe_motion(t_k, x), true);
@@ -342,7 +346,7 @@ void Simulation::advance_chunk(std::int64_t k_first, std::int64_t k_last, double
       const auto row = robot->chunk_states.begin() + static_cast<std::ptrdiff_t>((reached - 1) * size);
       std::copy(row, row + static_cast<std::ptrdiff_t>(size), robot->sample_state.begin());
     }
-    if (config_.record_trajectory) robot->cut_trajectory(static_cast<std::size_t>(robot->chunk_samples - reached));
+    if (config_.record_trajectory) robot->cut_trajectory(robot->chunk_start_size + static_cast<std::size_t>(reached));
     robot->model->set_input(robot->input_at(t_sample));
     robot->integrator->reset(t_sample, robot->sample_state);
     robot->forget_commands_before(t_sample);

@@ -221,7 +221,7 @@ TEST(Integrator, DenseOutputIsAccurateAndNeverCutsAStep) {
   Integrator sampled(system, 0.0, x0, options);
   for (int k = 1; k <= 500; ++k) {
     const double t = k * 0.01;
-    sampled.interpolate_to(t, std::numeric_limits<double>::infinity(), 0.01);
+    sampled.interpolate_to(t);  // the first output, 0.01 s, sizes the first step
     EXPECT_EQ(sampled.t(), t);
     const double bound_now = accumulated_bound(options, 1.0, sampled.stats().steps + 1);
     EXPECT_NEAR(sampled.x()[0], std::cos(2.0 * t), bound_now) << "t = " << t;
@@ -252,8 +252,19 @@ TEST(Integrator, DenseOutputLandsOnItsStopAndNeverPassesIt) {
   EXPECT_NEAR(integrator.x()[0], std::exp(-0.7), bound(SolverOptions{}, std::exp(-0.7)));
   EXPECT_THROW(integrator.interpolate_to(0.9, 0.8), std::invalid_argument);
   EXPECT_THROW(integrator.interpolate_to(0.5), std::invalid_argument);
+  // The first-output time sizes the first step after a restart: it must lie ahead, and one within
+  // round-off of t() falls back to the output itself rather than making CVODE give up.
+  EXPECT_THROW(integrator.interpolate_to(0.9, 1.0, 0.7), std::invalid_argument);
+  integrator.reinit();
+  integrator.interpolate_to(0.72, std::numeric_limits<double>::infinity(), std::nextafter(0.7, 1.0));
+  EXPECT_NEAR(integrator.x()[0], std::exp(-0.72), bound(SolverOptions{}, std::exp(-0.72)));
+  integrator.reinit();
+  integrator.advance_to(0.75);
+  integrator.interpolate_to(0.7501);  // CVODE is now past 0.75 ...
+  integrator.interpolate_to(0.7502, 0.7503);  // ... so this stop is one it already passed: interpolated
+  EXPECT_EQ(integrator.t(), 0.7502);
   // Past the last output but inside the last step: exact advance_to interpolates there too.
-  integrator.interpolate_to(0.75);
+  integrator.interpolate_to(0.755);
   integrator.advance_to(0.76);
   EXPECT_EQ(integrator.t(), 0.76);
   EXPECT_NEAR(integrator.x()[0], std::exp(-0.76), bound(SolverOptions{}, std::exp(-0.76)));

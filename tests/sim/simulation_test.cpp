@@ -203,6 +203,42 @@ TEST_P(PerModel, SplittingARunAnywhereGivesIdenticalBytes) {
   EXPECT_EQ(dump(small_steps), expected);
 }
 
+TEST(Simulation, StepBudgetIsPerSampleIntervalWhateverTheCuts) {
+  // solver.max_num_steps counts steps between samples: a run that exceeds it must fail the same
+  // way whether it is one advance or many small steps off the sample grid, and one within it
+  // must give the same bytes both ways.
+  auto config = [](long budget) {
+    SimulationConfig c = config_of({ne_robot("r", Drive::voltage, {{0.0, {0, 12, -12}}, {0.255, {12, 0, -12}}})});
+    c.solver.max_num_steps = budget;
+    return c;
+  };
+  for (long budget : {3L, 80L, 100L, 500L}) {
+    std::string whole_result, cut_result;
+    Simulation whole(config(budget));
+    try {
+      whole.advance_to(0.5);
+      whole_result = dump(whole);
+    } catch (const SolverError& e) {
+      whole_result = "failed at " + std::to_string(e.t_reached_s());
+    }
+    Simulation cut(config(budget));
+    try {
+      while (cut.t() + 0.0007 < 0.5) cut.step(0.0007);
+      cut.advance_to(0.5);
+      cut_result = dump(cut);
+    } catch (const SolverError& e) {
+      cut_result = "failed at " + std::to_string(e.t_reached_s());
+    }
+    EXPECT_EQ(cut_result, whole_result) << "max_num_steps " << budget;
+    if (budget == 3) {
+      EXPECT_EQ(whole_result.rfind("failed", 0), 0u) << "3 steps per 10 ms cannot follow 12 V";
+    }
+    if (budget == 500) {
+      EXPECT_NE(whole_result.rfind("failed", 0), 0u);
+    }
+  }
+}
+
 TEST_P(PerModel, ResultsAreBitIdenticalForAnyThreadCount) {
   SKIP_IF_NO_BOND_GRAPH(GetParam());
   const Scenario scenario = with_model(load_scenario("multi-robot"), GetParam());

@@ -19,7 +19,9 @@ struct SolverOptions {
   double rtol = 1e-6;         // relative tolerance (-)
   double atol = 1e-9;         // absolute tolerance, in each state's own unit
   double max_step_s = 0.0;    // largest internal step (s); 0 = unlimited
-  long max_num_steps = 500000;  // internal steps allowed per advance_to call
+  // Internal steps allowed per Integrator::advance_to call, and between two resets of the budget
+  // for interpolate_to (Simulation resets it at every sample and restart: per sample interval).
+  long max_num_steps = 500000;
   bool analytic_jacobian = true;  // false: CVODE's difference-quotient Jacobian
 };
 
@@ -56,14 +58,19 @@ class Integrator {
   // Throws SolverError; on failure t() and x() are those before the call.
   void advance_to(double t_out_s);
   // Dense output: CVODE steps on until its own time reaches t_out_s (possibly beyond it, never
-  // beyond stop_s >= t_out_s, which it lands on exactly) and the state at t_out_s comes from its
-  // interpolating polynomial, accurate to the same tolerances as the steps. The steps then depend
+  // beyond stop_s >= t_out_s, which it lands on exactly, unless an earlier call already took it
+  // past stop_s) and the state at t_out_s comes from its interpolating polynomial, accurate to
+  // the same tolerances as the steps. The steps then depend
   // only on restarts and stops, never on where outputs are taken, so cutting an interval into
   // several calls changes no bit of the result. first_output_s (> t()) is the output time CVODE
   // sizes its first step by after a restart (ignored otherwise); callers that want cut-invariance
-  // pass one that does not depend on the cut. Throws SolverError as advance_to does.
+  // pass one that does not depend on the cut. Throws SolverError as advance_to does, and
+  // invalid_argument for a stop before t_out_s or a first output not after t(). Steps count
+  // against max_num_steps until reset_step_budget() or a restart, not per call, so that the
+  // budget does not depend on the cut either.
   void interpolate_to(double t_out_s, double stop_s = std::numeric_limits<double>::infinity(),
                       double first_output_s = std::numeric_limits<double>::quiet_NaN());
+  void reset_step_budget();
   // Restart the multistep history at the current (t, x): call after an input discontinuity.
   void reinit();
   // Replace the state (e.g. a restored snapshot) and restart at it.

@@ -1,8 +1,8 @@
 #pragma once
 // A simulation: several robots, each with its own model and integrator, advanced together on a
 // common clock. Samples are recorded at exact multiples of sample_dt (k * sample_dt, never a running
-// sum) from CVODE's dense output, so they never cut a step; command times are integration stops
-// with a solver re-init. A simulation is not thread-safe:
+// sum) from CVODE's dense output, so they never cut a step; at a command time the state is
+// interpolated too and the solver restarts there with the new input. A simulation is not thread-safe:
 // one caller (one strand) at a time. It may spread the robots of one advance over a ThreadPool;
 // results are bit-identical whatever the number of threads.
 #include <array>
