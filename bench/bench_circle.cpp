@@ -58,7 +58,9 @@ void run_integrator(benchmark::State& state, ModelKind kind, bool analytic_jacob
         if (sampling == Sampling::stops) {
           integrator.advance_to(t);
         } else {
-          integrator.interpolate_to(t, kNoStop, tb::kCircleSampleDt_s);
+          // The first-output hint is the next sample after t(), as Simulation passes it (it must
+          // lie after t(); CVODE only uses it to size the first step after a restart).
+          integrator.interpolate_to(t, kNoStop, t);
         }
       }
     }
