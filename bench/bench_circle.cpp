@@ -3,6 +3,8 @@
 // BDF, rtol 1e-6, atol 1e-9, analytic Jacobian).
 //
 //   BM_CircleSimulation           a Simulation (bond graph, trajectory recorded): what the server runs
+//   BM_CircleSimulationPlanCached the same with another Simulation of the same robot alive, so that
+//                                 the robot's compiled plan comes from the cache, not compiled anew
 //   BM_CircleIntegrator/<model>   the Integrator alone, samples from dense output (interpolate_to)
 //   BM_CircleIntegratorFD/<model> the same with CVODE's difference-quotient Jacobian
 //   BM_CircleIntegratorSampleStops/<model>  a solver stop at every sample (advance_to k * 0.01 s):
@@ -15,6 +17,7 @@
 // SciPy baseline).
 // --count=N runs N bond-graph circle Simulations in circles_for_count(), for
 //   valgrind --tool=callgrind --toggle-collect='*circles_for_count*' bench_circle --count=N
+// --count-plan-cached=N does the same while a Simulation created before holds the compiled plan.
 // (instructions per circle: reproducible on a shared machine, unlike seconds).
 #include <benchmark/benchmark.h>
 
@@ -106,6 +109,22 @@ void BM_CircleSimulation(benchmark::State& state) {
   report(state, stats);
 }
 
+// As BM_CircleSimulation, while another Simulation of the same robot holds the compiled plan, so
+// that make_robot_model takes it from its cache: what sim.create costs when a simulation with the
+// same robot parameters is already running.
+void BM_CircleSimulationPlanCached(benchmark::State& state) {
+  const twomr::sim::SimulationConfig config = circle_config();
+  const twomr::sim::Simulation holder(config);
+  twomr::sim::IntegratorStats stats;
+  for (auto _ : state) {
+    twomr::sim::Simulation sim(config);
+    sim.advance_to(tb::kCircleDuration_s);
+    benchmark::DoNotOptimize(sim.t());
+    stats = sim.stats("r1");
+  }
+  report(state, stats);
+}
+
 BENCHMARK_CAPTURE(BM_CircleIntegrator, bond_graph, ModelKind::bond_graph)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_CircleIntegrator, newton_euler, ModelKind::newton_euler)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_CircleIntegratorFD, bond_graph, ModelKind::bond_graph)->Unit(benchmark::kMicrosecond);
@@ -114,6 +133,7 @@ BENCHMARK_CAPTURE(BM_CircleIntegratorSampleStops, bond_graph, ModelKind::bond_gr
 BENCHMARK_CAPTURE(BM_CircleIntegratorSampleStops, newton_euler, ModelKind::newton_euler)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_CircleIntegratorNoSampleStops, bond_graph, ModelKind::bond_graph)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_CircleSimulation)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_CircleSimulationPlanCached)->Unit(benchmark::kMicrosecond);
 
 twomr::sim::SimulationConfig circle_config(ModelKind kind) {
   twomr::sim::SimulationConfig config = circle_config();
@@ -157,6 +177,11 @@ int main(int argc, char** argv) {
     if (std::strcmp(argv[i], "--final") == 0) return print_final();
     if (std::strncmp(argv[i], "--count=", 8) == 0) {
       circles_for_count(circle_config(), std::strtol(argv[i] + 8, nullptr, 10));
+      return 0;
+    }
+    if (std::strncmp(argv[i], "--count-plan-cached=", 20) == 0) {
+      const twomr::sim::Simulation holder(circle_config());
+      circles_for_count(circle_config(), std::strtol(argv[i] + 20, nullptr, 10));
       return 0;
     }
   }
