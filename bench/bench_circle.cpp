@@ -2,9 +2,12 @@
 // [0, 1, 1] N m, 2 s of sim time, sampled every 0.01 s, with the default solver settings (CVODE
 // BDF, rtol 1e-6, atol 1e-9, analytic Jacobian).
 //
-//   BM_CircleSimulation           a Simulation (bond graph, trajectory recorded): what the server runs
-//   BM_CircleSimulationPlanCached the same with another Simulation of the same robot alive, so that
-//                                 the robot's compiled plan comes from the cache, not compiled anew
+//   BM_CircleSimulation           a new Simulation (bond graph, trajectory recorded) each run, as a
+//                                 batch of scenarios or the server runs them: the robot's compiled
+//                                 plan is retained from the run before (make_robot_model's cache),
+//                                 as SciPy's right-hand side is defined once, outside its timed solves
+//   BM_CircleSimulationCold       the same with the retained plans released before each run, so that
+//                                 the plan is compiled anew (the first simulation of a robot)
 //   BM_CircleIntegrator/<model>   the Integrator alone, samples from dense output (interpolate_to)
 //   BM_CircleIntegratorFD/<model> the same with CVODE's difference-quotient Jacobian
 //   BM_CircleIntegratorSampleStops/<model>  a solver stop at every sample (advance_to k * 0.01 s):
@@ -15,9 +18,11 @@
 // the time of one run (scripts/bench-sim.sh computes it from the medians).
 // --final prints the final observation of each model's Simulation as JSON (to compare with the
 // SciPy baseline).
-// --count=N runs N bond-graph circle Simulations in circles_for_count(), for
+// --count=N runs N bond-graph circle Simulations in circles_for_count() (after one run outside it,
+// which compiles the plan), for
 //   valgrind --tool=callgrind --toggle-collect='*circles_for_count*' bench_circle --count=N
-// --count-plan-cached=N does the same while a Simulation created before holds the compiled plan.
+// --count-cold=N does the same with the retained plans released before each run, as
+// BM_CircleSimulationCold.
 // (instructions per circle: reproducible on a shared machine, unlike seconds).
 #include <benchmark/benchmark.h>
 
@@ -109,14 +114,11 @@ void BM_CircleSimulation(benchmark::State& state) {
   report(state, stats);
 }
 
-// As BM_CircleSimulation, while another Simulation of the same robot holds the compiled plan, so
-// that make_robot_model takes it from its cache: what sim.create costs when a simulation with the
-// same robot parameters is already running.
-void BM_CircleSimulationPlanCached(benchmark::State& state) {
+void BM_CircleSimulationCold(benchmark::State& state) {
   const twomr::sim::SimulationConfig config = circle_config();
-  const twomr::sim::Simulation holder(config);
   twomr::sim::IntegratorStats stats;
   for (auto _ : state) {
+    twomr::sim::release_retained_models();  // frees the plan of the run before: part of a cold start
     twomr::sim::Simulation sim(config);
     sim.advance_to(tb::kCircleDuration_s);
     benchmark::DoNotOptimize(sim.t());
@@ -133,7 +135,7 @@ BENCHMARK_CAPTURE(BM_CircleIntegratorSampleStops, bond_graph, ModelKind::bond_gr
 BENCHMARK_CAPTURE(BM_CircleIntegratorSampleStops, newton_euler, ModelKind::newton_euler)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_CircleIntegratorNoSampleStops, bond_graph, ModelKind::bond_graph)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_CircleSimulation)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_CircleSimulationPlanCached)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_CircleSimulationCold)->Unit(benchmark::kMicrosecond);
 
 twomr::sim::SimulationConfig circle_config(ModelKind kind) {
   twomr::sim::SimulationConfig config = circle_config();
@@ -162,8 +164,10 @@ int print_final() {
   return 0;
 }
 
-__attribute__((noinline)) void circles_for_count(const twomr::sim::SimulationConfig& config, long count) {
+__attribute__((noinline)) void circles_for_count(const twomr::sim::SimulationConfig& config, long count,
+                                                 bool cold) {
   for (long i = 0; i < count; ++i) {
+    if (cold) twomr::sim::release_retained_models();
     twomr::sim::Simulation sim(config);
     sim.advance_to(tb::kCircleDuration_s);
     benchmark::DoNotOptimize(sim.t());
@@ -176,12 +180,12 @@ int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--final") == 0) return print_final();
     if (std::strncmp(argv[i], "--count=", 8) == 0) {
-      circles_for_count(circle_config(), std::strtol(argv[i] + 8, nullptr, 10));
+      twomr::sim::Simulation(circle_config()).advance_to(tb::kCircleDuration_s);
+      circles_for_count(circle_config(), std::strtol(argv[i] + 8, nullptr, 10), false);
       return 0;
     }
-    if (std::strncmp(argv[i], "--count-plan-cached=", 20) == 0) {
-      const twomr::sim::Simulation holder(circle_config());
-      circles_for_count(circle_config(), std::strtol(argv[i] + 20, nullptr, 10));
+    if (std::strncmp(argv[i], "--count-cold=", 13) == 0) {
+      circles_for_count(circle_config(), std::strtol(argv[i] + 13, nullptr, 10), true);
       return 0;
     }
   }

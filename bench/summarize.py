@@ -87,8 +87,6 @@ def main(folder):
                 f"| {runs[0]['steps']:.0f} | {runs[0]['rhs_evals']:.0f} | {runs[0]['jac_evals']:.0f} |")
         say("")
         if scipy_runs:
-            tw = med(r["BM_CircleSimulation"], "real_time")
-            tc = med(r["BM_CircleSimulation"], "cpu_time")
             sw = statistics.median(t for s in scipy_runs for t in s["times_s"])
             sc = statistics.median(s["median_cpu_s"] for s in scipy_runs)
             s0 = scipy_runs[0]
@@ -96,11 +94,20 @@ def main(folder):
                 f"finite-difference Jacobian): {fmt(sw)} wall, {fmt(sc)} CPU (median of "
                 f"{sum(len(s['times_s']) for s in scipy_runs)} solves in {len(scipy_runs)} rounds interleaved with twomr), "
                 f"nfev {s0['nfev']}, njev {s0['njev']}, LU {s0['nlu']}.\n")
-            ratio_line = f"**twomr (Simulation, bond graph) vs SciPy: {sw / tw:.0f}x faster (wall), {sc / tc:.0f}x (CPU)"
-            if counts.get("circle_twomr") and counts.get("circle_scipy"):
-                ratio_line += (f", {counts['circle_scipy'] / counts['circle_twomr']:.0f}x fewer instructions "
-                               f"({counts['circle_twomr'] / 1e6:.1f} M vs {counts['circle_scipy'] / 1e6:.1f} M per run)")
-            say(ratio_line + ".**\n")
+            # SciPy's model is defined once, outside its timed solves: BM_CircleSimulation (plan
+            # retained from the run before) is the same measurement; the cold one adds the compile.
+            for name, label, key in (("BM_CircleSimulation", "Simulation, bond graph, model compiled before",
+                                      "circle_twomr"),
+                                     ("BM_CircleSimulationCold", "Simulation, bond graph, model compiled in the run",
+                                      "circle_twomr_cold")):
+                if name not in r:
+                    continue
+                tw, tc = med(r[name], "real_time"), med(r[name], "cpu_time")
+                ratio_line = f"**twomr ({label}) vs SciPy: {sw / tw:.0f}x faster (wall), {sc / tc:.0f}x (CPU)"
+                if counts.get(key) and counts.get("circle_scipy"):
+                    ratio_line += (f", {counts['circle_scipy'] / counts[key]:.0f}x fewer instructions "
+                                   f"({counts[key] / 1e6:.2f} M vs {counts['circle_scipy'] / 1e6:.1f} M per run)")
+                say(ratio_line + ".**\n")
         final = load(folder, "circle_final.json")
         if final and scipy_runs:
             sf = scipy_runs[0]["final"]

@@ -70,13 +70,15 @@ if ((instructions)); then
   jac_bg=$(count --toggle-collect='*evaluate_many*' "$bin/bench_rhs" --count-jacobian=bond-graph:$n)
   jac_ne=$(count --toggle-collect='*evaluate_many*' "$bin/bench_rhs" --count-jacobian=newton-euler:$n)
   circle=$(count --toggle-collect='*circles_for_count*' "$bin/bench_circle" --count=5)
+  circle_cold=$(count --toggle-collect='*circles_for_count*' "$bin/bench_circle" --count-cold=5)
   # One SciPy solve = (warm-up + 1 timed solve) - (warm-up alone): start-up and imports cancel.
   scipy1=$(count "$python" "$root/bench/scipy_baseline.py" --repeats 1)
   scipy0=$(count "$python" "$root/bench/scipy_baseline.py" --repeats 0)
   cat >"$out/instructions.json" <<JSON
 {"rhs_bond_graph": $((rhs_bg / n)), "rhs_newton_euler": $((rhs_ne / n)),
  "Jacobian_bond_graph": $((jac_bg / n)), "Jacobian_newton_euler": $((jac_ne / n)),
- "circle_twomr": $((circle / 5)), "circle_scipy": $((scipy1 - scipy0))}
+ "circle_twomr": $((circle / 5)), "circle_twomr_cold": $((circle_cold / 5)),
+ "circle_scipy": $((scipy1 - scipy0))}
 JSON
 fi
 

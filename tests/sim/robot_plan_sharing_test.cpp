@@ -114,6 +114,45 @@ TEST_P(SharedPlan, APlanLivesAsLongAsARobotRunsIt) {
   EXPECT_EQ(shared_model_count(), before);
 }
 
+TEST_P(SharedPlan, TheNextRobotOfTheSameParametersReusesARetainedPlan) {
+  const Drive drive = GetParam();
+  RobotParams p;
+  p.Iz = 0.1975;  // this test's own plan
+  const std::size_t before = shared_model_count();
+  auto a = make_robot_model(ModelKind::bond_graph, drive, p);
+  const BondGraphRobotPlan* plan = shared_plan_of(*a);
+  const std::vector<double> run_a = CircleRun(*a);
+  a.reset();
+  EXPECT_EQ(shared_model_count(), before) << "no robot runs the plan";
+  EXPECT_GE(retained_model_count(), 1u);
+  // The plan is still alive (retained), so no new plan can have its address: equal means reused.
+  auto b = make_robot_model(ModelKind::bond_graph, drive, p);
+  EXPECT_EQ(shared_plan_of(*b), plan);
+  EXPECT_EQ(shared_model_count(), before + 1);
+  EXPECT_TRUE(SameBits(CircleRun(*b), run_a)) << "a reused plan integrates as the one it was";
+}
+
+TEST_P(SharedPlan, AtMostEightPlansAreRetainedAndTheyCanBeReleased) {
+  const Drive drive = GetParam();
+  const std::size_t before = shared_model_count();
+  for (int k = 0; k < 12; ++k) {
+    RobotParams p;
+    p.Iz = 0.2 + 0.001 * k;  // twelve distinct plans, each robot gone before the next is made
+    auto robot = make_robot_model(ModelKind::bond_graph, drive, p);
+    EXPECT_EQ(shared_model_count(), before + 1);
+  }
+  EXPECT_EQ(retained_model_count(), 8u);
+  EXPECT_EQ(shared_model_count(), before);
+  RobotParams kept;
+  kept.Iz = 0.25;
+  auto running = make_robot_model(ModelKind::bond_graph, drive, kept);
+  release_retained_models();
+  EXPECT_EQ(retained_model_count(), 0u);
+  EXPECT_EQ(shared_model_count(), before + 1) << "a plan that a robot runs is not released";
+  auto second = make_robot_model(ModelKind::bond_graph, drive, kept);
+  EXPECT_EQ(shared_plan_of(*second), shared_plan_of(*running)) << "and it is still shared";
+}
+
 TEST_P(SharedPlan, SharedRobotsHaveIndependentInputsAndWorkspaces) {
   const Drive drive = GetParam();
   const RobotParams p = preset("paper");

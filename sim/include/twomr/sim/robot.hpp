@@ -106,9 +106,15 @@ class RobotModel : public OdeSystem {
 
 // Builds a validated model; throws InputError naming the parameter at fault. Bond-graph robots of
 // the same drive and parameter values (bit for bit) share one immutable compiled plan and each own
-// only their inputs and workspace; the plan lives as long as a robot runs it. Thread-safe.
+// only their inputs and workspace; the plan lives as long as a robot runs it, and the 8 plans made or
+// reused last stay compiled after their last robot has gone, for the next simulation of the same
+// robot (a batch of scenarios). Thread-safe.
 std::unique_ptr<RobotModel> make_robot_model(ModelKind kind, Drive drive, const RobotParams& params);
 // The number of shared plans that robots made by make_robot_model run now (for tests, diagnostics).
 std::size_t shared_model_count();
+// The number of plans kept compiled for reuse (at most 8), whether robots run them or not.
+std::size_t retained_model_count();
+// Lets the retained plans go (those no robot runs are freed): a cold start for benchmarks and tests.
+void release_retained_models();
 
 }  // namespace twomr::sim
