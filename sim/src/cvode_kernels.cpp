@@ -133,19 +133,15 @@ int lu_setup(SUNLinearSolver s, SUNMatrix a) {
     return SUNLS_ILL_INPUT;
   }
   state.last_flag = lu_factor(SUNDenseMatrix_Data(a), n, state.pivots.data());
+  if (state.last_flag == 0) lu_permutation(state.pivots.data(), n, state.permutation.data());
   // A zero pivot is recoverable for CVODE: it retries with a smaller step.
   return state.last_flag > 0 ? SUNLS_LUFACT_FAIL : SUNLS_SUCCESS;
 }
 
 int lu_solve_op(SUNLinearSolver s, SUNMatrix a, N_Vector x, N_Vector b, realtype /*tol*/) {
   DenseLuState& state = state_of(s);
-  const sunindextype n = SUNDenseMatrix_Columns(a);
-  double* xd = data(x);
-  const double* bd = data(b);
-  if (xd != bd) {
-    for (sunindextype i = 0; i < n; ++i) xd[i] = bd[i];
-  }
-  lu_solve(SUNDenseMatrix_Data(a), n, state.pivots.data(), xd);
+  lu_solve_permuted(SUNDenseMatrix_Data(a), SUNDenseMatrix_Columns(a), state.pivots.data(),
+                    state.permutation.data(), data(b), data(x));
   state.last_flag = SUNLS_SUCCESS;
   return SUNLS_SUCCESS;
 }
@@ -177,7 +173,13 @@ void use_fast_matrix_ops(SUNMatrix a) {
   a->ops->clone = &matrix_clone;
 }
 
-sunindextype lu_factor(double* a, sunindextype n, sunindextype* pivots) {
+namespace {
+
+// The factorisation of lu_factor for any n, and for a size known at compile time (then the loops
+// have constant bounds and GCC unrolls the inner ones). Same operations in the same order: the
+// same bits either way.
+template <typename Size>
+sunindextype lu_factor_sized(double* a, Size n, sunindextype* pivots) {
   for (sunindextype k = 0; k < n; ++k) {
     double* col_k = a + k * n;
     sunindextype pivot = k;
@@ -198,56 +200,129 @@ sunindextype lu_factor(double* a, sunindextype n, sunindextype* pivots) {
     for (sunindextype j = k + 1; j < n; ++j) {
       double* col_j = a + j * n;
       const double a_kj = col_j[k];
-      if (a_kj == 0) continue;
+      if (a_kj == 0) continue;  // the Jacobians of bond graphs are sparse
       for (sunindextype i = k + 1; i < n; ++i) col_j[i] -= a_kj * col_k[i];
     }
   }
   return 0;
 }
 
+}  // namespace
+
+sunindextype lu_factor(double* a, sunindextype n, sunindextype* pivots) {
+  sunindextype result = 0;
+  for_state_size(n, [&](auto size) { result = lu_factor_sized(a, size, pivots); });
+  return result;
+}
+
 namespace {
 
 // One solve per Newton iteration, so the hot one: fully unrolled for the TWOMR sizes, with the
-// right-hand side in a local array so that it can live in registers (b may alias nothing, but
-// through a pointer the compiler cannot know that).
-template <typename Size>
-void lu_solve_sized(const double* __restrict a, Size n, const sunindextype* __restrict pivots,
-                    double* __restrict b) {
-  constexpr bool fixed = !std::is_same_v<Size, sunindextype>;
-  double local[fixed ? static_cast<std::size_t>(Size{}) : 1];
-  double* x = b;
-  if constexpr (fixed) {
-    for (sunindextype i = 0; i < n; ++i) local[i] = b[i];
-    x = local;
-  }
-  for (sunindextype k = 0; k < n; ++k) {
-    if (pivots[k] != k) std::swap(x[k], x[pivots[k]]);
-  }
-  for (sunindextype k = 0; k + 1 < n; ++k) {
-    const double* col_k = a + k * n;
-    const double x_k = x[k];
-    for (sunindextype i = k + 1; i < n; ++i) x[i] -= col_k[i] * x_k;
-  }
-  for (sunindextype k = n - 1; k > 0; --k) {
-    const double* col_k = a + k * n;
-    x[k] /= col_k[k];
-    const double x_k = x[k];
-    for (sunindextype i = 0; i < k; ++i) x[i] -= col_k[i] * x_k;
-  }
+// solution in a local array indexed only by constants once unrolled, so that it lives in registers.
+// The row interchanges are therefore applied as one gather through `permutation` (lu_permutation)
+// while b is read, not as swaps at run-time indices, which would pin the array to memory (they made
+// a solve ~800 instructions at n = 11 to 14). The arithmetic and its order are those of lu_solve, so
+// the results are the same bits. x may be b.
+template <sunindextype... I>
+using Indices = std::integer_sequence<sunindextype, I...>;
+template <sunindextype N>
+using Upto = std::make_integer_sequence<sunindextype, N>;
+
+// Every loop below is a fold over compile-time indices: GCC does not unroll the triangular nest by
+// itself, and one index known only at run time would pin the array to memory.
+#define TWOMR_INLINE inline __attribute__((always_inline))
+
+template <sunindextype N, sunindextype... I>
+TWOMR_INLINE void gather(const sunindextype* permutation, const double* b, double* x, Indices<I...>) {
+  ((x[I] = b[permutation[I]]), ...);
+}
+
+// x[i] -= L(i, k) x[k] for i > k.
+template <sunindextype N, sunindextype K, sunindextype... I>
+TWOMR_INLINE void eliminate_below(const double* a, double* x, Indices<I...>) {
+  const double x_k = x[K];
+  ((x[K + 1 + I] -= a[K * N + K + 1 + I] * x_k), ...);
+}
+template <sunindextype N, sunindextype... K>
+TWOMR_INLINE void forward(const double* a, double* x, Indices<K...>) {
+  (eliminate_below<N, K>(a, x, Upto<N - 1 - K>{}), ...);
+}
+
+// x[k] /= U(k, k), then x[i] -= U(i, k) x[k] for i < k.
+template <sunindextype N, sunindextype K, sunindextype... I>
+TWOMR_INLINE void eliminate_above(const double* a, double* x, Indices<I...>) {
+  x[K] /= a[K * N + K];
+  const double x_k = x[K];
+  ((x[I] -= a[K * N + I] * x_k), ...);
+}
+template <sunindextype N, sunindextype... R>
+TWOMR_INLINE void backward(const double* a, double* x, Indices<R...>) {
+  (eliminate_above<N, N - 1 - R>(a, x, Upto<N - 1 - R>{}), ...);  // k = N-1, ..., 1
+}
+
+template <sunindextype N, sunindextype... I>
+TWOMR_INLINE void store(const double* x, double* x_out, Indices<I...>) {
+  ((x_out[I] = x[I]), ...);
+}
+
+#undef TWOMR_INLINE
+
+template <sunindextype N>
+void lu_solve_fixed(const double* __restrict a, const sunindextype* __restrict permutation, const double* b,
+                    double* x_out) {
+  double x[N];
+  gather<N>(permutation, b, x, Upto<N>{});
+  forward<N>(a, x, Upto<N - 1>{});
+  backward<N>(a, x, Upto<N - 1>{});
   x[0] /= a[0];
-  if constexpr (fixed) {
-    for (sunindextype i = 0; i < n; ++i) b[i] = local[i];
-  }
+  store<N>(x, x_out, Upto<N>{});
 }
 
 }  // namespace
 
 void lu_solve(const double* a, sunindextype n, const sunindextype* pivots, double* b) {
-  for_state_size(n, [&](auto size) { lu_solve_sized(a, size, pivots, b); });
+  for (sunindextype k = 0; k < n; ++k) {
+    if (pivots[k] != k) std::swap(b[k], b[pivots[k]]);
+  }
+  for (sunindextype k = 0; k + 1 < n; ++k) {
+    const double* col_k = a + k * n;
+    const double x_k = b[k];
+    for (sunindextype i = k + 1; i < n; ++i) b[i] -= col_k[i] * x_k;
+  }
+  for (sunindextype k = n - 1; k > 0; --k) {
+    const double* col_k = a + k * n;
+    b[k] /= col_k[k];
+    const double x_k = b[k];
+    for (sunindextype i = 0; i < k; ++i) b[i] -= col_k[i] * x_k;
+  }
+  b[0] /= a[0];
+}
+
+void lu_permutation(const sunindextype* pivots, sunindextype n, sunindextype* permutation) {
+  for (sunindextype i = 0; i < n; ++i) permutation[i] = i;
+  for (sunindextype k = 0; k < n; ++k) std::swap(permutation[k], permutation[pivots[k]]);
+}
+
+void lu_solve_permuted(const double* a, sunindextype n, const sunindextype* pivots,
+                       const sunindextype* permutation, const double* b, double* x) {
+  switch (n) {
+    case 11:
+      lu_solve_fixed<11>(a, permutation, b, x);
+      return;
+    case 14:
+      lu_solve_fixed<14>(a, permutation, b, x);
+      return;
+    default:
+      if (x != b) {
+        for (sunindextype i = 0; i < n; ++i) x[i] = b[i];
+      }
+      lu_solve(a, n, pivots, x);
+  }
 }
 
 SUNLinearSolver make_dense_lu_solver(SUNContext context, DenseLuState& state, sunindextype n) {
   state.pivots.assign(static_cast<std::size_t>(n), 0);  // before the C object: may throw
+  state.permutation.assign(static_cast<std::size_t>(n), 0);
   state.last_flag = 0;
   SUNLinearSolver s = SUNLinSolNewEmpty(context);
   if (s == nullptr) return nullptr;

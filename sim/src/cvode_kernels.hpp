@@ -30,12 +30,19 @@ void use_fast_matrix_ops(SUNMatrix a);
 sunindextype lu_factor(double* a, sunindextype n, sunindextype* pivots);
 // Solves A x = b with the factors of lu_factor; b is overwritten with x.
 void lu_solve(const double* a, sunindextype n, const sunindextype* pivots, double* b);
+// The row interchanges of `pivots` as one permutation: row i of P b is b[permutation[i]].
+void lu_permutation(const sunindextype* pivots, sunindextype n, sunindextype* permutation);
+// lu_solve with the interchanges given both ways (the permutation is what the unrolled sizes use):
+// x = A^-1 b, bit for bit as lu_solve computes it; x may be b.
+void lu_solve_permuted(const double* a, sunindextype n, const sunindextype* pivots,
+                       const sunindextype* permutation, const double* b, double* x);
 
 // A direct SUNLinearSolver on a SUNDenseMatrix using lu_factor / lu_solve. The pivots live in
 // `state`, which the caller owns and must keep alive as long as the solver; the SUNLinearSolver
 // itself is freed by SUNLinSolFree (which leaves `state` alone).
 struct DenseLuState {
   std::vector<sunindextype> pivots;
+  std::vector<sunindextype> permutation;  // of pivots, for lu_solve_permuted
   sunindextype last_flag = 0;
 };
 SUNLinearSolver make_dense_lu_solver(SUNContext context, DenseLuState& state, sunindextype n);

@@ -7,6 +7,7 @@
 #include <sunlinsol/sunlinsol_dense.h>
 #include <sunmatrix/sunmatrix_dense.h>
 
+#include <bit>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -57,6 +58,18 @@ TEST(CvodeKernels, LuSolvesSystemsToRoundOffAndMatchesSundials) {
     std::vector<double> x = b;
     lu_solve(lu.data(), n, pivots.data(), x.data());
 
+    // The solver object's path (interchanges as one permutation, unrolled for 11 and 14): the
+    // same bits, into another vector or in place.
+    std::vector<sunindextype> permutation(static_cast<std::size_t>(n));
+    lu_permutation(pivots.data(), n, permutation.data());
+    std::vector<double> x_permuted(static_cast<std::size_t>(n), -1.0), x_in_place = b;
+    lu_solve_permuted(lu.data(), n, pivots.data(), permutation.data(), b.data(), x_permuted.data());
+    lu_solve_permuted(lu.data(), n, pivots.data(), permutation.data(), x_in_place.data(), x_in_place.data());
+    for (sunindextype i = 0; i < n; ++i) {
+      EXPECT_EQ(std::bit_cast<std::uint64_t>(x_permuted[i]), std::bit_cast<std::uint64_t>(x[i])) << n << " row " << i;
+      EXPECT_EQ(std::bit_cast<std::uint64_t>(x_in_place[i]), std::bit_cast<std::uint64_t>(x[i])) << n << " row " << i;
+    }
+
     // Residual of a backward-stable LU: a small multiple of n eps |A| |x|.
     double a_norm = 0, x_norm = 0;
     for (double v : a) a_norm = std::max(a_norm, std::abs(v));
@@ -78,6 +91,11 @@ TEST(CvodeKernels, LuSolvesSystemsToRoundOffAndMatchesSundials) {
     ASSERT_EQ(SUNLinSolSetup(dense, m), 0);
     ASSERT_EQ(SUNLinSolSolve(dense, m, sol, rhs, 0.0), 0);
     const sunindextype* sundials_pivots = static_cast<SUNLinearSolverContent_Dense>(dense->content)->pivots;
+    // SUNDIALS' GETRF does the same operations in the same order, so its factors are the same bits.
+    for (sunindextype k = 0; k < n * n; ++k) {
+      EXPECT_EQ(std::bit_cast<std::uint64_t>(lu[k]), std::bit_cast<std::uint64_t>(SUNDenseMatrix_Data(m)[k]))
+          << n << " entry " << k;
+    }
     for (sunindextype i = 0; i < n; ++i) {
       EXPECT_EQ(pivots[i], sundials_pivots[i]) << n;
       EXPECT_NEAR(x[i], NV_Ith_S(sol, i), 64 * kEps * x_norm * static_cast<double>(n)) << n;
