@@ -30,27 +30,74 @@ void for_state_size(sunindextype n, Kernel&& kernel) {
   }
 }
 
-// z = a x + b y; z may be x or y.
+// z = a x + b y; z may be x or y. CVODE's Nordsieck predictor and updates mostly pass b = 1, and
+// often a = 1 too; those skip multiplications by one, which are exact, so the bits are the same.
+template <typename Size>
+void linear_sum_sized(double a, const double* xd, double b, const double* yd, double* zd, Size n) {
+  if (b == 1.0) {
+    if (a == 1.0) {
+      for (sunindextype i = 0; i < n; ++i) zd[i] = xd[i] + yd[i];
+    } else {
+      for (sunindextype i = 0; i < n; ++i) zd[i] = a * xd[i] + yd[i];
+    }
+  } else {
+    for (sunindextype i = 0; i < n; ++i) zd[i] = a * xd[i] + b * yd[i];
+  }
+}
+
 void linear_sum(realtype a, N_Vector x, realtype b, N_Vector y, N_Vector z) {
   const double* xd = data(x);
   const double* yd = data(y);
   double* zd = data(z);
-  for_state_size(length(x), [&](auto n) {
-    for (sunindextype i = 0; i < n; ++i) zd[i] = a * xd[i] + b * yd[i];
-  });
+  for_state_size(length(x), [&](auto n) { linear_sum_sized(a, xd, b, yd, zd, n); });
 }
 
 void scale(realtype c, N_Vector x, N_Vector z) {
   const double* xd = data(x);
   double* zd = data(z);
-  const sunindextype n = length(x);
-  for (sunindextype i = 0; i < n; ++i) zd[i] = c * xd[i];
+  for_state_size(length(x), [&](auto n) {
+    for (sunindextype i = 0; i < n; ++i) zd[i] = c * xd[i];
+  });
 }
 
 void constant(realtype c, N_Vector z) {
   double* zd = data(z);
-  const sunindextype n = length(z);
-  for (sunindextype i = 0; i < n; ++i) zd[i] = c;
+  for_state_size(length(z), [&](auto n) {
+    for (sunindextype i = 0; i < n; ++i) zd[i] = c;
+  });
+}
+
+// The fused operations, with the arithmetic and order of SUNDIALS' fallbacks for vectors without
+// them (N_VLinearCombination: z = c0 X0, then z = ci Xi + z; N_VScaleAddMulti: Zi = ai x + Yi;
+// N_VScaleVectorArray: Zi = ci Xi), vector after vector as they do, so that any aliasing among the
+// vectors means the same; what they save is a call through the operation table per vector.
+int linear_combination(int nvec, realtype* c, N_Vector* X, N_Vector z) {
+  double* zd = data(z);
+  for_state_size(length(z), [&](auto n) {
+    const double* x0 = data(X[0]);
+    for (sunindextype i = 0; i < n; ++i) zd[i] = c[0] * x0[i];
+    for (int k = 1; k < nvec; ++k) linear_sum_sized(c[k], data(X[k]), 1.0, zd, zd, n);
+  });
+  return 0;
+}
+
+int scale_add_multi(int nvec, realtype* a, N_Vector x, N_Vector* Y, N_Vector* Z) {
+  const double* xd = data(x);
+  for_state_size(length(x), [&](auto n) {
+    for (int k = 0; k < nvec; ++k) linear_sum_sized(a[k], xd, 1.0, data(Y[k]), data(Z[k]), n);
+  });
+  return 0;
+}
+
+int scale_vector_array(int nvec, realtype* c, N_Vector* X, N_Vector* Z) {
+  for_state_size(length(X[0]), [&](auto n) {
+    for (int k = 0; k < nvec; ++k) {
+      const double* xd = data(X[k]);
+      double* zd = data(Z[k]);
+      for (sunindextype i = 0; i < n; ++i) zd[i] = c[k] * xd[i];
+    }
+  });
+  return 0;
 }
 
 // CVODE's error weights, once a step: 1 / (rtol |y| + atol) from abs, linear sum and inverse.
@@ -73,12 +120,13 @@ void inverse(N_Vector x, N_Vector z) {
 realtype weighted_square_sum(N_Vector x, N_Vector w) {
   const double* xd = data(x);
   const double* wd = data(w);
-  const sunindextype n = length(x);
   double sum = 0;
-  for (sunindextype i = 0; i < n; ++i) {
-    const double p = xd[i] * wd[i];
-    sum += p * p;
-  }
+  for_state_size(length(x), [&](auto n) {
+    for (sunindextype i = 0; i < n; ++i) {
+      const double p = xd[i] * wd[i];
+      sum += p * p;
+    }
+  });
   return sum;
 }
 
@@ -165,6 +213,9 @@ void use_fast_vector_ops(N_Vector v) {
   v->ops->nvwrmsnorm = &weighted_rms_norm;
   v->ops->nvabs = &absolute;
   v->ops->nvinv = &inverse;
+  v->ops->nvlinearcombination = &linear_combination;
+  v->ops->nvscaleaddmulti = &scale_add_multi;
+  v->ops->nvscalevectorarray = &scale_vector_array;
 }
 
 void use_fast_matrix_ops(SUNMatrix a) {

@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <utility>
 #include <vector>
 
 #include "cvode_kernels.hpp"
@@ -189,6 +190,72 @@ TEST(CvodeKernels, VectorAndMatrixOpsComputeWhatSundialsDefines) {
   N_VDestroy(z);
   N_VDestroy(y);
   N_VDestroy(x);
+}
+
+// The fused operations against SUNDIALS' own fallbacks (the same vectors with the fused entries of
+// the operation table cleared): the same bits, including the aliasing CVODE uses (Z = Y, and the
+// output among the inputs of a linear combination), at the TWOMR sizes and another one.
+TEST(CvodeKernels, FusedOpsGiveTheBitsOfSundialsFallbacks) {
+  for (sunindextype n : {11, 14, 5}) {
+    Context context;
+    N_Vector fused = N_VNew_Serial(n, context);
+    use_fast_vector_ops(fused);
+    ASSERT_NE(fused->ops->nvlinearcombination, nullptr);
+    N_Vector unfused = N_VClone(fused);
+    unfused->ops->nvlinearcombination = nullptr;
+    unfused->ops->nvscaleaddmulti = nullptr;
+    unfused->ops->nvscalevectorarray = nullptr;
+    constexpr int kVectors = 5;
+    auto make = [&](N_Vector like) {
+      std::vector<N_Vector> v;
+      for (int k = 0; k < kVectors; ++k) {
+        v.push_back(N_VClone(like));
+        for (sunindextype i = 0; i < n; ++i) {
+          NV_Ith_S(v.back(), i) = std::sin(1.7 * static_cast<double>(k * n + i) + 0.3) * (1.0 + static_cast<double>(k));
+        }
+      }
+      return v;
+    };
+    std::vector<N_Vector> f = make(fused), u = make(unfused);
+    auto same = [&](const char* what) {
+      for (int k = 0; k < kVectors; ++k) {
+        for (sunindextype i = 0; i < n; ++i) {
+          ASSERT_EQ(std::bit_cast<std::uint64_t>(NV_Ith_S(f[k], i)), std::bit_cast<std::uint64_t>(NV_Ith_S(u[k], i)))
+              << what << ", n " << n << ", vector " << k << ", entry " << i;
+        }
+      }
+    };
+    realtype c[kVectors] = {1.0, -0.37, 1.0, 2.5e-3, -1.0};
+    // CVodeGetDky: z = sum of c_k X_k, z not among the X.
+    ASSERT_EQ(N_VLinearCombination(3, c, f.data(), f[4]), 0);
+    ASSERT_EQ(N_VLinearCombination(3, c, u.data(), u[4]), 0);
+    same("linear combination");
+    // z among the X (X_2 = z): each term sees z as the fallback leaves it.
+    ASSERT_EQ(N_VLinearCombination(4, c, f.data(), f[2]), 0);
+    ASSERT_EQ(N_VLinearCombination(4, c, u.data(), u[2]), 0);
+    same("linear combination into one of its terms");
+    // cvCompleteStep: zn_j += l_j acor, in place (Z = Y).
+    ASSERT_EQ(N_VScaleAddMulti(4, c, f[4], f.data(), f.data()), 0);
+    ASSERT_EQ(N_VScaleAddMulti(4, c, u[4], u.data(), u.data()), 0);
+    same("scale-add multi");
+    // cvRescale: zn_j *= eta^j, in place.
+    ASSERT_EQ(N_VScaleVectorArray(kVectors, c, f.data(), f.data()), 0);
+    ASSERT_EQ(N_VScaleVectorArray(kVectors, c, u.data(), u.data()), 0);
+    same("scale vector array");
+    // The special cases of linear_sum (b = 1, a = b = 1) and its general case.
+    for (auto [a, b] : {std::pair{1.0, 1.0}, std::pair{-0.25, 1.0}, std::pair{1.0, -1.0}, std::pair{0.5, 0.5}}) {
+      N_VLinearSum(a, f[0], b, f[1], f[3]);
+      for (sunindextype i = 0; i < n; ++i) {
+        EXPECT_EQ(NV_Ith_S(f[3], i), a * NV_Ith_S(f[0], i) + b * NV_Ith_S(f[1], i)) << a << " " << b;
+      }
+    }
+    for (int k = 0; k < kVectors; ++k) {
+      N_VDestroy(f[k]);
+      N_VDestroy(u[k]);
+    }
+    N_VDestroy(unfused);
+    N_VDestroy(fused);
+  }
 }
 
 }  // namespace
