@@ -40,14 +40,20 @@ rm -f "$out"/*.json
 gbench=(--benchmark_repetitions="$reps" --benchmark_enable_random_interleaving=true
         --benchmark_report_aggregates_only=false --benchmark_out_format=json)
 
-echo "bench-sim: $(nproc) cores, load $(cut -d' ' -f1-3 /proc/loadavg), results in $out" >&2
-"$bin/bench_rhs" "${gbench[@]}" --benchmark_min_time=0.2 --benchmark_out="$out/rhs.json" >/dev/null
+# The one-thread benchmarks, twomr's and SciPy's alike, run pinned to the same core: unpinned, the
+# circle's median moved between ~370 and ~480 us from one process to the next on this machine
+# (migrations), pinned it stays within a few per cent, and SciPy's does not change (39.9 ms).
+pin=()
+if command -v taskset >/dev/null && (($(nproc) > 1)); then pin=(taskset -c "$(($(nproc) - 1))"); fi
+
+echo "bench-sim: $(nproc) cores, load $(cut -d' ' -f1-3 /proc/loadavg), one-thread runs on: ${pin[*]:-any core}, results in $out" >&2
+"${pin[@]}" "$bin/bench_rhs" "${gbench[@]}" --benchmark_min_time=0.2 --benchmark_out="$out/rhs.json" >/dev/null
 
 "$bin/bench_circle" --final >"$out/circle_final.json"
 # Rounds alternate twomr and SciPy, so that a load change on the machine hits both sides.
 for round in $(seq 1 "$rounds"); do
-  "$bin/bench_circle" "${gbench[@]}" --benchmark_min_time=0.2 --benchmark_out="$out/circle_$round.json" >/dev/null
-  "$python" "$root/bench/scipy_baseline.py" --repeats 5 >"$out/scipy_$round.json"
+  "${pin[@]}" "$bin/bench_circle" "${gbench[@]}" --benchmark_min_time=0.2 --benchmark_out="$out/circle_$round.json" >/dev/null
+  "${pin[@]}" "$python" "$root/bench/scipy_baseline.py" --repeats 5 >"$out/scipy_$round.json"
 done
 # One file with every round's repetitions, for the medians.
 "$python" - "$out" "$rounds" <<'PY'
