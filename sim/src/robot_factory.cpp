@@ -5,7 +5,7 @@
 // plan that robots alive use, by weak references, pruned as the map grows. It also keeps the
 // kRetainedPlans plans made or reused last alive after their last robot has gone: a batch of
 // scenarios creates and destroys simulations of the same robot one after another, and compiling the
-// plan (~1 M instructions, ~80 us) would otherwise be a sixth of a 2 s circle run each time.
+// plan (~1 M instructions, ~80 us) would otherwise be a fifth of a 2 s circle run each time.
 #include <algorithm>
 #include <bit>
 #include <cstdint>
