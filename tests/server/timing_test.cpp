@@ -177,9 +177,23 @@ TEST_F(Timing, PipelinedRequestsFromAClientThatDoesNotReadAreThrottledNotLost) {
     c.send_raw(all);  // blocks while the server holds off reading
     sent = true;
   });
-  std::this_thread::sleep_for(1000ms);
-  EXPECT_FALSE(sent.load()) << "the server should have stopped reading";
+  // Whether the sender blocks depends on the kernel, not on the server: the server's receive
+  // buffer may grow to tcp_rmem's maximum (32 MiB on the CI machines), more than all 20,000
+  // requests, and a test that expected the sender to block failed there now and then. What the
+  // server controls is that it stops taking requests once answers pile up: its queue reaches the
+  // cap and then stays exactly as it is while the client does not read.
+  std::size_t queued = 0;
+  bool paused = false;
+  for (int k = 0; k < 100 && !paused; ++k) {
+    std::this_thread::sleep_for(100ms);
+    const std::size_t now = server->stats().queued_bytes;
+    paused = now >= 256u * 1024u && now == queued;
+    queued = now;
+  }
+  EXPECT_TRUE(paused) << "the server should have stopped taking requests with " << queued << " bytes queued";
+  std::this_thread::sleep_for(300ms);
   const ServerStats stats = server->stats();
+  EXPECT_EQ(stats.queued_bytes, queued) << "and taken none since";
   // The cap, plus what the requests already in flight add when they finish.
   EXPECT_LE(stats.max_queued_bytes_seen, 256u * 1024u + 64u * 2048u);
   int received = 0;
