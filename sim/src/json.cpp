@@ -7,6 +7,7 @@
 #include <initializer_list>
 #include <set>
 #include <sstream>
+#include <type_traits>
 
 namespace twomr::sim {
 namespace {
@@ -209,18 +210,16 @@ Scenario parse_scenario(const json& j) {
 }
 
 json to_json(const RobotState& state) {
-  const RobotObservation& o = state.obs;
-  return json{{"id", state.id},
-              {"t", state.t_s},
-              {"pose", o.pose},
-              {"velocity", o.velocity},
-              {"wheel_speed", o.wheel_speed_rad_s},
-              {"current", o.current_A},
-              {"slip", o.slip_m_s},
-              {"energy",
-               {{"stored", o.energy.stored_J},
-                {"supplied", o.energy.supplied_J},
-                {"dissipated", o.energy.dissipated_J}}}};
+  json out = json::object();
+  for_each_member(state, [&out](const char* key, const auto& value) {
+    if constexpr (std::is_same_v<std::decay_t<decltype(value)>, EnergyState>) {
+      json& energy = out[key] = json::object();
+      for_each_member(value, [&energy](const char* name, double joules) { energy[name] = joules; });
+    } else {
+      out[key] = value;
+    }
+  });
+  return out;
 }
 
 json to_json(const Trajectory& trajectory) {

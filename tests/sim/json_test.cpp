@@ -1,7 +1,11 @@
 // JSON shapes of protocol.md: parsing with errors that name the field, and output keys.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <set>
+#include <string>
+#include <type_traits>
+#include <vector>
 
 #include "twomr/sim/json.hpp"
 
@@ -144,6 +148,29 @@ TEST(Json, RobotStateHasProtocolShape) {
   EXPECT_EQ(j["current"], json::parse("[0.1, 0.2, 0.3]"));
   EXPECT_EQ(j["slip"], json::parse("[-1, 0, 1]"));
   EXPECT_EQ(j["energy"], json::parse(R"({"stored": 10, "supplied": 20, "dissipated": 12})"));
+}
+
+// protocol's text writer emits the members in for_each_member's order and relies on it being
+// the order in which nlohmann dumps the object to_json builds (ascending keys).
+TEST(Json, RobotStateMembersAreListedInDumpOrder) {
+  const RobotState state;
+  std::vector<std::string> listed;
+  std::vector<std::string> energy_listed;
+  for_each_member(state, [&](const char* key, const auto& value) {
+    listed.emplace_back(key);
+    if constexpr (std::is_same_v<std::decay_t<decltype(value)>, EnergyState>) {
+      for_each_member(value, [&](const char* name, double) { energy_listed.emplace_back(name); });
+    }
+  });
+  const json j = to_json(state);
+  std::vector<std::string> dumped;
+  for (const auto& [key, value] : j.items()) dumped.push_back(key);
+  EXPECT_EQ(listed, dumped);
+  std::vector<std::string> energy_dumped;
+  for (const auto& [key, value] : j.at("energy").items()) energy_dumped.push_back(key);
+  EXPECT_EQ(energy_listed, energy_dumped);
+  EXPECT_TRUE(std::is_sorted(listed.begin(), listed.end()));
+  EXPECT_TRUE(std::is_sorted(energy_listed.begin(), energy_listed.end()));
 }
 
 TEST(Json, TrajectoryAndScenarioResultHaveProtocolShape) {
