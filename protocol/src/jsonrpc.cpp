@@ -5,6 +5,8 @@
 #include <cstdlib>
 #include <utility>
 
+#include "json_text.hpp"
+
 namespace twomr::protocol {
 namespace {
 
@@ -229,6 +231,28 @@ std::string serialize_notification(std::string_view method, const json& params) 
   out += dump(json(std::string(method)));
   out += ",\"params\":";
   out += dump(params);
+  out += '}';
+  return out;
+}
+
+std::string serialize_result_text(const json& id, std::string_view result) {
+  std::string out;
+  out.reserve(48 + result.size());
+  out += "{\"jsonrpc\":\"2.0\",\"id\":";
+  text::append_id(out, id);
+  out += ",\"result\":";
+  out += result;
+  out += '}';
+  return out;
+}
+
+std::string serialize_notification_text(std::string_view method, std::string_view params) {
+  std::string out;
+  out.reserve(48 + method.size() + params.size());
+  out += "{\"jsonrpc\":\"2.0\",\"method\":";
+  text::append_string(out, method);
+  out += ",\"params\":";
+  out += params;
   out += '}';
   return out;
 }

@@ -1,5 +1,8 @@
 #include "twomr/protocol/results.hpp"
 
+#include <type_traits>
+
+#include "json_text.hpp"
 #include "twomr/sim/json.hpp"
 
 namespace twomr::protocol {
@@ -63,6 +66,67 @@ json states_result(double t_s, const std::vector<sim::RobotState>& states) {
   return json{{"t", t_s}, {"robots", state_array(states)}};
 }
 
+namespace {
+
+// A state's text is about 430 bytes, at most ~720 with every one of its 25 numbers at 24
+// characters: this much per state makes the whole answer one allocation in nearly every case.
+constexpr std::size_t kStateTextBytes = 640;
+
+void append_value(std::string& out, double value) { text::append_number(out, value); }
+void append_value(std::string& out, const std::string& value) { text::append_string(out, value); }
+void append_value(std::string& out, const std::array<double, 3>& value) {
+  out += '[';
+  text::append_number(out, value[0]);
+  out += ',';
+  text::append_number(out, value[1]);
+  out += ',';
+  text::append_number(out, value[2]);
+  out += ']';
+}
+
+// An object in sim::for_each_member's order, which is the sorted order dump() uses; the keys
+// are plain ASCII identifiers, so they need no escaping.
+template <class Value>
+void append_object(std::string& out, const Value& value) {
+  char separator = '{';
+  sim::for_each_member(value, [&out, &separator](const char* key, const auto& member) {
+    out += separator;
+    separator = ',';
+    out += '"';
+    out += key;
+    out += "\":";
+    if constexpr (std::is_same_v<std::decay_t<decltype(member)>, sim::EnergyState>) {
+      append_object(out, member);
+    } else {
+      append_value(out, member);
+    }
+  });
+  if (separator == '{') out += '{';
+  out += '}';
+}
+
+void append_state_array(std::string& out, const std::vector<sim::RobotState>& states) {
+  out += '[';
+  for (std::size_t i = 0; i < states.size(); ++i) {
+    if (i) out += ',';
+    append_object(out, states[i]);
+  }
+  out += ']';
+}
+
+}  // namespace
+
+std::string states_result_text(double t_s, const std::vector<sim::RobotState>& states) {
+  std::string out;
+  out.reserve(32 + states.size() * kStateTextBytes);
+  out += "{\"robots\":";
+  append_state_array(out, states);
+  out += ",\"t\":";
+  text::append_number(out, t_s);
+  out += '}';
+  return out;
+}
+
 json trajectories_result(const std::vector<sim::Trajectory>& trajectories) {
   json robots = json::array();
   for (const auto& trajectory : trajectories) robots.push_back(sim::to_json(trajectory));
@@ -89,6 +153,22 @@ json scenario_result(const std::optional<std::string>& sim, double t_s, const st
 json state_notification(const std::string& sim, const std::string& subscription, double t_s,
                         const std::vector<sim::RobotState>& states) {
   return json{{"sim", sim}, {"subscription", subscription}, {"t", t_s}, {"robots", state_array(states)}};
+}
+
+std::string state_notification_text(const std::string& sim, const std::string& subscription, double t_s,
+                                    const std::vector<sim::RobotState>& states) {
+  std::string out;
+  out.reserve(64 + sim.size() + subscription.size() + states.size() * kStateTextBytes);
+  out += "{\"robots\":";
+  append_state_array(out, states);
+  out += ",\"sim\":";
+  text::append_string(out, sim);
+  out += ",\"subscription\":";
+  text::append_string(out, subscription);
+  out += ",\"t\":";
+  text::append_number(out, t_s);
+  out += '}';
+  return out;
 }
 
 const char* to_string(FinishReason reason) {

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdint>
+#include <limits>
 #include <string>
 
 namespace twomr::protocol {
@@ -174,6 +176,28 @@ TEST(Serialize, ResultsErrorsNotificationsAndBatchesAreJsonRpc) {
 
   // Text from the outside may be invalid UTF-8; serialising it must not throw.
   EXPECT_NO_THROW(serialize_error(1, RpcError(ErrorCode::invalid_params, "bad \xff byte", "x")));
+}
+
+TEST(Serialize, ReadyTextGetsTheEnvelopeDumpingItsJsonWouldGive) {
+  const json result = json{{"robots", json::array()}, {"t", 0.25}, {"x", {1.0, -0.0, nullptr}}};
+  const std::string text = dump(result);
+  for (const json& id : {json(0), json(7), json(-7), json(18446744073709551615u),
+                         json(std::numeric_limits<std::int64_t>::min()), json(2.5), json(-0.0), json(1e-300),
+                         json("abc"), json(""), json("q\"\\/\x01\x1f\x7f\t caf\xc3\xa9"), json("bad \xff \xc3"),
+                         json(nullptr)}) {
+    EXPECT_EQ(serialize_result_text(id, text), serialize_result(id, result)) << dump(id);
+  }
+  for (const std::string method : {"sim.state", "m\"\\\n\xc3\xa9", "bad \xff"}) {
+    EXPECT_EQ(serialize_notification_text(method, text), serialize_notification(method, result)) << method;
+  }
+  // An id as parse_message keeps it: each kind of number and string it can hold.
+  for (const std::string id :
+       {"1", "\"abc\"", "null", "2.5", "-7", "18446744073709551615", "1e2", "\"\\u00e9\\u0001\""}) {
+    const auto m = parse_message(R"({"jsonrpc":"2.0","id":)" + id + R"(,"method":"sim.state"})");
+    const auto r = only_request(m);
+    ASSERT_TRUE(r.id.has_value()) << id;
+    EXPECT_EQ(serialize_result_text(*r.id, text), serialize_result(*r.id, result)) << id;
+  }
 }
 
 }  // namespace

@@ -63,6 +63,10 @@ std::string dump(const json& value);
 std::string serialize_result(const json& id, const json& result);
 std::string serialize_error(const json& id, const RpcError& error);
 std::string serialize_notification(std::string_view method, const json& params);
+// The same envelopes around a result or params already serialised as dump() would (results.hpp's
+// *_text functions), for answers too frequent to build as json first.
+std::string serialize_result_text(const json& id, std::string_view result);
+std::string serialize_notification_text(std::string_view method, std::string_view params);
 // "[a,b,...]" from already serialised members.
 std::string serialize_batch(const std::vector<std::string>& members);
 

@@ -51,6 +51,9 @@ nlohmann::json empty_result();                                   // {}
 nlohmann::json time_result(double t_s);                          // {t}
 nlohmann::json running_result(double t_s, bool running);         // {t, running}
 nlohmann::json states_result(double t_s, const std::vector<sim::RobotState>& states);  // {t, robots}
+// dump(states_result(t_s, states)) byte for byte, written directly: sim.state and sim.step answer
+// with it many thousand times a second, and the json tree was most of their cost.
+std::string states_result_text(double t_s, const std::vector<sim::RobotState>& states);
 nlohmann::json trajectories_result(const std::vector<sim::Trajectory>& trajectories);   // {robots}
 nlohmann::json subscription_result(const std::string& subscription);                   // {subscription}
 nlohmann::json png_result(int width_px, int height_px, const std::string& png_bytes);   // base64 inside
@@ -64,6 +67,9 @@ nlohmann::json scenario_result(const std::optional<std::string>& sim, double t_s
 // Notification params.
 nlohmann::json state_notification(const std::string& sim, const std::string& subscription, double t_s,
                                   const std::vector<sim::RobotState>& states);
+// dump(state_notification(...)) byte for byte, as states_result_text.
+std::string state_notification_text(const std::string& sim, const std::string& subscription, double t_s,
+                                    const std::vector<sim::RobotState>& states);
 enum class FinishReason { done, paused, destroyed, error };
 const char* to_string(FinishReason reason);
 nlohmann::json finished_notification(const std::string& sim, double t_s, FinishReason reason,
