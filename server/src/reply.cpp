@@ -65,6 +65,12 @@ void Reply::result(const nlohmann::json& result) const {
                              : std::nullopt);
 }
 
+void Reply::result_text(std::string_view result) const {
+  if (!state_ || state_->answered.exchange(true)) return;
+  state_->deliver(state_->id ? std::optional<std::string>(protocol::serialize_result_text(*state_->id, result))
+                             : std::nullopt);
+}
+
 void Reply::error(const RpcError& error) const {
   if (!state_ || state_->answered.exchange(true)) return;
   state_->session->log_error(state_->method, error);

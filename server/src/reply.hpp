@@ -8,6 +8,7 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -37,6 +38,8 @@ class Reply {
         std::shared_ptr<Batch> batch = nullptr, std::size_t slot = 0);
 
   void result(const nlohmann::json& result) const;
+  // A result already serialised as protocol::dump would (protocol's *_text functions).
+  void result_text(std::string_view result) const;
   void error(const protocol::RpcError& error) const;
   bool answered() const;
   // Settles the request without an answer: its connection is gone and nobody would read one.

@@ -162,8 +162,8 @@ void SimEntry::emit_subscriptions() {
     }
     if (t + slack(it->every_s) >= it->next_k * it->every_s) {
       if (!states) states = sim_->states();
-      std::string line =
-          protocol::serialize_notification("sim.state", protocol::state_notification(id_, it->id, t, *states));
+      std::string line = protocol::serialize_notification_text(
+          "sim.state", protocol::state_notification_text(id_, it->id, t, *states));
       session->send_state(it->id, std::move(line), kStateInsertAt);
       it->next_k = first_multiple_after(t, it->every_s);
     }
@@ -257,7 +257,7 @@ void SimEntry::step(protocol::SimStepParams params, Reply reply) {
     std::optional<RpcError> error;
     switch (advance_slice(**t_end, error)) {
       case Progress::more: return false;
-      case Progress::done: reply.result(protocol::states_result(sim_->t(), sim_->states())); return true;
+      case Progress::done: reply.result_text(protocol::states_result_text(sim_->t(), sim_->states())); return true;
       case Progress::failed: reply.error(*error); return true;
     }
     return true;
@@ -382,9 +382,9 @@ void SimEntry::state(protocol::SimStateParams params, Reply reply) {
         reply.error(unknown_robot(*params.robot));
         return true;
       }
-      reply.result(protocol::states_result(sim_->t(), {sim_->state(*params.robot)}));
+      reply.result_text(protocol::states_result_text(sim_->t(), {sim_->state(*params.robot)}));
     } else {
-      reply.result(protocol::states_result(sim_->t(), sim_->states()));
+      reply.result_text(protocol::states_result_text(sim_->t(), sim_->states()));
     }
     return true;
   });

@@ -2,6 +2,8 @@
 #include "server_test_util.hpp"
 
 #include <cmath>
+#include <string>
+#include <vector>
 
 #include "twomr/sim/json.hpp"
 #include "twomr/sim/simulation.hpp"
@@ -167,6 +169,48 @@ TEST_F(Methods, SubscribeAndUnsubscribe) {
   c->result("sim.step", {{"sim", sim}, {"dt", 0.3}});
   EXPECT_TRUE(c->notifications.empty());
   EXPECT_EQ(c->error("sim.unsubscribe", {{"subscription", id}}).at("data"), "subscription");
+}
+
+// sim.state, sim.step and state notifications are written as text without a json tree; each
+// line must be exactly what dumping its parsed value gives (sorted keys, nlohmann's numbers and
+// escapes), for every kind of request id and for robot ids that need escaping.
+TEST_F(Methods, StateAnswersAreTheBytesDumpingTheirJsonGives) {
+  auto c = connect();
+  const std::string sim = sim_of(c->result(
+      "sim.create",
+      {{"robots", {robot("q\"1\\", "newton-euler", 0, 1, 1), robot("caf\xc3\xa9\x01/", "newton-euler", 0, 1, -1)}}}));
+  c->result("sim.subscribe", {{"sim", sim}, {"every", 0.1}});
+  const json sim_id = sim;
+  std::vector<std::string> requests = {
+      R"({"jsonrpc":"2.0","id":5,"method":"sim.step","params":{"sim":)" + sim_id.dump() + R"(,"dt":0.25}})"};
+  for (const std::string id : {"-3", "2.5", "null", "18446744073709551615", "\"s\\\"\\u00e9\\u0001\"", "1e2"}) {
+    requests.push_back(R"({"jsonrpc":"2.0","id":)" + id + R"(,"method":"sim.state","params":{"sim":)" +
+                       sim_id.dump() + "}}");
+  }
+  requests.push_back(R"({"jsonrpc":"2.0","id":9,"method":"sim.state","params":{"sim":)" + sim_id.dump() +
+                     R"(,"robot":"q\"1\\"}})");
+  for (const auto& r : requests) c->send_line(r);
+  std::size_t answers = 0, notes = 0;
+  while (answers < requests.size()) {
+    const auto line = c->read_line();
+    ASSERT_TRUE(line) << "answers so far " << answers;
+    const json message = json::parse(*line);
+    const auto dump = [](const json& value) { return value.dump(-1, ' ', false, json::error_handler_t::replace); };
+    if (message.contains("id")) {
+      ++answers;
+      ASSERT_TRUE(message.contains("result")) << *line;
+      // The envelope is written in this order on purpose; only its result is a sorted dump.
+      EXPECT_EQ(*line, R"({"jsonrpc":"2.0","id":)" + dump(message.at("id")) + R"(,"result":)" +
+                           dump(message.at("result")) + "}");
+      EXPECT_EQ(message.at("result").at("robots").size(), message.at("id") == 9 ? 1u : 2u) << *line;
+    } else {
+      ++notes;
+      EXPECT_EQ(*line, R"({"jsonrpc":"2.0","method":"sim.state","params":)" + dump(message.at("params")) + "}");
+      EXPECT_EQ(message.at("method"), "sim.state");
+      EXPECT_EQ(message.at("params").at("robots").size(), 2u);
+    }
+  }
+  EXPECT_EQ(notes, 2u);
 }
 
 TEST_F(Methods, AuthWithoutATokenIsAccepted) {
