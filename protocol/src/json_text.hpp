@@ -5,6 +5,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstddef>
+#include <cstring>
 #include <string>
 #include <string_view>
 
@@ -14,16 +15,18 @@
 
 namespace twomr::protocol::text {
 
+// serializer's number_buffer size; nlohmann's to_chars writes at most 24 of them.
+constexpr std::size_t kNumberBytes = 64;
+
 // serializer::dump_float: null for NaN and infinities, else nlohmann's grisu2 formatting (which is
-// not always the shortest round trip, so std::to_chars would differ on some values).
-inline void append_number(std::string& out, double value) {
+// not always the shortest round trip, so std::to_chars would differ on some values). `at` must have
+// kNumberBytes of room.
+inline char* put_number(char* at, double value) {
   if (!std::isfinite(value)) {
-    out += "null";
-    return;
+    std::memcpy(at, "null", 4);
+    return at + 4;
   }
-  char buffer[64];  // serializer's number_buffer size
-  const char* end = nlohmann::detail::to_chars(buffer, buffer + sizeof buffer, value);
-  out.append(buffer, static_cast<std::size_t>(end - buffer));
+  return nlohmann::detail::to_chars(at, at + kNumberBytes, value);
 }
 
 // serializer::dump_integer writes plain decimal digits, as std::to_chars does.
@@ -61,5 +64,51 @@ inline void append_id(std::string& out, const json& id) {
     out += dump(id);
   }
 }
+
+// Text gathered on the stack and appended to `out` in pieces of up to a few hundred bytes: a
+// std::string append per character or number (a call and a capacity check each) cost as much as
+// everything else a state's text takes apart from grisu2. flush() before reading `out`.
+class Writer {
+ public:
+  explicit Writer(std::string& out) : out_(out) {}
+  Writer(const Writer&) = delete;
+  Writer& operator=(const Writer&) = delete;
+
+  void put(char c) {
+    room(1);
+    *at_++ = c;
+  }
+  void put(std::string_view piece) {
+    if (piece.size() > sizeof buffer_ / 2) {
+      flush();
+      out_ += piece;
+      return;
+    }
+    room(piece.size());
+    std::memcpy(at_, piece.data(), piece.size());
+    at_ += piece.size();
+  }
+  void number(double value) {
+    room(kNumberBytes);
+    at_ = put_number(at_, value);
+  }
+  void string(std::string_view value) {
+    flush();
+    append_string(out_, value);
+  }
+  void flush() {
+    out_.append(buffer_, static_cast<std::size_t>(at_ - buffer_));
+    at_ = buffer_;
+  }
+
+ private:
+  void room(std::size_t bytes) {
+    if (static_cast<std::size_t>(buffer_ + sizeof buffer_ - at_) < bytes) flush();
+  }
+
+  std::string& out_;
+  char buffer_[512];
+  char* at_ = buffer_;
+};
 
 }  // namespace twomr::protocol::text

@@ -1,5 +1,6 @@
 #include "twomr/protocol/results.hpp"
 
+#include <string_view>
 #include <type_traits>
 
 #include "json_text.hpp"
@@ -72,59 +73,61 @@ namespace {
 // characters: this much per state makes the whole answer one allocation in nearly every case.
 constexpr std::size_t kStateTextBytes = 640;
 
-void append_value(std::string& out, double value) { text::append_number(out, value); }
-void append_value(std::string& out, const std::string& value) { text::append_string(out, value); }
-void append_value(std::string& out, const std::array<double, 3>& value) {
-  out += '[';
-  text::append_number(out, value[0]);
-  out += ',';
-  text::append_number(out, value[1]);
-  out += ',';
-  text::append_number(out, value[2]);
-  out += ']';
+void put_value(text::Writer& out, double value) { out.number(value); }
+void put_value(text::Writer& out, const std::string& value) { out.string(value); }
+void put_value(text::Writer& out, const std::array<double, 3>& value) {
+  out.put('[');
+  out.number(value[0]);
+  out.put(',');
+  out.number(value[1]);
+  out.put(',');
+  out.number(value[2]);
+  out.put(']');
 }
 
 // An object in sim::for_each_member's order, which is the sorted order dump() uses; the keys
 // are plain ASCII identifiers, so they need no escaping.
 template <class Value>
-void append_object(std::string& out, const Value& value) {
+void put_object(text::Writer& out, const Value& value) {
   char separator = '{';
-  sim::for_each_member(value, [&out, &separator](const char* key, const auto& member) {
-    out += separator;
+  sim::for_each_member(value, [&out, &separator](std::string_view key, const auto& member) {
+    out.put(separator);
     separator = ',';
-    out += '"';
-    out += key;
-    out += "\":";
+    out.put('"');
+    out.put(key);
+    out.put("\":");
     if constexpr (std::is_same_v<std::decay_t<decltype(member)>, sim::EnergyState>) {
-      append_object(out, member);
+      put_object(out, member);
     } else {
-      append_value(out, member);
+      put_value(out, member);
     }
   });
-  if (separator == '{') out += '{';
-  out += '}';
+  if (separator == '{') out.put('{');
+  out.put('}');
 }
 
-void append_state_array(std::string& out, const std::vector<sim::RobotState>& states) {
-  out += '[';
+void put_state_array(text::Writer& out, const std::vector<sim::RobotState>& states) {
+  out.put('[');
   for (std::size_t i = 0; i < states.size(); ++i) {
-    if (i) out += ',';
-    append_object(out, states[i]);
+    if (i) out.put(',');
+    put_object(out, states[i]);
   }
-  out += ']';
+  out.put(']');
 }
 
 }  // namespace
 
 std::string states_result_text(double t_s, const std::vector<sim::RobotState>& states) {
-  std::string out;
-  out.reserve(32 + states.size() * kStateTextBytes);
-  out += "{\"robots\":";
-  append_state_array(out, states);
-  out += ",\"t\":";
-  text::append_number(out, t_s);
-  out += '}';
-  return out;
+  std::string result;
+  result.reserve(32 + states.size() * kStateTextBytes);
+  text::Writer out(result);
+  out.put("{\"robots\":");
+  put_state_array(out, states);
+  out.put(",\"t\":");
+  out.number(t_s);
+  out.put('}');
+  out.flush();
+  return result;
 }
 
 json trajectories_result(const std::vector<sim::Trajectory>& trajectories) {
@@ -157,18 +160,20 @@ json state_notification(const std::string& sim, const std::string& subscription,
 
 std::string state_notification_text(const std::string& sim, const std::string& subscription, double t_s,
                                     const std::vector<sim::RobotState>& states) {
-  std::string out;
-  out.reserve(64 + sim.size() + subscription.size() + states.size() * kStateTextBytes);
-  out += "{\"robots\":";
-  append_state_array(out, states);
-  out += ",\"sim\":";
-  text::append_string(out, sim);
-  out += ",\"subscription\":";
-  text::append_string(out, subscription);
-  out += ",\"t\":";
-  text::append_number(out, t_s);
-  out += '}';
-  return out;
+  std::string result;
+  result.reserve(64 + sim.size() + subscription.size() + states.size() * kStateTextBytes);
+  text::Writer out(result);
+  out.put("{\"robots\":");
+  put_state_array(out, states);
+  out.put(",\"sim\":");
+  out.string(sim);
+  out.put(",\"subscription\":");
+  out.string(subscription);
+  out.put(",\"t\":");
+  out.number(t_s);
+  out.put('}');
+  out.flush();
+  return result;
 }
 
 const char* to_string(FinishReason reason) {

@@ -160,7 +160,8 @@ std::string tricky_id(std::mt19937_64& rng) {
                                          "too big \xf4\x90\x80\x80",
                                          "\xfe\xfe\xff\xff"};
   if (rng() % 3 != 0) return kSpecial[rng() % std::size(kSpecial)];
-  std::string id(rng() % 12, '\0');
+  // Now and then longer than the writer's stack buffer.
+  std::string id(rng() % 8 == 0 ? rng() % 1200 : rng() % 12, '\0');
   for (char& c : id) c = static_cast<char>(rng() % 2 ? rng() % 256 : 0x20 + rng() % 0x5f);
   return id;
 }
@@ -205,7 +206,7 @@ TEST(StatesText, IsTheDumpOfTheJsonResultByteForByte) {
   std::mt19937_64 rng(20240611);
   const auto ids = request_ids();
   for (int round = 0; round < 3000; ++round) {
-    const std::size_t robots = round % 7 == 0 ? 0 : 1 + rng() % 5;
+    const std::size_t robots = round % 7 == 0 ? 0 : round % 50 == 1 ? 40 + rng() % 20 : 1 + rng() % 5;
     const auto states = tricky_states(rng, robots);
     const double t = tricky_double(rng);
     const json& id = ids[rng() % ids.size()];
