@@ -17,11 +17,11 @@
 //   the time, an input, a state, or the effort or flow of a named bond.
 #include <cstddef>
 #include <functional>
-#include <map>
 #include <memory>
 #include <optional>
 #include <span>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -134,7 +134,8 @@ class BondGraph {
   std::vector<Element> elements_;
   std::vector<Bond> bonds_;
   std::vector<std::string> inputs_;
-  std::map<std::string, std::size_t> element_by_name_, bond_by_name_;
+  // Looked up for every bond added (the TWOMR graph: ~70 per compile), never iterated.
+  std::unordered_map<std::string, std::size_t> element_by_name_, bond_by_name_;
   std::vector<std::vector<std::size_t>> attached_;
 };
 
