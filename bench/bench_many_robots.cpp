@@ -23,6 +23,7 @@
 #include <time.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -126,6 +127,36 @@ void BM_ManyRobots(benchmark::State& state) {
       static_cast<double>(robots) * kDuration_s * static_cast<double>(state.iterations()) / cpu_s;
 }
 
+// The same batch advanced one sample per advance_to call, as the server's slices advance a
+// simulation: each call integrates every robot to the next sample and ends in a barrier.
+void BM_ManyRobotsPerSample(benchmark::State& state) {
+  const auto robots = static_cast<std::size_t>(state.range(0));
+  const auto threads = static_cast<std::size_t>(state.range(1));
+  const ts::SimulationConfig config = mixed_batch(robots);
+  std::unique_ptr<ts::ThreadPool> pool;
+  if (threads > 1) pool = std::make_unique<ts::ThreadPool>(threads - 1);
+  double wall_s = 0, cpu_s = 0;
+  for (auto _ : state) {
+    ts::Simulation sim(config);
+    const double cpu_start_s = process_cpu_s();
+    const auto start = std::chrono::steady_clock::now();
+    const auto samples = static_cast<int>(std::lround(kDuration_s / config.sample_dt_s));
+    for (int k = 1; k <= samples; ++k) sim.advance_to(k * config.sample_dt_s, pool.get());
+    const auto stop = std::chrono::steady_clock::now();
+    const double iteration_s = std::chrono::duration<double>(stop - start).count();
+    state.SetIterationTime(iteration_s);
+    wall_s += iteration_s;
+    cpu_s += process_cpu_s() - cpu_start_s;
+    benchmark::DoNotOptimize(sim.t());
+  }
+  state.counters["robot_s_per_s"] = benchmark::Counter(static_cast<double>(robots) * kDuration_s,
+                                                       benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["x_realtime"] = benchmark::Counter(kDuration_s, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["cores_used"] = cpu_s / wall_s;
+  state.counters["robot_s_per_cpu_s"] =
+      static_cast<double>(robots) * kDuration_s * static_cast<double>(state.iterations()) / cpu_s;
+}
+
 // The same robots as independent one-robot Simulations, each advanced through the whole 10 s in one
 // task (spread over the threads): the in-run baseline for what lockstep, robot after robot at
 // every sample, costs in cache misses and synchronisation. Not what the server does.
@@ -174,6 +205,8 @@ void batch_sizes(benchmark::internal::Benchmark* b) {
 // Large batches run once per repetition: 10,000 robots take about a minute on one core.
 BENCHMARK(BM_ManyRobots)->Apply(batch_sizes)->UseManualTime()->Unit(benchmark::kMillisecond)
     ->ArgNames({"robots", "threads"})->MinTime(0.5);
+BENCHMARK(BM_ManyRobotsPerSample)->Args({100, 1})->Args({1000, 1})->Args({1000, 2})->Args({10000, 2})->UseManualTime()
+    ->Unit(benchmark::kMillisecond)->ArgNames({"robots", "threads"})->MinTime(0.5);
 BENCHMARK(BM_ManyRobotsRobotMajor)->Args({1000, 1})->Args({1000, 2})->Args({10000, 2})->UseManualTime()
     ->Unit(benchmark::kMillisecond)->ArgNames({"robots", "threads"})->MinTime(0.5);
 
