@@ -91,12 +91,16 @@ ts::SimulationConfig mixed_batch(std::size_t robots) {
   return config;
 }
 
-void BM_ManyRobots(benchmark::State& state) {
+// One Simulation of the mixed batch, advanced through the 10 s in one advance_to call (chunks of
+// samples per robot), or one sample per call as the server's slices advance a simulation (every
+// call integrates every robot to the next sample and ends in a barrier).
+void run_batch(benchmark::State& state, bool per_sample) {
   const auto robots = static_cast<std::size_t>(state.range(0));
   const auto threads = static_cast<std::size_t>(state.range(1));
   const ts::SimulationConfig config = mixed_batch(robots);
   std::unique_ptr<ts::ThreadPool> pool;
   if (threads > 1) pool = std::make_unique<ts::ThreadPool>(threads - 1);
+  const auto samples = static_cast<int>(std::lround(kDuration_s / config.sample_dt_s));
   double heap_kB_per_robot = 0, wall_s = 0, cpu_s = 0;
   bool measured_memory = false;
   for (auto _ : state) {
@@ -104,7 +108,11 @@ void BM_ManyRobots(benchmark::State& state) {
     ts::Simulation sim(config);
     const double cpu_start_s = process_cpu_s();
     const auto start = std::chrono::steady_clock::now();
-    sim.advance_to(kDuration_s, pool.get());
+    if (per_sample) {
+      for (int k = 1; k <= samples; ++k) sim.advance_to(k * config.sample_dt_s, pool.get());
+    } else {
+      sim.advance_to(kDuration_s, pool.get());
+    }
     const auto stop = std::chrono::steady_clock::now();
     const double iteration_s = std::chrono::duration<double>(stop - start).count();
     state.SetIterationTime(iteration_s);
@@ -127,35 +135,8 @@ void BM_ManyRobots(benchmark::State& state) {
       static_cast<double>(robots) * kDuration_s * static_cast<double>(state.iterations()) / cpu_s;
 }
 
-// The same batch advanced one sample per advance_to call, as the server's slices advance a
-// simulation: each call integrates every robot to the next sample and ends in a barrier.
-void BM_ManyRobotsPerSample(benchmark::State& state) {
-  const auto robots = static_cast<std::size_t>(state.range(0));
-  const auto threads = static_cast<std::size_t>(state.range(1));
-  const ts::SimulationConfig config = mixed_batch(robots);
-  std::unique_ptr<ts::ThreadPool> pool;
-  if (threads > 1) pool = std::make_unique<ts::ThreadPool>(threads - 1);
-  double wall_s = 0, cpu_s = 0;
-  for (auto _ : state) {
-    ts::Simulation sim(config);
-    const double cpu_start_s = process_cpu_s();
-    const auto start = std::chrono::steady_clock::now();
-    const auto samples = static_cast<int>(std::lround(kDuration_s / config.sample_dt_s));
-    for (int k = 1; k <= samples; ++k) sim.advance_to(k * config.sample_dt_s, pool.get());
-    const auto stop = std::chrono::steady_clock::now();
-    const double iteration_s = std::chrono::duration<double>(stop - start).count();
-    state.SetIterationTime(iteration_s);
-    wall_s += iteration_s;
-    cpu_s += process_cpu_s() - cpu_start_s;
-    benchmark::DoNotOptimize(sim.t());
-  }
-  state.counters["robot_s_per_s"] = benchmark::Counter(static_cast<double>(robots) * kDuration_s,
-                                                       benchmark::Counter::kIsIterationInvariantRate);
-  state.counters["x_realtime"] = benchmark::Counter(kDuration_s, benchmark::Counter::kIsIterationInvariantRate);
-  state.counters["cores_used"] = cpu_s / wall_s;
-  state.counters["robot_s_per_cpu_s"] =
-      static_cast<double>(robots) * kDuration_s * static_cast<double>(state.iterations()) / cpu_s;
-}
+void BM_ManyRobots(benchmark::State& state) { run_batch(state, false); }
+void BM_ManyRobotsPerSample(benchmark::State& state) { run_batch(state, true); }
 
 // The same robots as independent one-robot Simulations, each advanced through the whole 10 s in one
 // task (spread over the threads): the in-run baseline for what lockstep, robot after robot at
