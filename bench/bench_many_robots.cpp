@@ -186,7 +186,7 @@ void batch_sizes(benchmark::internal::Benchmark* b) {
 // Large batches run once per repetition: 10,000 robots take about a minute on one core.
 BENCHMARK(BM_ManyRobots)->Apply(batch_sizes)->UseManualTime()->Unit(benchmark::kMillisecond)
     ->ArgNames({"robots", "threads"})->MinTime(0.5);
-BENCHMARK(BM_ManyRobotsPerSample)->Args({100, 1})->Args({1000, 1})->Args({1000, 2})->Args({10000, 2})->UseManualTime()
+BENCHMARK(BM_ManyRobotsPerSample)->Args({1, 1})->Args({10, 1})->Args({100, 1})->Args({1000, 1})->Args({1000, 2})->Args({10000, 2})->UseManualTime()
     ->Unit(benchmark::kMillisecond)->ArgNames({"robots", "threads"})->MinTime(0.5);
 BENCHMARK(BM_ManyRobotsRobotMajor)->Args({1000, 1})->Args({1000, 2})->Args({10000, 2})->UseManualTime()
     ->Unit(benchmark::kMillisecond)->ArgNames({"robots", "threads"})->MinTime(0.5);

@@ -117,10 +117,34 @@ std::optional<RpcError> SimEntry::over_sample_limit(double t_end_s) const {
                                                      std::to_string(core_.config.limits.max_samples));
 }
 
-bool SimEntry::advance_piece(double limit_s) {
+// Several samples per Simulation::advance_to call, when they fit: each call ends in a pass over
+// every robot and a barrier (inside it, each robot integrates chunks of up to 32 samples), so one
+// sample per call cost 31 % at 1,000 robots in-process (BM_ManyRobotsPerSample), and through the
+// server (1,000 robots, sim.step 5 s, 2 workers) gave 3,000 to 7,600 robot-s/s where pieces give
+// 6,500 to 8,400. Results do not depend on where a run is cut, so piece sizes change no number.
+constexpr int kMaxPieceSamples = 32;
+
+int SimEntry::piece_samples() const {
+  if (!subscriptions_.empty() || !(sample_wall_s_ > 0)) return 1;
+  const double budget_s = 0.25 * std::chrono::duration<double>(core_.config.work_slice).count();
+  const double fit = std::floor(budget_s / sample_wall_s_);
+  return fit >= kMaxPieceSamples ? kMaxPieceSamples : std::max(1, static_cast<int>(fit));
+}
+
+double SimEntry::piece_end(int samples) const {
+  double end = sim_->t();
+  for (int k = 0; k < samples; ++k) end = sim_->next_sample_time(end);
+  return end;
+}
+
+bool SimEntry::advance_piece(double limit_s, int samples) {
   const double before = sim_->t();
-  const double next = sim_->next_sample_time(before);
-  sim_->advance_to(std::min(next, limit_s));
+  const auto start = Clock::now();
+  sim_->advance_to(std::min(piece_end(samples), limit_s));
+  const double wall_s = std::chrono::duration<double>(Clock::now() - start).count();
+  // A piece cut short by limit_s counts as a whole one: an estimate on the high side only makes
+  // the next piece smaller.
+  sample_wall_s_ = wall_s / samples;
   publish_time();
   emit_subscriptions();
   return sim_->t() > before;
@@ -134,7 +158,7 @@ SimEntry::Progress SimEntry::advance_slice(double t_end_s, std::optional<RpcErro
         error.emplace(ErrorCode::internal_error, "server shutting down", nlohmann::json{{"t", sim_->t()}});
         return Progress::failed;
       }
-      if (!advance_piece(t_end_s)) break;  // within round-off of the end
+      if (!advance_piece(t_end_s, piece_samples())) break;  // within round-off of the end
       if (Clock::now() >= deadline && sim_->t() < t_end_s) return Progress::more;
     }
     return Progress::done;
@@ -216,11 +240,15 @@ void SimEntry::run_slice() {
         return;
       }
     }
+    // Paced runs take one sample at a time (the pacing above is per sample); so does a run
+    // whose next piece would pass the sample limit, which then stops at the last sample allowed.
+    int samples = run_.rate > 0 ? 1 : piece_samples();
+    if (samples > 1 && over_sample_limit(std::min(piece_end(samples), run_.until_s))) samples = 1;
     if (auto over = over_sample_limit(sim_->next_sample_time(t))) {  // an open-ended run
       return finish_run(protocol::FinishReason::error, &*over);
     }
     try {
-      if (!advance_piece(run_.until_s)) return finish_run(protocol::FinishReason::done);
+      if (!advance_piece(run_.until_s, samples)) return finish_run(protocol::FinishReason::done);
     } catch (const sim::SolverError& e) {
       publish_time();
       const RpcError error = solver_failure(e, sim_->t());

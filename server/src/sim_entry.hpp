@@ -75,7 +75,13 @@ class SimEntry : public std::enable_shared_from_this<SimEntry> {
   bool run_ready() const { return run_.active && !run_.waiting; }
   void run_slice();
   Progress advance_slice(double t_end_s, std::optional<protocol::RpcError>& error);
-  bool advance_piece(double limit_s);  // false if time could not move
+  // Advances `samples` sample intervals (at most to limit_s) in one Simulation::advance_to call;
+  // false if time could not move.
+  bool advance_piece(double limit_s, int samples = 1);
+  // The samples the next piece may take: as many as last took a quarter of a work slice, at most
+  // kMaxPieceSamples; one while a subscription needs every sample.
+  int piece_samples() const;
+  double piece_end(int samples) const;  // the sample `samples` intervals after now
   void emit_subscriptions();
   void finish_run(protocol::FinishReason reason, const protocol::RpcError* error = nullptr);
   bool alive(const Reply& reply);  // answers -32001 when destroyed
@@ -97,6 +103,7 @@ class SimEntry : public std::enable_shared_from_this<SimEntry> {
   std::deque<Job> jobs_;
   bool turn_scheduled_ = false;
   bool last_turn_was_run_ = false;
+  double sample_wall_s_ = 0;  // wall time per sample of the last piece (0: none measured yet)
 
   struct Run {
     bool active = false;

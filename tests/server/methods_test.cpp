@@ -271,6 +271,46 @@ TEST_F(Methods, SplittingARunDoesNotChangeIt) {
   EXPECT_EQ(c->result("sim.state", {{"sim", whole}}), c->result("sim.state", {{"sim", ran}}));
 }
 
+// Long steps and runs advance several samples per Simulation call (as many as fit in a quarter
+// of a work slice); a subscription makes them go sample by sample. Neither changes a number: 10 s
+// of three robots with command changes agree bit for bit whether taken in one sim.step, in a
+// sim.run, in 0.05 s steps, or in one sim.step with a subscription open.
+TEST_F(Methods, PiecesOfSeveralSamplesChangeNoNumber) {
+  auto c = connect();
+  json robots = json::array();
+  for (int i = 0; i < 3; ++i) {
+    const double sign = i % 2 == 0 ? 1.0 : -1.0;
+    std::string id = "r";
+    id += std::to_string(i);
+    robots.push_back({{"id", id},
+                      {"model", i == 2 ? "newton-euler" : "bond-graph"},
+                      {"pose", {0.5 * i, 0.0, 0.1 * i}},
+                      {"commands", json::array({json{{"t", 0}, {"torque", {0.2 * i, sign, 0.5}}},
+                                                json{{"t", 2.5}, {"torque", {-0.3, 0.4 * sign, 1.0}}},
+                                                json{{"t", 6.125}, {"torque", {0.0, 0.0, 0.0}}}})}});
+  }
+  std::vector<std::string> sims;
+  for (int k = 0; k < 4; ++k) sims.push_back(sim_of(c->result("sim.create", {{"robots", robots}})));
+  c->result("sim.step", {{"sim", sims[0]}, {"dt", 10}});
+  c->result("sim.run", {{"sim", sims[1]}, {"duration", 10}});
+  c->notification("sim.finished");
+  for (int k = 0; k < 200; ++k) c->result("sim.step", {{"sim", sims[2]}, {"dt", 0.05}});
+  auto watcher = connect();
+  watcher->result("sim.subscribe", {{"sim", sims[3]}, {"every", 0.5}});
+  c->result("sim.step", {{"sim", sims[3]}, {"dt", 10}});
+  for (int k = 1; k <= 20; ++k) {
+    const json m = watcher->notification("sim.state");
+    EXPECT_NEAR(m.at("params").at("t").get<double>(), 0.5 * k, 1e-9) << "every 0.5 s, none skipped";
+  }
+  const json trajectory = c->result("sim.trajectory", {{"sim", sims[0]}});
+  const json state = c->result("sim.state", {{"sim", sims[0]}});
+  EXPECT_EQ(state.at("t"), 10.0);
+  for (int k = 1; k < 4; ++k) {
+    EXPECT_EQ(c->result("sim.trajectory", {{"sim", sims[k]}}), trajectory) << "simulation " << k;
+    EXPECT_EQ(c->result("sim.state", {{"sim", sims[k]}}), state) << "simulation " << k;
+  }
+}
+
 TEST_F(Methods, BatchesAndNotifications) {
   auto c = connect();
   c->send_line(R"([{"jsonrpc":"2.0","id":"a","method":"server.info"},{"jsonrpc":"2.0","method":"sim.list"},)"
