@@ -179,21 +179,30 @@ TEST_F(Timing, PipelinedRequestsFromAClientThatDoesNotReadAreThrottledNotLost) {
   });
   // Whether the sender blocks depends on the kernel, not on the server: the server's receive
   // buffer may grow to tcp_rmem's maximum (32 MiB on the CI machines), more than all 20,000
-  // requests, and a test that expected the sender to block failed there now and then. What the
-  // server controls is that it stops taking requests once answers pile up: its queue reaches the
-  // cap and then stays exactly as it is while the client does not read.
+  // requests, and a test that expected the sender to block failed there now and then. Nor does
+  // the queue stay at the cap once reading has paused: the writer goes on moving it into the
+  // server's send buffer while autotuning grows that (up to tcp_wmem's 4 MiB), and reading
+  // resumes only when the queue is empty. What the server controls: the 10 MB of answers do not
+  // fit in the kernel's buffers, so its queue reaches the cap, and it never holds more than the
+  // cap plus what the requests in flight add; then nothing moves until the client reads.
+  bool reached = false;
+  for (int k = 0; k < 100 && !reached; ++k) {
+    std::this_thread::sleep_for(100ms);
+    reached = server->stats().max_queued_bytes_seen >= 256u * 1024u;
+  }
+  EXPECT_TRUE(reached) << "the answers should have piled up to the cap";
+  // While autotuning still grows the send buffer the queue fills and empties; once the kernel's
+  // buffers are full it holds what is left, and it stays so.
   std::size_t queued = 0;
-  bool paused = false;
-  for (int k = 0; k < 100 && !paused; ++k) {
+  int unchanged = 0;
+  for (int k = 0; k < 200 && unchanged < 5; ++k) {
     std::this_thread::sleep_for(100ms);
     const std::size_t now = server->stats().queued_bytes;
-    paused = now >= 256u * 1024u && now == queued;
+    unchanged = now == queued && now > 0 ? unchanged + 1 : 0;
     queued = now;
   }
-  EXPECT_TRUE(paused) << "the server should have stopped taking requests with " << queued << " bytes queued";
-  std::this_thread::sleep_for(300ms);
+  EXPECT_EQ(unchanged, 5) << "the server should have stopped taking requests (" << queued << " bytes queued)";
   const ServerStats stats = server->stats();
-  EXPECT_EQ(stats.queued_bytes, queued) << "and taken none since";
   // The cap, plus what the requests already in flight add when they finish.
   EXPECT_LE(stats.max_queued_bytes_seen, 256u * 1024u + 64u * 2048u);
   int received = 0;
