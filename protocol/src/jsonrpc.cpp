@@ -208,42 +208,39 @@ bool is_number_overflow(const json& value) {
 
 std::string dump(const json& value) { return value.dump(-1, ' ', false, json::error_handler_t::replace); }
 
-std::string serialize_result(const json& id, const json& result) {
-  std::string out = "{\"jsonrpc\":\"2.0\",\"id\":";
-  out += dump(id);
-  out += ",\"result\":";
-  out += dump(result);
+namespace {
+
+// {"jsonrpc":"2.0","id":<id>,"<member>":<body>}, body already serialised. text::append_id writes
+// dump(id) byte for byte, so the json and the text paths give the same envelopes.
+std::string answer_envelope(const json& id, std::string_view member, std::string_view body) {
+  std::string out;
+  out.reserve(48 + body.size());
+  out += "{\"jsonrpc\":\"2.0\",\"id\":";
+  text::append_id(out, id);
+  out += ",\"";
+  out += member;
+  out += "\":";
+  out += body;
   out += '}';
   return out;
+}
+
+}  // namespace
+
+std::string serialize_result(const json& id, const json& result) {
+  return answer_envelope(id, "result", dump(result));
 }
 
 std::string serialize_error(const json& id, const RpcError& error) {
-  std::string out = "{\"jsonrpc\":\"2.0\",\"id\":";
-  out += dump(id);
-  out += ",\"error\":";
-  out += error_object(error);
-  out += '}';
-  return out;
+  return answer_envelope(id, "error", error_object(error));
 }
 
 std::string serialize_notification(std::string_view method, const json& params) {
-  std::string out = "{\"jsonrpc\":\"2.0\",\"method\":";
-  out += dump(json(std::string(method)));
-  out += ",\"params\":";
-  out += dump(params);
-  out += '}';
-  return out;
+  return serialize_notification_text(method, dump(params));
 }
 
 std::string serialize_result_text(const json& id, std::string_view result) {
-  std::string out;
-  out.reserve(48 + result.size());
-  out += "{\"jsonrpc\":\"2.0\",\"id\":";
-  text::append_id(out, id);
-  out += ",\"result\":";
-  out += result;
-  out += '}';
-  return out;
+  return answer_envelope(id, "result", result);
 }
 
 std::string serialize_notification_text(std::string_view method, std::string_view params) {

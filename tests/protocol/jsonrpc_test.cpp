@@ -178,6 +178,16 @@ TEST(Serialize, ResultsErrorsNotificationsAndBatchesAreJsonRpc) {
   EXPECT_NO_THROW(serialize_error(1, RpcError(ErrorCode::invalid_params, "bad \xff byte", "x")));
 }
 
+// The envelopes as dump() of their parts gives them: the reference for both the json and the text
+// paths, which share one envelope writer (text::append_id for the id, not dump).
+std::string dumped_answer(const json& id, const std::string& member, const std::string& body) {
+  return "{\"jsonrpc\":\"2.0\",\"id\":" + dump(id) + ",\"" + member + "\":" + body + "}";
+}
+
+std::string dumped_notification(const std::string& method, const std::string& params) {
+  return "{\"jsonrpc\":\"2.0\",\"method\":" + dump(json(method)) + ",\"params\":" + params + "}";
+}
+
 TEST(Serialize, ReadyTextGetsTheEnvelopeDumpingItsJsonWouldGive) {
   const json result = json{{"robots", json::array()}, {"t", 0.25}, {"x", {1.0, -0.0, nullptr}}};
   const std::string text = dump(result);
@@ -185,10 +195,14 @@ TEST(Serialize, ReadyTextGetsTheEnvelopeDumpingItsJsonWouldGive) {
                          json(std::numeric_limits<std::int64_t>::min()), json(2.5), json(-0.0), json(1e-300),
                          json("abc"), json(""), json("q\"\\/\x01\x1f\x7f\t caf\xc3\xa9"), json("bad \xff \xc3"),
                          json(nullptr)}) {
-    EXPECT_EQ(serialize_result_text(id, text), serialize_result(id, result)) << dump(id);
+    EXPECT_EQ(serialize_result_text(id, text), dumped_answer(id, "result", text)) << dump(id);
+    EXPECT_EQ(serialize_result(id, result), dumped_answer(id, "result", text)) << dump(id);
+    const std::string error = serialize_error(id, RpcError(ErrorCode::invalid_params, "bad", "x"));
+    EXPECT_EQ(error.substr(0, error.find(",\"error\":")), "{\"jsonrpc\":\"2.0\",\"id\":" + dump(id)) << dump(id);
   }
   for (const std::string method : {"sim.state", "m\"\\\n\xc3\xa9", "bad \xff"}) {
-    EXPECT_EQ(serialize_notification_text(method, text), serialize_notification(method, result)) << method;
+    EXPECT_EQ(serialize_notification_text(method, text), dumped_notification(method, text)) << method;
+    EXPECT_EQ(serialize_notification(method, result), dumped_notification(method, text)) << method;
   }
   // An id as parse_message keeps it: each kind of number and string it can hold.
   for (const std::string id :
@@ -196,7 +210,8 @@ TEST(Serialize, ReadyTextGetsTheEnvelopeDumpingItsJsonWouldGive) {
     const auto m = parse_message(R"({"jsonrpc":"2.0","id":)" + id + R"(,"method":"sim.state"})");
     const auto r = only_request(m);
     ASSERT_TRUE(r.id.has_value()) << id;
-    EXPECT_EQ(serialize_result_text(*r.id, text), serialize_result(*r.id, result)) << id;
+    EXPECT_EQ(serialize_result_text(*r.id, text), dumped_answer(*r.id, "result", text)) << id;
+    EXPECT_EQ(serialize_result(*r.id, result), dumped_answer(*r.id, "result", text)) << id;
   }
 }
 
