@@ -102,10 +102,13 @@ twomr::sim::SimulationConfig circle_config() {
   return config;
 }
 
-void BM_CircleSimulation(benchmark::State& state) {
+// A new Simulation per run; cold: the retained plans released first, so that the plan of the run
+// before is freed and this one compiles its own (part of a cold start, so inside the timing).
+void run_simulations(benchmark::State& state, bool cold) {
   const twomr::sim::SimulationConfig config = circle_config();
   twomr::sim::IntegratorStats stats;
   for (auto _ : state) {
+    if (cold) twomr::sim::release_retained_models();
     twomr::sim::Simulation sim(config);
     sim.advance_to(tb::kCircleDuration_s);
     benchmark::DoNotOptimize(sim.t());
@@ -114,18 +117,8 @@ void BM_CircleSimulation(benchmark::State& state) {
   report(state, stats);
 }
 
-void BM_CircleSimulationCold(benchmark::State& state) {
-  const twomr::sim::SimulationConfig config = circle_config();
-  twomr::sim::IntegratorStats stats;
-  for (auto _ : state) {
-    twomr::sim::release_retained_models();  // frees the plan of the run before: part of a cold start
-    twomr::sim::Simulation sim(config);
-    sim.advance_to(tb::kCircleDuration_s);
-    benchmark::DoNotOptimize(sim.t());
-    stats = sim.stats("r1");
-  }
-  report(state, stats);
-}
+void BM_CircleSimulation(benchmark::State& state) { run_simulations(state, false); }
+void BM_CircleSimulationCold(benchmark::State& state) { run_simulations(state, true); }
 
 BENCHMARK_CAPTURE(BM_CircleIntegrator, bond_graph, ModelKind::bond_graph)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_CircleIntegrator, newton_euler, ModelKind::newton_euler)->Unit(benchmark::kMicrosecond);
