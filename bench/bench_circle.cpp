@@ -32,7 +32,7 @@
 #include <limits>
 
 #include "bench_support.hpp"
-#include "twomr/sim/simulation.hpp"
+#include "twomr/scenario/simulation.hpp"
 
 namespace {
 

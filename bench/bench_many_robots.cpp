@@ -32,8 +32,8 @@
 #include <string>
 
 #include "bench_support.hpp"
-#include "twomr/sim/simulation.hpp"
-#include "twomr/sim/thread_pool.hpp"
+#include "twomr/scenario/simulation.hpp"
+#include "twomr/scenario/thread_pool.hpp"
 
 namespace {
 

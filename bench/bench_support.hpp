@@ -8,8 +8,8 @@
 #include <string>
 #include <vector>
 
-#include "twomr/sim/integrator.hpp"
-#include "twomr/sim/robot.hpp"
+#include "twomr/ode/integrator.hpp"
+#include "twomr/robot/robot.hpp"
 
 namespace twomr::bench {
 

@@ -3,6 +3,6 @@
 foreach(name rhs circle many_robots)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench_${name}.cpp)
     add_executable(bench_${name} bench_${name}.cpp)
-    target_link_libraries(bench_${name} PRIVATE twomr_sim benchmark::benchmark)
+    target_link_libraries(bench_${name} PRIVATE twomr_scenario benchmark::benchmark)
   endif()
 endforeach()

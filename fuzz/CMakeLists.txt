@@ -5,7 +5,7 @@
 # Two ways in, both with clang (libFuzzer is clang's):
 #  - standalone, as scripts/fuzz.sh does: cmake -S fuzz -B build-fuzz -DCMAKE_CXX_COMPILER=clang++
 #  - from the top level under option TWOMR_FUZZ (add_subdirectory(fuzz)) when the whole build uses clang.
-# Either way the protocol and sim sources are compiled again here, instrumented for coverage
+# Standalone, the protocol and sim libraries are compiled again here, instrumented for coverage
 # (-fsanitize=fuzzer-no-link) and with ASan + UBSan, so the fuzzer sees inside the code it tests
 # whatever flags the rest of the build has.
 cmake_minimum_required(VERSION 3.25)
@@ -33,15 +33,15 @@ endif()
 
 set(twomr_fuzz_flags -Wall -Wextra -Wpedantic -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)
 
-file(GLOB twomr_fuzz_sim_sources CONFIGURE_DEPENDS ${TWOMR_FUZZ_ROOT}/sim/src/*.cpp)
-file(GLOB twomr_fuzz_protocol_sources CONFIGURE_DEPENDS ${TWOMR_FUZZ_ROOT}/protocol/src/*.cpp)
-add_library(twomr_fuzz_protocol STATIC ${twomr_fuzz_sim_sources} ${twomr_fuzz_protocol_sources})
-target_include_directories(twomr_fuzz_protocol PUBLIC ${TWOMR_FUZZ_ROOT}/sim/include ${TWOMR_FUZZ_ROOT}/protocol/include)
-target_compile_options(twomr_fuzz_protocol PUBLIC ${twomr_fuzz_flags} -fsanitize=fuzzer-no-link)
-target_link_libraries(twomr_fuzz_protocol
-  PUBLIC nlohmann_json::nlohmann_json Threads::Threads
-  PRIVATE SUNDIALS::cvode SUNDIALS::nvecserial SUNDIALS::sunmatrixdense SUNDIALS::sunlinsoldense Eigen3::Eigen)
-
+# The libraries under test are the real targets, built here once more with coverage feedback: the
+# sim layers the requests reach and protocol (standalone), or the top-level ones (under TWOMR_FUZZ).
+if(CMAKE_SOURCE_DIR STREQUAL CMAKE_CURRENT_SOURCE_DIR)
+  add_compile_options(${twomr_fuzz_flags} -fsanitize=fuzzer-no-link)
+  add_link_options(-fsanitize=address,undefined)
+  foreach(part sim/core sim/ode sim/bondgraph sim/robot sim/scenario protocol)
+    add_subdirectory(${TWOMR_FUZZ_ROOT}/${part} ${CMAKE_CURRENT_BINARY_DIR}/${part})
+  endforeach()
+endif()
 add_executable(fuzz_requests fuzz_requests.cpp)
-target_link_libraries(fuzz_requests PRIVATE twomr_fuzz_protocol)
+target_link_libraries(fuzz_requests PRIVATE twomr_protocol)
 target_link_options(fuzz_requests PRIVATE ${twomr_fuzz_flags} -fsanitize=fuzzer)

@@ -26,8 +26,8 @@
 #include "twomr/protocol/jsonrpc.hpp"
 #include "twomr/protocol/requests.hpp"
 #include "twomr/protocol/results.hpp"
-#include "twomr/sim/errors.hpp"
-#include "twomr/sim/simulation.hpp"
+#include "twomr/core/errors.hpp"
+#include "twomr/scenario/simulation.hpp"
 
 namespace {
 

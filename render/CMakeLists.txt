@@ -1,10 +1,15 @@
 # twomr_render: off-screen top-view pictures of trajectories (OpenGL through OSMesa, FreeType
-# text, libpng). Independent of twomr_sim: the server converts trajectories to RobotTrack.
+# text, libpng). Depends on no simulation code: its callers turn trajectories into RobotTracks.
 set(TWOMR_RENDER_FONT "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf" CACHE FILEPATH
     "TrueType font for labels in rendered pictures (Debian: fonts-dejavu-core)")
 
-file(GLOB twomr_render_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-add_library(twomr_render ${twomr_render_sources})
+add_library(twomr_render
+  src/font.cpp
+  src/mesh.cpp
+  src/offscreen_context.cpp
+  src/plan.cpp
+  src/png.cpp
+  src/renderer.cpp)
 target_include_directories(twomr_render
   PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)

@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
 # Installs the Debian packages twomr needs, only those that are missing.
 set -euo pipefail
+# libomp-14-dev: SUNDIALS' CMake config asks for OpenMP, and clang (scripts/fuzz.sh) has its own.
 packages=(
   build-essential cmake pkg-config git
   libeigen3-dev libsundials-dev libboost-dev nlohmann-json3-dev
   libosmesa6-dev libpng-dev libfreetype-dev fonts-dejavu-core
   libgtest-dev libgmock-dev libbenchmark-dev
   python3 python3-numpy python3-scipy
-  clang libclang-rt-14-dev redis-server netcat-openbsd
+  clang libclang-rt-14-dev libomp-14-dev redis-server netcat-openbsd
 )
 missing=()
 for p in "${packages[@]}"; do

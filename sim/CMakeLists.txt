@@ -1,14 +1,14 @@
-# twomr_sim: bond-graph engine, CVODE integrator, TWOMR models, simulations and scenarios.
-file(GLOB twomr_sim_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-add_library(twomr_sim ${twomr_sim_sources})
-target_include_directories(twomr_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(twomr_sim
-  PUBLIC nlohmann_json::nlohmann_json Threads::Threads
-  PRIVATE SUNDIALS::cvode SUNDIALS::nvecserial SUNDIALS::sunmatrixdense
-          Eigen3::Eigen)
-
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/tools/twomr_sim_main.cpp)
-  add_executable(twomr-sim tools/twomr_sim_main.cpp)
-  # The CLI draws pictures too; the twomr_sim library itself does not depend on render.
-  target_link_libraries(twomr-sim PRIVATE twomr_sim twomr_render)
-endif()
+# The simulation layer, one library per stage. Each depends only on the ones above it in this list,
+# and nothing here depends on protocol/, render/ or server/ (twomr-sim, a program, is the exception):
+#   core       user-input errors shared by every layer
+#   ode        OdeSystem, Integrator (CVODE behind RAII), the dense CVODE kernels
+#   bondgraph  the bond-graph engine: graph, causality, exchange format, compiled plan
+#   robot      TWOMR parameters and presets, RobotModel, the bond-graph builders, Newton–Euler
+#   scenario   Simulation (many robots on one clock), ThreadPool, scenario files
+#   cli        twomr-sim: scenario files run without the server
+add_subdirectory(core)
+add_subdirectory(ode)
+add_subdirectory(bondgraph)
+add_subdirectory(robot)
+add_subdirectory(scenario)
+add_subdirectory(cli)

@@ -7,8 +7,8 @@
 #include <utility>
 
 #include "twomr/protocol/jsonrpc.hpp"
-#include "twomr/sim/errors.hpp"
-#include "twomr/sim/json.hpp"
+#include "twomr/core/errors.hpp"
+#include "twomr/scenario/json.hpp"
 
 namespace twomr::protocol {
 namespace {

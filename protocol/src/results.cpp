@@ -4,7 +4,7 @@
 #include <type_traits>
 
 #include "json_text.hpp"
-#include "twomr/sim/json.hpp"
+#include "twomr/scenario/json.hpp"
 
 namespace twomr::protocol {
 

@@ -9,8 +9,8 @@
 #include "sim_entry.hpp"
 #include "twomr/protocol/requests.hpp"
 #include "twomr/protocol/results.hpp"
-#include "twomr/sim/errors.hpp"
-#include "twomr/sim/twomr_bond_graph.hpp"
+#include "twomr/core/errors.hpp"
+#include "twomr/robot/twomr_bond_graph.hpp"
 
 #ifndef TWOMR_VERSION
 #define TWOMR_VERSION "0.0.0"

@@ -9,7 +9,7 @@
 
 #include "twomr/protocol/requests.hpp"
 #include "twomr/render/renderer.hpp"
-#include "twomr/sim/simulation.hpp"
+#include "twomr/scenario/simulation.hpp"
 
 namespace twomr::server {
 

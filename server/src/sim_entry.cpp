@@ -11,8 +11,8 @@
 #include "pictures.hpp"
 #include "session.hpp"
 #include "twomr/protocol/jsonrpc.hpp"
-#include "twomr/sim/errors.hpp"
-#include "twomr/sim/integrator.hpp"
+#include "twomr/core/errors.hpp"
+#include "twomr/ode/integrator.hpp"
 
 namespace twomr::server {
 

@@ -23,7 +23,7 @@
 #include "reply.hpp"
 #include "twomr/protocol/requests.hpp"
 #include "twomr/protocol/results.hpp"
-#include "twomr/sim/simulation.hpp"
+#include "twomr/scenario/simulation.hpp"
 
 namespace twomr::server {
 

@@ -1,5 +1,8 @@
-file(GLOB twomr_protocol_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
-add_executable(twomr_protocol_tests ${twomr_protocol_test_sources})
+add_executable(twomr_protocol_tests
+  framing_test.cpp
+  jsonrpc_test.cpp
+  requests_test.cpp
+  results_test.cpp)
 target_link_libraries(twomr_protocol_tests PRIVATE twomr_protocol GTest::gtest_main)
 gtest_discover_tests(twomr_protocol_tests TEST_PREFIX protocol. DISCOVERY_TIMEOUT 60 PROPERTIES LABELS protocol)
 

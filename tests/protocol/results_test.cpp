@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "twomr/protocol/jsonrpc.hpp"
-#include "twomr/sim/simulation.hpp"
+#include "twomr/scenario/simulation.hpp"
 
 namespace twomr::protocol {
 namespace {

@@ -4,8 +4,8 @@
 #include <atomic>
 #include <vector>
 
-#include "twomr/sim/json.hpp"
-#include "twomr/sim/simulation.hpp"
+#include "twomr/scenario/json.hpp"
+#include "twomr/scenario/simulation.hpp"
 
 namespace twomr::server::testing {
 namespace {

@@ -5,8 +5,8 @@
 #include <string>
 #include <vector>
 
-#include "twomr/sim/json.hpp"
-#include "twomr/sim/simulation.hpp"
+#include "twomr/scenario/json.hpp"
+#include "twomr/scenario/simulation.hpp"
 
 namespace twomr::server::testing {
 namespace {

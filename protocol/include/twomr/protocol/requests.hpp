@@ -16,8 +16,8 @@
 #include <nlohmann/json.hpp>
 
 #include "twomr/protocol/errors.hpp"
-#include "twomr/sim/robot.hpp"
-#include "twomr/sim/simulation.hpp"
+#include "twomr/robot/robot.hpp"
+#include "twomr/scenario/simulation.hpp"
 
 namespace twomr::protocol {
 

@@ -9,7 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "twomr/protocol/errors.hpp"
-#include "twomr/sim/simulation.hpp"
+#include "twomr/scenario/simulation.hpp"
 
 namespace twomr::protocol {
 

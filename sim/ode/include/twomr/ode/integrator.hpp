@@ -1,0 +1,89 @@
+#pragma once
+// CVODE (SUNDIALS 6.4) integration of an OdeSystem: BDF, Newton iteration, dense direct solver.
+// One RAII owner holds context, vector, matrix, linear solver and CVODE memory, released in reverse
+// order of creation. Every CVODE failure is a SolverError carrying CVODE's own message and the time
+// reached; after a failure the integrator is back at its last good (t, x) and can be used again.
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <span>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "twomr/ode/ode_system.hpp"
+
+namespace twomr::sim {
+
+struct SolverOptions {
+  double rtol = 1e-6;         // relative tolerance (-)
+  double atol = 1e-9;         // absolute tolerance, in each state's own unit
+  double max_step_s = 0.0;    // largest internal step (s); 0 = unlimited
+  // Internal steps allowed per Integrator::advance_to call, and between two resets of the budget
+  // for interpolate_to (Simulation resets it at every sample and restart: per sample interval).
+  long max_num_steps = 500000;
+  bool analytic_jacobian = true;  // false: CVODE's difference-quotient Jacobian
+};
+
+class SolverError : public std::runtime_error {
+ public:
+  SolverError(const std::string& what, double t_reached_s, int cvode_flag)
+      : std::runtime_error(what), t_reached_s_(t_reached_s), cvode_flag_(cvode_flag) {}
+  double t_reached_s() const { return t_reached_s_; }
+  int cvode_flag() const { return cvode_flag_; }
+
+ private:
+  double t_reached_s_;
+  int cvode_flag_;
+};
+
+struct IntegratorStats {
+  std::int64_t steps = 0;
+  std::int64_t rhs_evals = 0;        // including those for difference-quotient Jacobians
+  std::int64_t jacobian_evals = 0;
+  std::int64_t nonlinear_iters = 0;
+  std::int64_t error_test_fails = 0;
+  std::int64_t reinits = 0;
+};
+
+class Integrator {
+ public:
+  Integrator(OdeSystem& system, double t0_s, std::span<const double> x0, const SolverOptions& options);
+  ~Integrator();
+  Integrator(const Integrator&) = delete;
+  Integrator& operator=(const Integrator&) = delete;
+
+  // Integrates to exactly t_out_s: a stop time is set, so CVODE never steps past it (unless an
+  // earlier interpolate_to already took it past, in which case the state is interpolated there).
+  // Throws SolverError; on failure t() and x() are those before the call.
+  void advance_to(double t_out_s);
+  // Dense output: CVODE steps on until its own time reaches t_out_s (possibly beyond it, never
+  // beyond stop_s >= t_out_s, which it lands on exactly, unless an earlier call already took it
+  // past stop_s) and the state at t_out_s comes from its interpolating polynomial, accurate to
+  // the same tolerances as the steps. The steps then depend
+  // only on restarts and stops, never on where outputs are taken, so cutting an interval into
+  // several calls changes no bit of the result. first_output_s (> t()) is the output time CVODE
+  // sizes its first step by after a restart (ignored otherwise); callers that want cut-invariance
+  // pass one that does not depend on the cut. Throws SolverError as advance_to does, and
+  // invalid_argument for a stop before t_out_s or a first output not after t(). Steps count
+  // against max_num_steps until reset_step_budget() or a restart, not per call, so that the
+  // budget does not depend on the cut either.
+  void interpolate_to(double t_out_s, double stop_s = std::numeric_limits<double>::infinity(),
+                      double first_output_s = std::numeric_limits<double>::quiet_NaN());
+  void reset_step_budget();
+  // Restart the multistep history at the current (t, x): call after an input discontinuity.
+  void reinit();
+  // Replace the state (e.g. a restored snapshot) and restart at it.
+  void reset(double t_s, std::span<const double> x);
+
+  double t() const;
+  std::span<const double> x() const;
+  IntegratorStats stats() const;
+  const SolverOptions& options() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace twomr::sim

@@ -1,0 +1,431 @@
+// CVODE integration of an OdeSystem (SUNDIALS 6.4).
+//
+//   x' = f(t, x), x(t0) = x0, with f and (optionally) df/dx from the OdeSystem.
+//   Method: variable-order BDF, Newton iteration, dense direct linear solver (twomr's LU on a
+//   dense SUNMatrix, with twomr's serial vector kernels: cvode_kernels.hpp says why).
+//   Jacobian: the system's analytic one when it has one and the options ask for it, otherwise
+//   CVODE's internal difference quotients.
+//   Tolerances: scalar rtol, per-state atol_i = atol * system.atol_scale(i) (CVodeSVtolerances).
+//   Output: one step per CVode call (CV_ONE_STEP) until CVODE's time reaches the output time, then
+//   CVODE's interpolating polynomial (CVodeGetDky) there. advance_to sets the output time as the
+//   stop time, so the state is at exactly that time; interpolate_to stops only where its caller
+//   asks (Simulation never does), so outputs never cut a step.
+//
+// Every CVODE call's return code is checked where it is made. A failure throws SolverError with
+// CVODE's flag name, the message CVODE reported through its error handler and the time it reached,
+// after the integrator has been put back at its last good (t, x) and re-initialised there.
+// Exceptions thrown by the model inside CVODE's callbacks never cross the C code: the callback
+// records them and returns "unrecoverable", and advance_to converts them once CVode has returned.
+#include "twomr/ode/integrator.hpp"
+
+#include <cvode/cvode.h>
+#include <nvector/nvector_serial.h>
+#include <sunlinsol/sunlinsol_dense.h>
+#include <sunmatrix/sunmatrix_dense.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <exception>
+#include <limits>
+#include <sstream>
+#include <type_traits>
+
+#include "cvode_kernels.hpp"
+#include "twomr/core/errors.hpp"
+
+namespace twomr::sim {
+namespace {
+
+static_assert(std::is_same_v<realtype, double>, "twomr expects SUNDIALS built with double precision");
+
+struct ContextDeleter {
+  void operator()(SUNContext context) const { SUNContext_Free(&context); }
+};
+struct VectorDeleter {
+  void operator()(N_Vector vector) const { N_VDestroy(vector); }
+};
+struct MatrixDeleter {
+  void operator()(SUNMatrix matrix) const { SUNMatDestroy(matrix); }
+};
+struct LinearSolverDeleter {
+  void operator()(SUNLinearSolver solver) const { SUNLinSolFree(solver); }
+};
+struct CvodeDeleter {
+  void operator()(void* memory) const { CVodeFree(&memory); }
+};
+
+using ContextPtr = std::unique_ptr<std::remove_pointer_t<SUNContext>, ContextDeleter>;
+using VectorPtr = std::unique_ptr<std::remove_pointer_t<N_Vector>, VectorDeleter>;
+using MatrixPtr = std::unique_ptr<std::remove_pointer_t<SUNMatrix>, MatrixDeleter>;
+using LinearSolverPtr = std::unique_ptr<std::remove_pointer_t<SUNLinearSolver>, LinearSolverDeleter>;
+using CvodePtr = std::unique_ptr<void, CvodeDeleter>;
+
+std::string format_time(double t) {
+  std::ostringstream out;
+  out.precision(17);
+  out << t;
+  return out.str();
+}
+
+// CVodeGetReturnFlagName hands back a malloc'ed string that the caller frees.
+std::string flag_name(int flag) {
+  char* name = CVodeGetReturnFlagName(flag);
+  if (name == nullptr) return "flag " + std::to_string(flag);
+  std::string result(name);
+  std::free(name);
+  return result;
+}
+
+std::string describe(const std::exception_ptr& error) {
+  try {
+    std::rethrow_exception(error);
+  } catch (const std::exception& e) {
+    return e.what();
+  } catch (...) {
+    return "unknown exception";
+  }
+}
+
+}  // namespace
+
+struct Integrator::Impl {
+  Impl(OdeSystem& system_, const SolverOptions& options_)
+      : system(system_), options(options_), n(system_.state_size()) {}
+
+  OdeSystem& system;
+  SolverOptions options;
+  std::size_t n;
+
+  double t = 0;               // last good time (s)
+  std::vector<double> x;      // last good state
+  IntegratorStats base_stats;  // counters accumulated before the last CVodeReInit (which zeroes them)
+
+  // Filled by the callbacks during one CVode call.
+  std::exception_ptr callback_error;
+  std::string last_error_message;
+  std::string last_warning_message;
+
+  kernels::DenseLuState lu_state;  // linear_solver's pivots: declared first, so it outlives it
+  long budget_steps = 0;  // steps counted against options.max_num_steps since the last reset
+
+  // Creation order; members are destroyed in reverse, so CVODE memory goes first, the context last.
+  ContextPtr context;
+  VectorPtr y;
+  VectorPtr abstol;
+  MatrixPtr matrix;
+  LinearSolverPtr linear_solver;
+  CvodePtr cvode;
+
+  std::span<double> view(N_Vector v) const { return {N_VGetArrayPointer(v), n}; }
+
+  static int rhs_callback(realtype t_s, N_Vector y_now, N_Vector ydot, void* user_data) {
+    auto* self = static_cast<Impl*>(user_data);
+    try {
+      const std::span<double> xdot = self->view(ydot);
+      self->system.rhs(t_s, self->view(y_now), xdot);
+      // A non-finite derivative is usually a step too large for the model: let CVODE retry smaller.
+      for (double value : xdot) {
+        if (!std::isfinite(value)) return 1;
+      }
+      return 0;
+    } catch (...) {
+      self->callback_error = std::current_exception();
+      return -1;
+    }
+  }
+
+  static int jacobian_callback(realtype t_s, N_Vector y_now, N_Vector /*fy*/, SUNMatrix jac,
+                               void* user_data, N_Vector, N_Vector, N_Vector) {
+    auto* self = static_cast<Impl*>(user_data);
+    try {
+      if (SUNMatZero(jac) != SUNMAT_SUCCESS) return -1;
+      const std::span<double> entries{SUNDenseMatrix_Data(jac), self->n * self->n};
+      self->system.jacobian(t_s, self->view(y_now), entries);
+      for (double value : entries) {
+        if (!std::isfinite(value)) return 1;
+      }
+      return 0;
+    } catch (...) {
+      self->callback_error = std::current_exception();
+      return -1;
+    }
+  }
+
+  static void error_handler(int error_code, const char* /*module*/, const char* function, char* msg,
+                            void* user_data) {
+    auto* self = static_cast<Impl*>(user_data);
+    try {
+      std::string text = std::string(function != nullptr ? function : "CVODE") + ": " +
+                         (msg != nullptr ? msg : "");
+      if (error_code == CV_WARNING) {
+        self->last_warning_message = std::move(text);
+      } else {
+        self->last_error_message = std::move(text);
+      }
+    } catch (...) {
+      // Out of memory while copying a message: the return flag still reports the failure.
+    }
+  }
+
+  // Turns a failed CVODE setup call into a SolverError at the current time.
+  void check(int flag, const char* call) const {
+    if (flag >= 0) return;
+    std::string message = std::string(call) + " failed: " + flag_name(flag);
+    if (!last_error_message.empty()) message += ": " + last_error_message;
+    throw SolverError(message, t, flag);
+  }
+  void check_pointer(const void* pointer, const char* call) const {
+    if (pointer == nullptr) throw SolverError(std::string(call) + " failed (out of memory)", t, CV_MEM_FAIL);
+  }
+
+  IntegratorStats current_stats() const {
+    long steps = 0, rhs = 0, rhs_ls = 0, jac = 0, nonlinear = 0, error_fails = 0;
+    void* mem = cvode.get();
+    check(CVodeGetNumSteps(mem, &steps), "CVodeGetNumSteps");
+    check(CVodeGetNumRhsEvals(mem, &rhs), "CVodeGetNumRhsEvals");
+    check(CVodeGetNumLinRhsEvals(mem, &rhs_ls), "CVodeGetNumLinRhsEvals");
+    check(CVodeGetNumJacEvals(mem, &jac), "CVodeGetNumJacEvals");
+    check(CVodeGetNumNonlinSolvIters(mem, &nonlinear), "CVodeGetNumNonlinSolvIters");
+    check(CVodeGetNumErrTestFails(mem, &error_fails), "CVodeGetNumErrTestFails");
+    IntegratorStats stats = base_stats;
+    stats.steps += steps;
+    stats.rhs_evals += rhs + rhs_ls;
+    stats.jacobian_evals += jac;
+    stats.nonlinear_iters += nonlinear;
+    stats.error_test_fails += error_fails;
+    return stats;
+  }
+
+  void integrate(const char* caller, double t_out_s, double stop_s, double first_output_s);
+  [[noreturn]] void fail(int flag, double t_reached);
+
+  // Restarts CVODE at the last good (t, x).
+  void restart() {
+    budget_steps = 0;
+    base_stats = current_stats();
+    std::copy(x.begin(), x.end(), view(y.get()).begin());
+    last_error_message.clear();
+    check(CVodeReInit(cvode.get(), t, y.get()), "CVodeReInit");
+    ++base_stats.reinits;
+  }
+};
+
+Integrator::Integrator(OdeSystem& system, double t0_s, std::span<const double> x0,
+                       const SolverOptions& options)
+    : impl_(std::make_unique<Impl>(system, options)) {
+  Impl& s = *impl_;
+  if (!(std::isfinite(options.rtol) && options.rtol > 0)) {
+    throw InputError("solver.rtol", "rtol must be finite and > 0");
+  }
+  if (!(std::isfinite(options.atol) && options.atol > 0)) {
+    throw InputError("solver.atol", "atol must be finite and > 0");
+  }
+  if (!(std::isfinite(options.max_step_s) && options.max_step_s >= 0)) {
+    throw InputError("solver.max_step", "max_step must be finite and > 0 (0 = unlimited)");
+  }
+  if (options.max_num_steps <= 0) {
+    throw InputError("solver.max_num_steps", "max_num_steps must be > 0");
+  }
+  if (s.n == 0) throw std::invalid_argument("Integrator: the system has no states");
+  if (x0.size() != s.n) {
+    throw std::invalid_argument("Integrator: initial state has " + std::to_string(x0.size()) +
+                                " entries, the system " + std::to_string(s.n));
+  }
+  if (!std::isfinite(t0_s)) throw std::invalid_argument("Integrator: initial time is not finite");
+  s.t = t0_s;
+  s.x.assign(x0.begin(), x0.end());
+  const auto length = static_cast<sunindextype>(s.n);
+
+  SUNContext context = nullptr;
+  if (SUNContext_Create(nullptr, &context) != 0 || context == nullptr) {
+    throw SolverError("SUNContext_Create failed", t0_s, CV_MEM_FAIL);
+  }
+  s.context.reset(context);
+
+  s.y.reset(N_VNew_Serial(length, context));
+  s.check_pointer(s.y.get(), "N_VNew_Serial");
+  kernels::use_fast_vector_ops(s.y.get());
+  std::copy(x0.begin(), x0.end(), s.view(s.y.get()).begin());
+
+  s.abstol.reset(N_VNew_Serial(length, context));
+  s.check_pointer(s.abstol.get(), "N_VNew_Serial");
+  kernels::use_fast_vector_ops(s.abstol.get());
+  const std::span<double> abstol = s.view(s.abstol.get());
+  for (std::size_t i = 0; i < s.n; ++i) {
+    const double scale = system.atol_scale(i);
+    if (!(std::isfinite(scale) && scale > 0)) {
+      throw std::invalid_argument("Integrator: atol_scale(" + std::to_string(i) + ") must be > 0");
+    }
+    abstol[i] = options.atol * scale;
+  }
+
+  s.matrix.reset(SUNDenseMatrix(length, length, context));
+  s.check_pointer(s.matrix.get(), "SUNDenseMatrix");
+  kernels::use_fast_matrix_ops(s.matrix.get());
+  s.linear_solver.reset(kernels::make_dense_lu_solver(context, s.lu_state, length));
+  s.check_pointer(s.linear_solver.get(), "SUNLinSolNewEmpty");
+
+  s.cvode.reset(CVodeCreate(CV_BDF, context));
+  s.check_pointer(s.cvode.get(), "CVodeCreate");
+  void* mem = s.cvode.get();
+  // The handler goes in first so that every later failure comes with CVODE's own words, and so
+  // that CVODE never prints to stderr (a server's stderr is not the user's).
+  s.check(CVodeSetErrHandlerFn(mem, &Impl::error_handler, &s), "CVodeSetErrHandlerFn");
+  s.check(CVodeSetUserData(mem, &s), "CVodeSetUserData");
+  s.check(CVodeInit(mem, &Impl::rhs_callback, t0_s, s.y.get()), "CVodeInit");
+  s.check(CVodeSVtolerances(mem, options.rtol, s.abstol.get()), "CVodeSVtolerances");
+  s.check(CVodeSetLinearSolver(mem, s.linear_solver.get(), s.matrix.get()), "CVodeSetLinearSolver");
+  if (options.analytic_jacobian && system.has_jacobian()) {
+    s.check(CVodeSetJacFn(mem, &Impl::jacobian_callback), "CVodeSetJacFn");
+  }
+  s.check(CVodeSetMaxNumSteps(mem, options.max_num_steps), "CVodeSetMaxNumSteps");
+  if (options.max_step_s > 0) s.check(CVodeSetMaxStep(mem, options.max_step_s), "CVodeSetMaxStep");
+}
+
+Integrator::~Integrator() = default;
+
+void Integrator::advance_to(double t_out_s) {
+  impl_->budget_steps = 0;
+  impl_->integrate("advance_to", t_out_s, t_out_s, t_out_s);
+}
+
+void Integrator::interpolate_to(double t_out_s, double stop_s, double first_output_s) {
+  if (std::isnan(stop_s) || stop_s < t_out_s) {
+    throw std::invalid_argument("Integrator::interpolate_to: stop time " + format_time(stop_s) +
+                                " s is before the output time " + format_time(t_out_s) + " s");
+  }
+  if (std::isnan(first_output_s)) first_output_s = t_out_s;
+  if (!(first_output_s > impl_->t)) {
+    throw std::invalid_argument("Integrator::interpolate_to: first output time " + format_time(first_output_s) +
+                                " s is not after the current time " + format_time(impl_->t) + " s");
+  }
+  impl_->integrate("interpolate_to", t_out_s, stop_s, first_output_s);
+}
+
+void Integrator::reset_step_budget() { impl_->budget_steps = 0; }
+
+void Integrator::Impl::integrate(const char* caller, double t_out_s, double stop_s, double first_output_s) {
+  if (!std::isfinite(t_out_s)) throw std::invalid_argument(std::string("Integrator::") + caller + ": time is not finite");
+  if (t_out_s < t) {
+    throw std::invalid_argument(std::string("Integrator::") + caller + ": t = " + format_time(t_out_s) +
+                                " s is before the current time " + format_time(t) + " s");
+  }
+  if (t_out_s == t) return;
+  void* mem = cvode.get();
+  realtype t_internal = t;
+  check(CVodeGetCurrentTime(mem, &t_internal), "CVodeGetCurrentTime");
+  // An interval at round-off level right after a restart is below what CVODE can resolve (it
+  // reports CV_TOO_CLOSE); the state cannot change measurably over it.
+  const double too_close = 4 * std::numeric_limits<double>::epsilon() * std::max(std::abs(t), std::abs(t_out_s));
+  if (t_internal <= t && t_out_s - t <= too_close) {
+    t = t_out_s;
+    return;
+  }
+
+  callback_error = nullptr;
+  last_error_message.clear();
+  last_warning_message.clear();
+  if (t_internal < t_out_s) {
+    // CVODE has no way to clear a stop time in 6.4; the largest double is one it never reaches.
+    const double stop = std::isfinite(stop_s) ? stop_s : std::numeric_limits<double>::max();
+    check(CVodeSetStopTime(mem, stop), "CVodeSetStopTime");
+  }
+  // CVODE sizes its first step after a restart by the distance to this time; one within
+  // round-off of t would make it give up (CV_TOO_CLOSE) however far the output is.
+  if (first_output_s - t <= too_close) first_output_s = t_out_s;
+  // One step per CVode call: the loop, not CVODE's output logic, decides when to stop, so that
+  // where the outputs are taken never changes a step.
+  realtype t_reached = t_internal;
+  while (t_reached < t_out_s) {
+    if (budget_steps >= options.max_num_steps) {
+      const std::string message = "CVode failed at t = " + format_time(t_reached) +
+                                  " s: CV_TOO_MUCH_WORK: more than max_num_steps = " +
+                                  std::to_string(options.max_num_steps) + " steps on the way to t = " +
+                                  format_time(t_out_s) + " s";
+      restart();
+      throw SolverError(message, t_reached, CV_TOO_MUCH_WORK);
+    }
+    const int flag = CVode(mem, first_output_s, y.get(), &t_reached, CV_ONE_STEP);
+    ++budget_steps;
+    if (flag < 0 || callback_error) fail(flag, t_reached);
+    // When the error norm overflows (inputs near the double range), CVODE can pick h = 0 and
+    // report success while the state never moved; that is a failure, not a result.
+    realtype h_last = 0;
+    check(CVodeGetLastStep(mem, &h_last), "CVodeGetLastStep");
+    if (!(std::isfinite(h_last) && h_last > 0)) {
+      std::string message = "CVode reported success at t = " + format_time(t_reached) +
+                            " s but its last step size is " + format_time(h_last) + " s";
+      if (!last_warning_message.empty()) message += " (" + last_warning_message + ")";
+      restart();
+      throw SolverError(message, std::min<double>(t_reached, t_out_s), CV_UNRECOGNIZED_ERR);
+    }
+    if (flag == CV_TSTOP_RETURN) break;
+  }
+  // At a stop CVODE's own time may differ from it by round-off; the output is the stop itself.
+  if (t_reached < t_out_s && !(std::abs(t_reached - t_out_s) <= 1e-10 * std::max(1.0, std::abs(t_out_s)))) {
+    const std::string message = "CVode stopped at t = " + format_time(t_reached) + " s, short of t = " +
+                                format_time(t_out_s) + " s";
+    restart();
+    throw SolverError(message, t_reached, CV_UNRECOGNIZED_ERR);
+  }
+  const int dky = CVodeGetDky(mem, t_out_s, 0, y.get());
+  if (dky < 0) {
+    std::string message = "CVodeGetDky failed at t = " + format_time(t_out_s) + " s: " + flag_name(dky);
+    if (!last_error_message.empty()) message += ": " + last_error_message;
+    restart();
+    throw SolverError(message, t_out_s, dky);
+  }
+  const std::span<const double> y_out = view(y.get());
+  if (!std::all_of(y_out.begin(), y_out.end(), [](double v) { return std::isfinite(v); })) {
+    std::string message = "CVode reported success at t = " + format_time(t_out_s) + " s but the state is not finite";
+    if (!last_warning_message.empty()) message += " (" + last_warning_message + ")";
+    restart();
+    throw SolverError(message, t_out_s, CV_UNRECOGNIZED_ERR);
+  }
+  t = t_out_s;
+  std::copy(y_out.begin(), y_out.end(), x.begin());
+}
+
+// Puts the integrator back at its last good (t, x) and throws the failure of a CVode call.
+void Integrator::Impl::fail(int flag, double t_reached) {
+  std::string message;
+  if (callback_error) {
+    message = "model evaluation failed at t = " + format_time(t_reached) + " s: " + describe(callback_error) +
+              " (" + flag_name(flag) + ")";
+  } else {
+    message = "CVode failed at t = " + format_time(t_reached) + " s: " + flag_name(flag);
+    if (!last_error_message.empty()) {
+      message += ": " + last_error_message;
+    } else if (!last_warning_message.empty()) {
+      message += ": " + last_warning_message;
+    }
+  }
+  const std::exception_ptr model_error = callback_error;
+  callback_error = nullptr;
+  restart();
+  // Exceptions that are not std::exception are not ours to translate.
+  try {
+    if (model_error) std::rethrow_exception(model_error);
+  } catch (const std::exception&) {
+  }
+  throw SolverError(message, t_reached, flag < 0 ? flag : CV_UNRECOGNIZED_ERR);
+}
+
+void Integrator::reinit() { impl_->restart(); }
+
+void Integrator::reset(double t_s, std::span<const double> x) {
+  Impl& s = *impl_;
+  if (x.size() != s.n) throw std::invalid_argument("Integrator::reset: wrong state size");
+  if (!std::isfinite(t_s)) throw std::invalid_argument("Integrator::reset: time is not finite");
+  s.t = t_s;
+  std::copy(x.begin(), x.end(), s.x.begin());
+  s.restart();
+}
+
+double Integrator::t() const { return impl_->t; }
+std::span<const double> Integrator::x() const { return impl_->x; }
+IntegratorStats Integrator::stats() const { return impl_->current_stats(); }
+const SolverOptions& Integrator::options() const { return impl_->options; }
+
+}  // namespace twomr::sim

@@ -1,0 +1,33 @@
+#pragma once
+// The TWOMR assembled from subsystem bond graphs (model.md section 4) and run by the bond-graph
+// engine. Implemented in src/twomr_bond_graph.cpp.
+#include <memory>
+
+#include <nlohmann/json.hpp>
+
+#include "twomr/robot/robot.hpp"
+
+namespace twomr::sim {
+
+class BondGraph;
+
+// The robot's bond graph, assembled from motor, gear, wheel/ground, body, yaw and pose builders.
+BondGraph build_twomr_bond_graph(Drive drive, const RobotParams& params);
+// The immutable part of a bond-graph robot: its compiled plan (graph, names, evaluation plans),
+// where the observed bonds and states are, its drive and parameters. Robots made from one share
+// it and each own only their inputs and workspace (about 1 kB). Throws InputError for bad params.
+struct BondGraphRobotPlan;
+std::shared_ptr<const BondGraphRobotPlan> compile_bond_graph_robot(Drive drive, const RobotParams& params);
+// A RobotModel on a shared plan: its own inputs (zero) and workspace, no compilation.
+std::unique_ptr<RobotModel> make_bond_graph_robot(std::shared_ptr<const BondGraphRobotPlan> plan);
+// A RobotModel running a bond graph compiled for it alone (validated params; throws InputError).
+// make_robot_model shares plans between robots instead.
+std::unique_ptr<RobotModel> make_bond_graph_robot(Drive drive, const RobotParams& params);
+// The shared plan a bond-graph robot runs (robots sharing one give the same pointer); nullptr for
+// a model of another kind.
+const BondGraphRobotPlan* shared_plan_of(const RobotModel& model);
+// The engine's JSON exchange format of the robot's bond graph, with assigned causality and states
+// (docs/bondgraph-format.md); what model.describe returns.
+nlohmann::json describe_twomr_bond_graph(Drive drive, const RobotParams& params);
+
+}  // namespace twomr::sim

@@ -1,0 +1,131 @@
+// RobotParams by name (model.md section 5), presets, and the drive / model-kind names users type.
+#include <cmath>
+#include <sstream>
+#include <utility>
+
+#include "twomr/robot/robot.hpp"
+
+namespace twomr::sim {
+namespace {
+
+struct ParamInfo {
+  const char* name;
+  double RobotParams::*member;
+  bool may_be_zero;  // model.md section 5: beta_*, Bm and Jw may be zero, all others must be > 0
+};
+
+// The order of model.md section 5; names() and to_map() follow it.
+constexpr ParamInfo kParams[] = {
+    {"m", &RobotParams::m, false},           {"Iz", &RobotParams::Iz, false},
+    {"L", &RobotParams::L, false},           {"mu_w", &RobotParams::mu_w, false},
+    {"mu_r", &RobotParams::mu_r, false},     {"g", &RobotParams::g, false},
+    {"k_slip", &RobotParams::k_slip, false}, {"rw", &RobotParams::rw, false},
+    {"N", &RobotParams::N, false},           {"Jm", &RobotParams::Jm, false},
+    {"Jw", &RobotParams::Jw, true},          {"Bm", &RobotParams::Bm, true},
+    {"La", &RobotParams::La, false},         {"Ra", &RobotParams::Ra, false},
+    {"kt", &RobotParams::kt, false},         {"beta_x", &RobotParams::beta_x, true},
+    {"beta_y", &RobotParams::beta_y, true},  {"beta_w", &RobotParams::beta_w, true},
+};
+
+const ParamInfo* find_param(const std::string& name) {
+  for (const ParamInfo& info : kParams) {
+    if (name == info.name) return &info;
+  }
+  return nullptr;
+}
+
+[[noreturn]] void throw_unknown(const std::string& name) {
+  throw InputError(name, "unknown robot parameter '" + name + "'");
+}
+
+std::string format_number(double value) {
+  std::ostringstream out;
+  out.precision(17);
+  out << value;
+  return out.str();
+}
+
+}  // namespace
+
+const std::vector<std::string>& RobotParams::names() {
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> result;
+    for (const ParamInfo& info : kParams) result.emplace_back(info.name);
+    return result;
+  }();
+  return names;
+}
+
+double RobotParams::get(const std::string& name) const {
+  const ParamInfo* info = find_param(name);
+  if (info == nullptr) throw_unknown(name);
+  return this->*(info->member);
+}
+
+void RobotParams::set(const std::string& name, double value) {
+  const ParamInfo* info = find_param(name);
+  if (info == nullptr) throw_unknown(name);
+  this->*(info->member) = value;
+}
+
+std::map<std::string, double> RobotParams::to_map() const {
+  std::map<std::string, double> result;
+  for (const ParamInfo& info : kParams) result.emplace(info.name, this->*(info.member));
+  return result;
+}
+
+void RobotParams::validate(const std::string& field_prefix) const {
+  for (const ParamInfo& info : kParams) {
+    const double value = this->*(info.member);
+    const std::string field = field_prefix + info.name;
+    if (!std::isfinite(value)) {
+      throw InputError(field, std::string("parameter ") + info.name + " must be finite (got " +
+                                  format_number(value) + ")");
+    }
+    if (info.may_be_zero ? value < 0 : value <= 0) {
+      throw InputError(field, std::string("parameter ") + info.name + " must be " +
+                                  (info.may_be_zero ? "zero or positive" : "positive") + " (got " +
+                                  format_number(value) + ")");
+    }
+  }
+}
+
+const std::map<std::string, RobotParams>& presets() {
+  // RobotParams' default member values are the "paper" preset of model.md section 5.
+  static const std::map<std::string, RobotParams> table = {{"paper", RobotParams{}}};
+  return table;
+}
+
+const RobotParams& preset(const std::string& name) {
+  const auto& table = presets();
+  const auto it = table.find(name);
+  if (it == table.end()) {
+    std::string known;
+    for (const auto& [preset_name, params] : table) {
+      known += (known.empty() ? "" : ", ") + ("'" + preset_name + "'");
+    }
+    throw InputError("preset", "unknown preset '" + name + "' (known: " + known + ")");
+  }
+  return it->second;
+}
+
+Drive parse_drive(const std::string& text) {
+  if (text == "torque") return Drive::torque;
+  if (text == "voltage") return Drive::voltage;
+  throw InputError("drive", "unknown drive '" + text + "' (expected \"torque\" or \"voltage\")");
+}
+
+ModelKind parse_model_kind(const std::string& text) {
+  if (text == "bond-graph") return ModelKind::bond_graph;
+  if (text == "newton-euler") return ModelKind::newton_euler;
+  throw InputError("model",
+                   "unknown model '" + text + "' (expected \"bond-graph\" or \"newton-euler\")");
+}
+
+std::string to_string(Drive drive) { return drive == Drive::torque ? "torque" : "voltage"; }
+
+std::string to_string(ModelKind kind) {
+  return kind == ModelKind::bond_graph ? "bond-graph" : "newton-euler";
+}
+
+}  // namespace twomr::sim

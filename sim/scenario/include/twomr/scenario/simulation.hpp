@@ -1,0 +1,160 @@
+#pragma once
+// A simulation: several robots, each with its own model and integrator, advanced together on a
+// common clock. Samples are recorded at exact multiples of sample_dt (k * sample_dt, never a running
+// sum) from CVODE's dense output, so they never cut a step; at a command time the state is
+// interpolated too and the solver restarts there with the new input. A simulation is not thread-safe:
+// one caller (one strand) at a time. It may spread the robots of one advance over a ThreadPool;
+// results are bit-identical whatever the number of threads.
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <stdexcept>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "twomr/ode/integrator.hpp"
+#include "twomr/robot/robot.hpp"
+
+namespace twomr::sim {
+
+class ThreadPool;
+
+struct Command {
+  double t_s = 0;   // holds from this sim time until the next command
+  Vec3 value{};     // wheel-shaft torque (N m) or armature voltage (V), per the robot's drive
+};
+
+struct RobotSpec {
+  std::string id;
+  std::string preset = "paper";
+  std::map<std::string, double> params;  // overrides of the preset, by model.md names
+  Pose pose{0, 0, 0};
+  Drive drive = Drive::torque;
+  ModelKind model = ModelKind::bond_graph;
+  std::vector<Command> commands;  // any order in the spec; sorted on creation
+};
+
+struct SimulationConfig {
+  std::string name;
+  double sample_dt_s = 0.01;
+  SolverOptions solver;
+  std::vector<RobotSpec> robots;
+  bool record_trajectory = true;  // false keeps only the current state (large batch benchmarks)
+};
+
+struct RobotState {
+  std::string id;
+  double t_s = 0;
+  RobotObservation obs;
+};
+
+// Columnar, one sample per sample_dt; protocol.md "trajectory".
+struct Trajectory {
+  std::string id;
+  std::vector<double> t_s, x_m, y_m, theta_rad, vx_m_s, vy_m_s, omega_rad_s;
+  std::array<std::vector<double>, 3> wheel_speed_rad_s;
+  std::size_t size() const { return t_s.size(); }
+};
+
+// The spec's preset with its overrides, validated; errors name fields under `path`
+// (e.g. "robots[1]" gives "robots[1].params.m").
+RobotParams resolve_params(const RobotSpec& spec, const std::string& path = "robot");
+
+class UnknownRobot : public std::invalid_argument {
+ public:
+  explicit UnknownRobot(const std::string& id)
+      : std::invalid_argument("unknown robot '" + id + "'"), id_(id) {}
+  const std::string& id() const { return id_; }
+
+ private:
+  std::string id_;
+};
+
+class Simulation {
+ public:
+  // Validates everything (ids unique and non-empty, params, commands, sample_dt, solver);
+  // throws InputError naming the field, e.g. "robots[1].params.m" or "robots[0].id".
+  explicit Simulation(SimulationConfig config);
+  ~Simulation();
+  Simulation(const Simulation&) = delete;
+  Simulation& operator=(const Simulation&) = delete;
+
+  const std::string& name() const;
+  double t() const;               // current sim time (s)
+  double sample_dt() const;
+  const SolverOptions& solver() const;
+  const std::vector<std::string>& robot_ids() const;
+  bool has_robot(const std::string& id) const;
+  // The spec the robot was created with (commands sorted); later command() calls are not in it.
+  const RobotSpec& robot_spec(const std::string& id) const;  // throws UnknownRobot
+  Drive drive(const std::string& id) const;                   // throws UnknownRobot
+
+  // Schedules a command holding from at_s (>= t(), else InputError("at")); one at the current time
+  // applies at once. A later command at the same time replaces the earlier one.
+  void command(const std::string& robot_id, double at_s, const Vec3& value);
+
+  // Advances every robot to exactly t_end_s (> t()), recording samples on the way. A t_end_s
+  // within round-off (1e-9 sample_dt) of a sample boundary is that boundary, so t() + dt lands on
+  // it. A non-finite or past t_end_s is InputError("t_end"); callers name their own field (dt, until).
+  // Where a run is cut into advances never changes a bit of it: the ends of advances, like the
+  // samples, are dense output, not solver stops.
+  // On a SolverError every robot is put back at the last sample time all of them reached, the
+  // trajectory is cut there, and the error is rethrown with that time.
+  void advance_to(double t_end_s, ThreadPool* pool = nullptr);
+  void step(double dt_s, ThreadPool* pool = nullptr) { advance_to(t() + dt_s, pool); }
+  // The next sample time strictly after t (k * sample_dt).
+  double next_sample_time(double t_s) const;
+
+  std::vector<RobotState> states() const;
+  RobotState state(const std::string& robot_id) const;  // throws UnknownRobot
+  // Samples with t >= since_s, every stride-th one (stride >= 1).
+  Trajectory trajectory(const std::string& robot_id, double since_s = 0, std::size_t stride = 1) const;
+  std::vector<Trajectory> trajectories(double since_s = 0, std::size_t stride = 1) const;
+  IntegratorStats stats(const std::string& robot_id) const;
+
+ private:
+  struct Robot;
+  Robot& robot(const std::string& id) const;  // throws UnknownRobot
+  // Times within round-off of a sample boundary are that boundary, so that t + dt lands on it.
+  double snap_to_sample(double t_s) const;
+  double time_tolerance(double t_s) const;
+  // The last sample index k with k * sample_dt <= t_s (+ round-off).
+  std::int64_t last_sample_at_or_before(double t_s) const;
+  // Takes every robot through the samples k_first..k_last (none if k_last < k_first) and on to
+  // t_end_s, each robot on its own (robot-major), spread over the pool.
+  void advance_chunk(std::int64_t k_first, std::int64_t k_last, double t_end_s, ThreadPool* pool);
+  // One robot's part of a chunk; exceptions are left in the robot for advance_chunk.
+  void advance_robot(Robot& robot, std::int64_t k_first, std::int64_t k_last, double t_end_s) const;
+  // Takes robot r to t_s: exact stops at its command times on the way, then dense output at t_s.
+  void integrate_robot_to(Robot& robot, double t_s) const;
+
+  SimulationConfig config_;
+  std::vector<std::string> ids_;
+  std::vector<std::unique_ptr<Robot>> robots_;
+  std::map<std::string, std::size_t> index_;  // robot id -> position in robots_
+  double t_s_ = 0;
+  std::int64_t last_sample_ = 0;  // k of the last sample all robots reached (at k * sample_dt)
+};
+
+// A scenario file (protocol.md "scenario"): a simulation config plus a duration.
+struct Scenario {
+  SimulationConfig config;
+  double duration_s = 0;
+};
+
+struct ScenarioResult {
+  std::string name;
+  double t_s = 0;
+  std::vector<RobotState> final_states;
+  std::vector<Trajectory> trajectories;
+};
+
+// Runs to the end; progress(fraction) is called now and then from the calling thread if given.
+ScenarioResult run_scenario(const Scenario& scenario, ThreadPool* pool = nullptr,
+                            const std::function<void(double)>& progress = {});
+
+}  // namespace twomr::sim

@@ -1,0 +1,7 @@
+# The twomr-sim command line, driven from Python (results, pictures, determinism, errors).
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND)
+  add_test(NAME sim.cli COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/twomr_sim_cli_test.py -v)
+  set_tests_properties(sim.cli PROPERTIES
+    ENVIRONMENT "TWOMR_SIM=$<TARGET_FILE:twomr-sim>;TWOMR_SOURCE_DIR=${PROJECT_SOURCE_DIR}" TIMEOUT 300)
+endif()
