@@ -27,19 +27,15 @@
 
 #include <gtest/gtest.h>
 
+#include "test_util.hpp"
 #include "twomr/scenario/simulation.hpp"
 
 namespace twomr::sim {
 namespace {
 
-constexpr double kAgreementFactor = 200.0;
+using test::TightSolver;
 
-SolverOptions TightSolver() {
-  SolverOptions options;
-  options.rtol = 1e-8;
-  options.atol = 1e-10;
-  return options;
-}
+constexpr double kAgreementFactor = 200.0;
 
 struct CommandSet {
   std::string name;

@@ -31,23 +31,20 @@
 
 #include <gtest/gtest.h>
 
-#include "twomr/ode/integrator.hpp"
-#include "twomr/robot/robot.hpp"
+#include "test_util.hpp"
 
 namespace twomr::sim {
 namespace {
 
+using test::Case;
+using test::CaseName;
+using test::kSampleDt;
+using test::Step;
+using test::TightSolver;
+
 constexpr double kEps = std::numeric_limits<double>::epsilon();
 constexpr double kFormulaFactor = 64.0;
 constexpr double kBalanceFactor = 200.0;
-constexpr double kSampleDt = 0.01;
-
-SolverOptions TightSolver() {
-  SolverOptions options;
-  options.rtol = 1e-8;
-  options.atol = 1e-10;
-  return options;
-}
 
 // A value with the sum of the magnitudes of its terms, the scale of its rounding error.
 struct Sum {
@@ -113,21 +110,6 @@ Sum DissipatedPower(const RobotParams& p, const RobotObservation& o) {
   d.add(p.beta_y * vy * vy);
   d.add(p.beta_w * omega * omega);
   return d;
-}
-
-struct Step {
-  double t_s;
-  Vec3 value;
-};
-
-struct Case {
-  ModelKind kind;
-  Drive drive;
-};
-std::string CaseName(const testing::TestParamInfo<Case>& info) {
-  std::string name = to_string(info.param.kind) + "_" + to_string(info.param.drive);
-  std::replace(name.begin(), name.end(), '-', '_');
-  return name;
 }
 
 class TwomrEnergy : public testing::TestWithParam<Case> {};

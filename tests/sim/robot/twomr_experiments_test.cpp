@@ -30,28 +30,20 @@
 
 #include <gtest/gtest.h>
 
-#include "twomr/ode/integrator.hpp"
-#include "twomr/robot/robot.hpp"
+#include "test_util.hpp"
 
 namespace twomr::sim {
 namespace {
 
+using test::Case;
+using test::CaseName;
+using test::kSampleDt;
+using test::Step;
+using test::TightSolver;
+
 constexpr double kEps = std::numeric_limits<double>::epsilon();
 constexpr double kRoundOffFactor = 1e4;
 constexpr double kSolverFactor = 200.0;
-constexpr double kSampleDt = 0.01;
-
-SolverOptions TightSolver() {
-  SolverOptions options;
-  options.rtol = 1e-8;
-  options.atol = 1e-10;
-  return options;
-}
-
-struct Step {
-  double t_s;
-  Vec3 value;
-};
 
 // Integrates sample by sample (advance_to(k * dt)), stopping at each command time to set the input
 // and restart the multistep history, and observes the robot at every sample (k = 0 included).
@@ -63,17 +55,8 @@ std::vector<RobotObservation> Simulate(ModelKind kind, Drive drive, const std::v
   while (next < steps.size() && steps[next].t_s <= 0) robot->set_input(steps[next++].value);
   Integrator integrator(*robot, 0.0, x0, TightSolver());
   std::vector<RobotObservation> out{robot->observe(0.0, x0)};
-  const auto samples = static_cast<int>(std::llround(duration_s / kSampleDt));
-  for (int k = 1; k <= samples; ++k) {
-    const double t = k * kSampleDt;
-    while (next < steps.size() && steps[next].t_s <= t) {
-      integrator.advance_to(steps[next].t_s);
-      robot->set_input(steps[next++].value);
-      integrator.reinit();
-    }
-    integrator.advance_to(t);
-    out.push_back(robot->observe(t, integrator.x()));
-  }
+  test::RunSampled(*robot, integrator, steps, next, duration_s,
+                   [&](double t, const auto& x) { out.push_back(robot->observe(t, x)); });
   return out;
 }
 
@@ -83,15 +66,6 @@ double MaxAbs(const std::vector<RobotObservation>& run, double (*get)(const Robo
   return m;
 }
 
-struct Case {
-  ModelKind kind;
-  Drive drive;
-};
-std::string CaseName(const testing::TestParamInfo<Case>& info) {
-  std::string name = to_string(info.param.kind) + "_" + to_string(info.param.drive);
-  std::replace(name.begin(), name.end(), '-', '_');
-  return name;
-}
 
 // The paper's commands are torques; in voltage drive the same pattern of armature voltages
 // (12 V gives a comparable wheel torque at stall: N kt Ra^-1 12 V = 5.9 N m).

@@ -29,26 +29,15 @@
 
 #include <gtest/gtest.h>
 
-#include "twomr/ode/integrator.hpp"
-#include "twomr/robot/robot.hpp"
+#include "test_util.hpp"
 
 namespace twomr::sim {
 namespace {
 
-constexpr double kSampleDt = 0.01;
+using test::Step;
+using test::TightSolver;
+
 constexpr double kHighFriction = 50.0;
-
-SolverOptions TightSolver() {
-  SolverOptions options;
-  options.rtol = 1e-8;
-  options.atol = 1e-10;
-  return options;
-}
-
-struct Step {
-  double t_s;
-  Vec3 value;
-};
 
 struct RunResult {
   double max_slip_m_s = 0;        // largest |s_w,i| over the run
@@ -67,17 +56,8 @@ RunResult Simulate(ModelKind kind, Drive drive, const RobotParams& params, const
   const double s3 = std::sqrt(3.0), L = params.L;
   const double J[3][3] = {{-2.0 / 3, 1.0 / 3, 1.0 / 3}, {0.0, -1.0 / s3, 1.0 / s3}, {1 / (3 * L), 1 / (3 * L), 1 / (3 * L)}};
   RunResult r;
-  std::size_t next = 1;
-  const auto samples = static_cast<int>(std::llround(duration_s / kSampleDt));
-  for (int k = 1; k <= samples; ++k) {
-    const double t = k * kSampleDt;
-    while (next < steps.size() && steps[next].t_s <= t) {
-      integrator.advance_to(steps[next].t_s);
-      robot->set_input(steps[next++].value);
-      integrator.reinit();
-    }
-    integrator.advance_to(t);
-    const RobotObservation o = robot->observe(t, integrator.x());
+  test::RunSampled(*robot, integrator, steps, 1, duration_s, [&](double t, const auto& x) {
+    const RobotObservation o = robot->observe(t, x);
     for (std::size_t i = 0; i < 3; ++i) {
       r.max_slip_m_s = std::max(r.max_slip_m_s, std::abs(o.slip_m_s[i]));
       r.max_rim_speed_m_s = std::max(r.max_rim_speed_m_s, std::abs(params.rw * o.wheel_speed_rad_s[i]));
@@ -89,7 +69,7 @@ RunResult Simulate(ModelKind kind, Drive drive, const RobotParams& params, const
     }
     r.max_body_speed_m_s = std::max(r.max_body_speed_m_s, std::hypot(o.velocity[0], o.velocity[1]));
     r.max_omega_rad_s = std::max(r.max_omega_rad_s, std::abs(o.velocity[2]));
-  }
+  });
   return r;
 }
 

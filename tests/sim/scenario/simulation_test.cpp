@@ -28,22 +28,6 @@ Scenario with_model(Scenario scenario, ModelKind kind) {
   return scenario;
 }
 
-// The bond-graph model came from another engineer; until it lands its factory says so plainly.
-bool bond_graph_available() {
-  try {
-    make_robot_model(ModelKind::bond_graph, Drive::torque, preset("paper"));
-    return true;
-  } catch (const std::logic_error& e) {
-    if (std::string(e.what()).find("not implemented yet") != std::string::npos) return false;
-    throw;
-  }
-}
-
-#define SKIP_IF_NO_BOND_GRAPH(kind)                                                 \
-  if ((kind) == ModelKind::bond_graph && !bond_graph_available()) {                 \
-    GTEST_SKIP() << "make_bond_graph_robot is not implemented yet";                 \
-  }
-
 std::string dump(const Simulation& sim) {
   nlohmann::json j = nlohmann::json::object();
   j["t"] = sim.t();
@@ -165,7 +149,6 @@ INSTANTIATE_TEST_SUITE_P(Models, PerModel, ::testing::Values(ModelKind::newton_e
                          [](const auto& info) { return info.param == ModelKind::bond_graph ? "bond_graph" : "newton_euler"; });
 
 TEST_P(PerModel, SplittingARunAtSampleBoundariesGivesIdenticalBytes) {
-  SKIP_IF_NO_BOND_GRAPH(GetParam());
   const Scenario scenario = with_model(load_scenario("multi-robot"), GetParam());
   Simulation whole(scenario.config);
   whole.advance_to(scenario.duration_s);
@@ -186,7 +169,6 @@ TEST_P(PerModel, SplittingARunAtSampleBoundariesGivesIdenticalBytes) {
 TEST_P(PerModel, SplittingARunAnywhereGivesIdenticalBytes) {
   // Ends of advances are dense output, like the samples: cuts off the sample grid (and long
   // advances spanning many chunks) change nothing either.
-  SKIP_IF_NO_BOND_GRAPH(GetParam());
   const Scenario scenario = with_model(load_scenario("multi-robot"), GetParam());
   Simulation whole(scenario.config);
   whole.advance_to(scenario.duration_s);
@@ -240,7 +222,6 @@ TEST(Simulation, StepBudgetIsPerSampleIntervalWhateverTheCuts) {
 }
 
 TEST_P(PerModel, ResultsAreBitIdenticalForAnyThreadCount) {
-  SKIP_IF_NO_BOND_GRAPH(GetParam());
   const Scenario scenario = with_model(load_scenario("multi-robot"), GetParam());
   ASSERT_GE(scenario.config.robots.size(), 8u);
   const std::string serial = to_json(run_scenario(scenario)).dump();
@@ -444,7 +425,6 @@ TEST(Simulation, TrajectorySinceAndStride) {
 
 // model.md section 6, property 1, on the scenario files that run both models side by side.
 TEST(Scenarios, BondGraphAndNewtonEulerAgreeOverTheWholeRun) {
-  if (!bond_graph_available()) GTEST_SKIP() << "make_bond_graph_robot is not implemented yet";
   for (const std::string name : {"paper-straight", "paper-circle", "voltage-drive"}) {
     const Scenario scenario = load_scenario(name);
     const ScenarioResult result = run_scenario(scenario);
@@ -480,8 +460,7 @@ TEST(Scenarios, BondGraphAndNewtonEulerAgreeOverTheWholeRun) {
 
 TEST(Scenarios, EveryScenarioFileParsesAndRuns) {
   for (const std::string name : {"paper-straight", "paper-circle", "voltage-drive", "multi-robot"}) {
-    Scenario scenario = load_scenario(name);
-    if (!bond_graph_available()) scenario = with_model(scenario, ModelKind::newton_euler);
+    const Scenario scenario = load_scenario(name);
     const ScenarioResult result = run_scenario(scenario);
     EXPECT_EQ(result.name, name);
     EXPECT_EQ(result.t_s, scenario.duration_s);
