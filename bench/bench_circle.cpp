@@ -1,4 +1,4 @@
-// One robot, the paper's circle experiment (model.md section 6): torque drive, wheel torques
+// One robot, the paper's circle experiment (docs/model.md "Experiments"): torque drive, wheel torques
 // [0, 1, 1] N m, 2 s of sim time, sampled every 0.01 s, with the default solver settings (CVODE
 // BDF, rtol 1e-6, atol 1e-9, analytic Jacobian).
 //

@@ -1,5 +1,5 @@
 // One right-hand-side (and one Jacobian) evaluation of the TWOMR, torque drive, paper parameters:
-// the compiled bond-graph plan against the hand-written Newton-Euler equations (model.md section 3).
+// the compiled bond-graph plan against the hand-written Newton-Euler equations (docs/model.md "Equations of motion").
 // Both are timed at their own state 1 s into the circle experiment, where every friction law is
 // away from zero slip, so neither takes a cheap path.
 //

@@ -9,7 +9,7 @@
 //       one connection per simulation (one robot each, circle torques), W sim.step in flight each
 //
 // Every answer is checked: it must be a result (not an error) for the id that was sent, in the
-// order sent (answers on one simulation keep arrival order, protocol.md). Prints one JSON object.
+// order sent (answers on one simulation keep arrival order, docs/protocol.md "Ordering"). Prints one JSON object.
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>

@@ -1,5 +1,5 @@
 #pragma once
-// Shared set-up for the sim benchmarks: the paper's circle experiment (model.md section 6) and a
+// Shared set-up for the sim benchmarks: the paper's circle experiment (docs/model.md "Experiments") and a
 // state in the middle of it, so that right-hand sides are timed where the friction laws are active
 // (non-zero slip on every wheel) rather than at rest.
 #include <cstddef>

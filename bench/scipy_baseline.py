@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The circle experiment as a user would otherwise write it: model.md section 3 in NumPy, SciPy's
+"""The circle experiment as a user would otherwise write it: docs/model.md "Equations of motion" in NumPy, SciPy's
 solve_ivp (BDF, rtol 1e-6, atol 1e-9, finite-difference Jacobian), samples every 0.01 s for 2 s.
 
 State (body-frame formulation of section 3): X, Y, theta (m, m, rad), vx, vy (m/s, body frame),
@@ -20,7 +20,7 @@ import numpy as np
 import scipy
 from scipy.integrate import solve_ivp
 
-# model.md section 5, preset "paper"
+# docs/model.md "Parameters", preset "paper"
 P = dict(m=9.5, Iz=0.17, L=0.05, mu_w=0.26, mu_r=0.09, g=9.81, k_slip=1000.0, rw=0.04, N=16.0,
          Jm=1.0e-5, Jw=2.4e-4, Bm=5.0e-6, beta_x=1.0, beta_y=1.0, beta_w=0.1)
 

@@ -7,7 +7,7 @@
 //  1. Framing does not depend on how the bytes are split into reads: feeding the input at once and
 //     in chunks gives the same frames; no frame is longer than the line limit.
 //  2. parse_message never throws; its envelope errors are -32700, -32600 or -32601-free codes of
-//     protocol.md with id null unless the member had a valid id.
+//     docs/protocol.md "Errors" with id null unless the member had a valid id.
 //  3. A params parser throws nothing but RpcError, and that with -32602 or -32006 and data naming
 //     the field or limit (a non-empty string).
 //  4. Building a Simulation from validated params throws nothing but sim::InputError, naming a field.

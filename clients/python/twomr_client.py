@@ -1,4 +1,4 @@
-"""Python client for twomr-server, protocol version 1 (docs: protocol.md, docs/clients.md).
+"""Python client for twomr-server, protocol version 1 (docs/protocol.md, docs/clients.md).
 
 Standard library only. One `Client` is one TCP connection speaking JSON-RPC 2.0, one message per
 line (NDJSON). Every protocol method has a wrapper; `call` reaches any method by name.
@@ -41,7 +41,7 @@ __all__ = [
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 7878
 
-# Error codes of protocol.md.
+# Error codes of docs/protocol.md "Errors".
 PARSE_ERROR = -32700
 INVALID_REQUEST = -32600
 METHOD_NOT_FOUND = -32601
@@ -283,7 +283,7 @@ class Client:
             predicate=lambda params: params.get("sim") == sim).params
 
     # ----------------------------------------------------------------------------------------
-    # Protocol methods (protocol.md). Arguments left at None are not sent: the server's
+    # Protocol methods (docs/protocol.md "Methods"). Arguments left at None are not sent: the server's
     # defaults apply. Each returns the method's `result` object unless said otherwise.
 
     def server_info(self):

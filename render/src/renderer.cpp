@@ -40,7 +40,7 @@ constexpr Rgb kPalette[] = {
     {0xAA, 0x44, 0x99},
 };
 
-// Wheel i of model.md section 1 sits at body angle alpha_i.
+// Wheel i of docs/model.md "Geometry" sits at body angle alpha_i.
 constexpr double kWheelAngles_rad[3] = {std::numbers::pi / 2, 7 * std::numbers::pi / 6,
                                         11 * std::numbers::pi / 6};
 

@@ -1,4 +1,4 @@
-// twomr-server: see `twomr-server --help` and protocol.md.
+// twomr-server: see `twomr-server --help` and docs/protocol.md "Process".
 #include <csignal>
 #include <cstdio>
 #include <exception>

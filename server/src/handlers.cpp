@@ -25,7 +25,7 @@ using protocol::RpcError;
 
 namespace {
 
-// Every method of protocol.md is served; the hook stays for builds that leave one out.
+// Every method of docs/protocol.md "Methods" is served; the hook stays for builds that leave one out.
 bool method_available(Method) { return true; }
 
 std::shared_ptr<SimEntry> find_simulation(ServerCore& core, const std::string& id) {

@@ -1,4 +1,4 @@
-// twomr-sim: runs a scenario file (protocol.md "scenario") and writes the result as JSON, in the
+// twomr-sim: runs a scenario file (docs/protocol.md "Scenario") and writes the result as JSON, in the
 // shape scenario.run answers with: {name, t, robots: [robot state], trajectories: [...]}.
 //
 //   twomr-sim run SCENARIO.json [--out RESULT.json] [--threads N] [--png OUT.png [--width W] [--height H]]

@@ -154,7 +154,7 @@ class ScenarioTest(ClientProcessTest):
                          [trajectory["id"] for trajectory in result["trajectories"]])
         for trajectory in result["trajectories"]:
             self.assertEqual(len(trajectory["t"]), 201)
-            # Straight line (model.md section 6): theta and wheel 1 stay at rest, Y decreases.
+            # Straight line (docs/model.md "Experiments"): theta and wheel 1 stay at rest, Y decreases.
             self.assertLess(max(abs(theta) for theta in trajectory["theta"]), 1e-8)
             self.assertLess(max(abs(w) for w in trajectory["wheel_speed"][0]), 1e-6)
             self.assertLess(trajectory["y"][-1], -0.05)

@@ -2,7 +2,7 @@
 """Runs clients/python/examples/paper_experiments.py against the real server ($TWOMR_SERVER).
 
 Checks that it writes every file it promises and that the results show the paper's experiments
-(model.md section 6): the straight line keeps theta and wheel 1 at rest and moves along body -y;
+(docs/model.md "Experiments"): the straight line keeps theta and wheel 1 at rest and moves along body -y;
 the circle curves one way and spins the unpowered wheel 1 up; the bond graph and the Newton-Euler
 model agree.
 """

@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """Tests of clients/python/twomr_client.py against the real twomr-server ($TWOMR_SERVER).
 
-Every protocol method is exercised through its wrapper, with the shapes of protocol.md; errors must
-arrive as RpcError with the code of protocol.md and `data` naming the field; batches, pipelined and
+Every protocol method is exercised through its wrapper, with the shapes of docs/protocol.md "Methods"; errors must
+arrive as RpcError with the code of docs/protocol.md "Errors" and `data` naming the field; batches, pipelined and
 threaded calls must each get their own answer; notifications (sim.state, sim.finished) must be
 queued and retrievable; a server started with --token-file must refuse everything before `auth`.
 """
@@ -28,7 +28,7 @@ PAPER_PARAMETER_NAMES = {"m", "Iz", "L", "mu_w", "mu_r", "g", "k_slip", "rw", "N
                          "Bm", "La", "Ra", "kt", "beta_x", "beta_y", "beta_w"}
 ROBOT_STATE_KEYS = {"id", "t", "pose", "velocity", "wheel_speed", "current", "slip", "energy"}
 TRAJECTORY_KEYS = {"id", "t", "x", "y", "theta", "vx", "vy", "omega", "wheel_speed"}
-STRAIGHT_LINE_TORQUE_N_M = [0.0, 1.0, -1.0]  # model.md section 6
+STRAIGHT_LINE_TORQUE_N_M = [0.0, 1.0, -1.0]  # docs/model.md "Experiments"
 CIRCLE_TORQUE_N_M = [0.0, 1.0, 1.0]
 
 
@@ -40,7 +40,7 @@ def png_size(png):
 
 
 def names_field(data, field):
-    """True when the error's `data` names `field` (protocol.md: data names the field at fault)."""
+    """True when the error's `data` names `field` (docs/protocol.md "Errors": data names the field at fault)."""
     return field in json.dumps(data)
 
 
@@ -127,7 +127,7 @@ class MethodsTest(ServerTestCase):
             # The energy accumulators (supplied, dissipated) are listed too, with kind "energy".
             return [state for state in description["states"] if state["kind"] != "energy"]
 
-        # model.md section 4: 9 states in torque drive, 12 with the armature circuits.
+        # docs/model.md "States and energy": 9 states in torque drive, 12 with the armature circuits.
         self.assertEqual(len(physical_states(torque)), 9)
         self.assertEqual(len(physical_states(voltage)), 12)
         self.assertGreater(len(voltage["elements"]), len(torque["elements"]))
@@ -233,13 +233,13 @@ class MethodsTest(ServerTestCase):
         self.assertLessEqual(TRAJECTORY_KEYS, set(trajectory))
         self.assertEqual(len(trajectory["t"]), 51)
 
-        # protocol.md: trajectory defaults to true, keep to false.
+        # docs/protocol.md "scenario.run": trajectory defaults to true, keep to false.
         self.assertIn("trajectories", self.client.scenario_run(scenario))
         kept = self.client.scenario_run(scenario, trajectory=False, keep=True)
         self.addCleanup(self.destroy_quietly, kept["sim"])
         self.assertNotIn("png", kept)
         self.assertNotIn("trajectories", kept)
-        # The same scenario gives the same final state (protocol.md: determinism).
+        # The same scenario gives the same final state (docs/protocol.md "Independence and determinism").
         self.assertEqual(kept["robots"][0]["pose"], result["robots"][0]["pose"])
         self.assertIn(kept["sim"], [entry["sim"] for entry in self.client.sim_list()["simulations"]])
         self.assertAlmostEqual(self.client.sim_state(kept["sim"])["t"], 0.5, places=12)

@@ -1,4 +1,4 @@
-// Every error code of protocol.md, on a connection that survives all of them.
+// Every error code of docs/protocol.md "Errors", on a connection that survives all of them.
 #include "server_test_util.hpp"
 
 #include <algorithm>

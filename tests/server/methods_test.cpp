@@ -1,4 +1,4 @@
-// Every method of protocol.md over a real connection, with the shape of its result.
+// Every method of docs/protocol.md "Methods" over a real connection, with the shape of its result.
 #include "server_test_util.hpp"
 
 #include <cmath>
@@ -79,7 +79,7 @@ TEST_F(Methods, CreateListCommandStepStateTrajectoryDestroy) {
   for (const char* key : {"t", "pose", "velocity", "wheel_speed", "current", "slip", "energy"}) {
     EXPECT_TRUE(state.contains(key)) << key;
   }
-  // Straight line (model.md section 6): wheels 2 and 3 at +1/-1 move the robot along body -y.
+  // Straight line (docs/model.md "Experiments"): wheels 2 and 3 at +1/-1 move the robot along body -y.
   EXPECT_LT(state.at("pose")[1].get<double>(), -0.01);
   EXPECT_NEAR(state.at("pose")[2].get<double>(), 0.0, 1e-9);
 
@@ -254,7 +254,7 @@ TEST_F(Methods, ScenarioRunMatchesTheScenarioRunAlone) {
 }
 
 // A run split into sim.step calls at sample boundaries, a sim.run, and one long step agree bit
-// for bit (protocol.md "Determinism").
+// for bit (docs/protocol.md "Independence and determinism").
 TEST_F(Methods, SplittingARunDoesNotChangeIt) {
   auto c = connect();
   const json robots = {robot("r", "bond-graph", 0.1, 1, 0.5)};

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The paper's two open-loop experiments (model.md section 6), run on a twomr-server.
+"""The paper's two open-loop experiments (docs/model.md "Experiments"), run on a twomr-server.
 
 Sahoo, Chiddarwar, Alakshendra (AIR 2017), section 5: torque drive, preset `paper`, 2 s from rest.
   straight line  wheel torques [0, 1, -1] N·m: the robot moves along body -y, theta stays 0 and the
@@ -31,7 +31,7 @@ sys.path.insert(0, os.path.join(HERE, ".."))
 from twomr_client import (Client, RpcError, TransportError, DEFAULT_HOST,  # noqa: E402
                           DEFAULT_PORT, write_trajectory_csv)
 
-# Wheel-shaft torques (N·m) of model.md section 6, held from t = 0.
+# Wheel-shaft torques (N·m) of docs/model.md "Experiments", held from t = 0.
 EXPERIMENTS = {
     "straight_line": [0.0, 1.0, -1.0],
     "circle": [0.0, 1.0, 1.0],

@@ -1,5 +1,5 @@
 // Newton-Euler TWOMR in the world frame: the independent reference the bond graph is checked
-// against (model.md section 3; the paper's section 6). It shares no dynamics code with the bond
+// against (docs/model.md "Newton-Euler reference"; the paper's section 6). It shares no dynamics code with the bond
 // graph path on purpose.
 //
 //   m Xddot = F_X,  m Yddot = F_Y,  Iz thetaddot = tau_z,   F = sum of wheel/roller friction + drag,
@@ -14,7 +14,7 @@
 // States (torque drive 11, voltage drive 14):
 //   0 X (m), 1 Y (m), 2 theta (rad), 3 Xdot (m/s), 4 Ydot (m/s), 5 thetadot (rad/s),
 //   6..8 phidot_i (rad/s), [9..11 i_i (A), voltage drive only], then supplied_J and dissipated_J:
-//   the integrals of the source power and of the dissipated power (model.md section 4).
+//   the integrals of the source power and of the dissipated power (docs/model.md "States and energy").
 #include "newton_euler.hpp"
 
 #include <array>
@@ -24,7 +24,7 @@
 namespace twomr::sim {
 namespace {
 
-// model.md section 1, written out so that the mirror pairs (wheel 2 <-> wheel 3) are exact in
+// docs/model.md "Geometry", written out so that the mirror pairs (wheel 2 <-> wheel 3) are exact in
 // floating point: d_i = (-sin a_i, cos a_i), u_i = (cos a_i, sin a_i), a = 90, 210, 330 degrees.
 constexpr double kHalfSqrt3 = 0.86602540378443864676;
 constexpr std::array<std::array<double, 2>, 3> kDrive = {{{-1.0, 0.0}, {0.5, -kHalfSqrt3}, {0.5, kHalfSqrt3}}};

@@ -1,5 +1,5 @@
 #pragma once
-// The Newton-Euler TWOMR (model.md section 3, written in the world frame). Private to twomr_sim;
+// The Newton-Euler TWOMR (docs/model.md "Newton-Euler reference", world frame). Private to twomr_sim;
 // the rest of twomr reaches it through make_robot_model(ModelKind::newton_euler, ...).
 #include <memory>
 

@@ -1,4 +1,4 @@
-// RobotParams by name (model.md section 5), presets, and the drive / model-kind names users type.
+// RobotParams by name (docs/model.md "Parameters"), presets, and the drive / model-kind names users type.
 #include <cmath>
 #include <sstream>
 #include <utility>
@@ -11,10 +11,10 @@ namespace {
 struct ParamInfo {
   const char* name;
   double RobotParams::*member;
-  bool may_be_zero;  // model.md section 5: beta_*, Bm and Jw may be zero, all others must be > 0
+  bool may_be_zero;  // docs/model.md "Parameters": beta_*, Bm and Jw may be zero, all others must be > 0
 };
 
-// The order of model.md section 5; names() and to_map() follow it.
+// The order of docs/model.md "Parameters"; names() and to_map() follow it.
 constexpr ParamInfo kParams[] = {
     {"m", &RobotParams::m, false},           {"Iz", &RobotParams::Iz, false},
     {"L", &RobotParams::L, false},           {"mu_w", &RobotParams::mu_w, false},
@@ -91,7 +91,7 @@ void RobotParams::validate(const std::string& field_prefix) const {
 }
 
 const std::map<std::string, RobotParams>& presets() {
-  // RobotParams' default member values are the "paper" preset of model.md section 5.
+  // RobotParams' default member values are the "paper" preset of docs/model.md "Parameters".
   static const std::map<std::string, RobotParams> table = {{"paper", RobotParams{}}};
   return table;
 }

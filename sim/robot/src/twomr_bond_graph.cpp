@@ -1,4 +1,4 @@
-// The TWOMR of model.md section 4, composed like the paper's word bond graph: per wheel a motor
+// The TWOMR of docs/model.md "Bond graph", composed like the paper's word bond graph: per wheel a motor
 // (electrical part and shaft), a gear and a wheel/ground contact with rollers; then the body's
 // translation with its moving-frame gyrator, the yaw, and the pose. Nothing here writes an
 // equation of motion: the engine derives them from the graph.
@@ -16,7 +16,7 @@
 namespace twomr::sim {
 namespace {
 
-// Wheel geometry of model.md section 1, exact (alpha = 90, 210, 330 deg): drive directions d_i and
+// Wheel geometry of docs/model.md "Geometry", exact (alpha = 90, 210, 330 deg): drive directions d_i and
 // roller (radial) directions u_i in the body frame.
 constexpr double kHalfSqrt3 = 0.86602540378443864676;
 constexpr double kDrive[3][2] = {{-1.0, 0.0}, {0.5, -kHalfSqrt3}, {0.5, kHalfSqrt3}};

@@ -1,4 +1,4 @@
-// protocol.md "Data shapes" <-> twomr::sim types. Reading takes user input, so every field is
+// docs/protocol.md "Data shapes" <-> twomr::sim types. Reading takes user input, so every field is
 // fetched by name, type-checked and range-checked here, and every error names its field by path.
 #include "twomr/scenario/json.hpp"
 

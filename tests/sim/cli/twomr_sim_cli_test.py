@@ -43,7 +43,7 @@ class TwomrSimCli(unittest.TestCase):
         self.assertAlmostEqual(result["t"], 2.0, places=12)
         for robot in result["robots"]:
             x, y, theta = robot["pose"]
-            # model.md section 6: straight along body -y, no turn, wheel 1 at rest.
+            # docs/model.md "Experiments": straight along body -y, no turn, wheel 1 at rest.
             self.assertLess(abs(theta), 1e-9)
             self.assertLess(abs(x), 1e-9)
             self.assertLess(y, -0.5)

@@ -1,4 +1,4 @@
-// The Newton-Euler TWOMR on its own: model.md section 6 properties, energy at known states, and its
+// The Newton-Euler TWOMR on its own: docs/model.md "Properties", energy at known states, and its
 // analytic Jacobian against central differences.
 #include <gtest/gtest.h>
 
@@ -50,7 +50,7 @@ TEST_P(PerDrive, StraightLineKeepsHeadingAndWheelOneAtRoundOff) {
   const double travel = max_abs(tr.y_m);
   const double wheel_scale = max_abs(tr.wheel_speed_rad_s[1]);
   EXPECT_GT(travel, 1.0);  // it does move: over a metre along body y in 2 s
-  EXPECT_LT(tr.y_m.back(), -1.0);  // towards body -y (model.md section 6)
+  EXPECT_LT(tr.y_m.back(), -1.0);  // towards body -y (docs/model.md "Experiments")
   EXPECT_LE(max_abs(tr.theta_rad), 1e-12);
   EXPECT_LE(max_abs(tr.x_m), 1e-12 * travel);  // lateral drift
   EXPECT_LE(max_abs(tr.omega_rad_s), 1e-12);
@@ -101,7 +101,7 @@ TEST_P(PerDrive, HighFrictionRollsWithoutSlipAndFollowsInverseKinematics) {
   const Drive drive = GetParam();
   const double u = unit(drive) * (drive == Drive::torque ? 1.0 : 0.2);
   const RobotParams paper = preset("paper");
-  // Inverse kinematics of the rim speeds (model.md section 1).
+  // Inverse kinematics of the rim speeds (docs/model.md "Geometry").
   auto deviation = [&](const RobotObservation& o) {
     const double v1 = paper.rw * o.wheel_speed_rad_s[0], v2 = paper.rw * o.wheel_speed_rad_s[1],
                  v3 = paper.rw * o.wheel_speed_rad_s[2];
@@ -131,7 +131,7 @@ TEST_P(PerDrive, MirroredCommandsGiveMirroredPaths) {
   const Drive drive = GetParam();
   const double u = unit(drive);
   const Vec3 command{0.3 * u, 0.8 * u, -0.2 * u};
-  const Vec3 mirrored{-command[0], -command[2], -command[1]};  // model.md section 6, property 6
+  const Vec3 mirrored{-command[0], -command[2], -command[1]};  // docs/model.md "Properties", property 6
   Simulation a = one_robot(drive, {{0.0, command}});
   Simulation b = one_robot(drive, {{0.0, mirrored}});
   a.advance_to(2.0);

@@ -61,7 +61,7 @@ std::vector<double> Evaluate(RobotModel& model, double t, const std::vector<doub
   return all;
 }
 
-// The circle experiment (model.md section 6), integrated sample by sample.
+// The circle experiment (docs/model.md "Experiments"), integrated sample by sample.
 std::vector<double> CircleRun(RobotModel& model) {
   model.set_input({0.0, 1.0, 1.0});
   Integrator integrator(model, 0.0, model.initial_state({0.1, -0.2, 0.3}), SolverOptions{});

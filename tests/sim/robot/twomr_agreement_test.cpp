@@ -1,4 +1,4 @@
-// model.md section 6, property 1: the bond-graph TWOMR and the independent Newton-Euler TWOMR agree
+// docs/model.md "Properties", property 1: the bond-graph TWOMR and the independent Newton-Euler TWOMR agree
 // on pose, body velocity and wheel speeds at every sample of the run, in torque and voltage drive.
 //
 // Both robots run side by side in one Simulation (same commands, same sample clock), so each sample

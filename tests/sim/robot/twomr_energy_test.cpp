@@ -1,6 +1,6 @@
-// model.md section 6, property 4: the energy balance E(t) - E(0) = supplied - dissipated, in torque
+// docs/model.md "Properties", property 4: the energy balance E(t) - E(0) = supplied - dissipated, in torque
 // and voltage drive, with the stored energy and both powers checked against the formulas of
-// model.md section 4 computed here from the observed flows:
+// docs/model.md "States and energy" computed here from the observed flows:
 //   E      = 1/2 m (vx^2 + vy^2) + 1/2 Iz omega^2 + sum 1/2 J_eq phidot_i^2 + sum 1/2 La i_i^2
 //   P_in   = sum tau_i phidot_i (torque drive)  or  sum V_i i_i (voltage drive)
 //   P_loss = sum (f_w,i s_w,i + f_r,i s_r,i + b_eq phidot_i^2 + Ra i_i^2)
@@ -59,7 +59,7 @@ struct Sum {
   }
 };
 
-// model.md section 1, from the wheel angles (not from any constant table of the code under test).
+// docs/model.md "Geometry", from the wheel angles (not from any constant table of the code under test).
 struct Geometry {
   std::array<std::array<double, 2>, 3> roller;  // u_i = (cos a_i, sin a_i)
   Geometry() {

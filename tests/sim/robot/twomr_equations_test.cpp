@@ -1,4 +1,4 @@
-// The bond graph's right-hand side against the equations of motion of model.md section 3, written
+// The bond graph's right-hand side against the equations of motion of docs/model.md "Equations of motion", written
 // out here term by term, at many states (random, and near rolling where the arctan friction is
 // steep). The bond-graph states are the momenta of its I elements and the pose integrals, so the
 // comparison is done on momentum rates:
@@ -72,7 +72,7 @@ Bounded Friction(double saturation_N, double k, Bounded slip) {
   return {f, slope * (slip.err + kEps * std::abs(slip.v)) + 4 * kEps * std::abs(f)};
 }
 
-// model.md section 1 from the wheel angles; cos/sin are correctly rounded to within an ulp or two.
+// docs/model.md "Geometry" from the wheel angles; cos/sin are correctly rounded to within an ulp or two.
 struct Geometry {
   std::array<std::array<Bounded, 2>, 3> d, u;
   Geometry() {
@@ -116,7 +116,7 @@ TEST_P(TwomrEquations, BondGraphRhsIsModelSection3) {
   std::map<std::string, std::size_t> index;
   for (std::size_t n = 0; n < names.size(); ++n) index[names[n]] = n;
 
-  // The inertances of the I elements are those of model.md section 4.
+  // The inertances of the I elements are those of docs/model.md "Bond graph".
   std::map<std::string, double> inertance;
   const nlohmann::json described = describe_twomr_bond_graph(drive, p);
   for (const nlohmann::json& e : described.at("elements")) {

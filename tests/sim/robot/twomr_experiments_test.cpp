@@ -1,4 +1,4 @@
-// The paper's open-loop experiments (model.md section 6) as properties of the simulated robot:
+// The paper's open-loop experiments (docs/model.md "Experiments") as properties of the simulated robot:
 //   2. straight line: wheels 2, 3 at +1/-1 N m, wheel 1 unpowered -> the robot moves along body -y,
 //      theta and the lateral drift stay at round-off level, wheel 1 stays at rest;
 //   3. circle: wheels 2, 3 both at +1 N m -> wheel 1 is spun up by friction, the path curves with

@@ -1,4 +1,4 @@
-// Parameter errors (model.md section 5): every parameter must be finite and positive, except that
+// Parameter errors (docs/model.md "Parameters"): every parameter must be finite and positive, except that
 // beta_x, beta_y, beta_w, Bm and Jw may be zero; anything else is an InputError that names the
 // parameter, whichever way the robot is built (make_robot_model for either model and drive, the
 // bond-graph builders, a Simulation's robot spec, whose field is the full path).

@@ -1,6 +1,6 @@
-// model.md section 6, property 5: with high wheel friction and small torques the wheels roll
+// docs/model.md "Properties", property 5: with high wheel friction and small torques the wheels roll
 // without slip, and the body velocity equals the inverse kinematics of the rim speeds (the paper's
-// J, model.md section 1):
+// J, docs/model.md "Geometry"):
 //     [vx vy omega]^T = J * rw * [phidot1 phidot2 phidot3]^T,
 //     J = [[-2/3, 1/3, 1/3], [0, -1/sqrt3, 1/sqrt3], [1/(3L), 1/(3L), 1/(3L)]].
 //

@@ -1,4 +1,4 @@
-// The TWOMR's bond graph as a structure (model.md section 4):
+// The TWOMR's bond graph as a structure (docs/model.md "Bond graph"):
 // - describe_twomr_bond_graph lists the elements, the bonds with their causality and the states:
 //   9 dynamic states in torque drive (6 momenta: m_x, m_y, Iz, 3 motor shafts; 3 pose integrals),
 //   12 in voltage drive (+ 3 flux linkages of La), then the 2 energy states; every I in integral
@@ -69,7 +69,7 @@ TEST_P(TwomrBondGraphStructure, DescribeListsElementsCausalityAndStates) {
     ++count[e.at("kind")];
   }
   const bool voltage = drive == Drive::voltage;
-  // model.md section 4: per wheel a shaft inertia (+ La), B_m, the gear TF, TF:r_w, the two
+  // docs/model.md "Bond graph": per wheel a shaft inertia (+ La), B_m, the gear TF, TF:r_w, the two
   // friction resistors, (+ R_a, GY:k_t); the body's two I:m with their R:beta and the MGY; the yaw
   // I:Iz with R:beta_w; the pose's four MTFs and three flow integrators.
   EXPECT_EQ(count["I"], voltage ? 9 : 6);

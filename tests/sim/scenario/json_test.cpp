@@ -1,4 +1,4 @@
-// JSON shapes of protocol.md: parsing with errors that name the field, and output keys.
+// JSON shapes of docs/protocol.md "Data shapes": parsing with errors that name the field, and output keys.
 #include <gtest/gtest.h>
 
 #include <algorithm>

@@ -1,6 +1,6 @@
 // Simulation: sample clock, command timing, determinism (splits, threads), roll-back on solver
 // failure, validation naming the field, and the scenario files (including bond graph vs
-// Newton-Euler agreement, model.md section 6 property 1).
+// Newton-Euler agreement, docs/model.md "Properties", property 1).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -442,7 +442,7 @@ TEST(Simulation, TrajectorySinceAndStride) {
   EXPECT_EQ(no_trajectory.state("r").t_s, 0.2);
 }
 
-// model.md section 6, property 1, on the scenario files that run both models side by side.
+// docs/model.md "Properties", property 1, on the scenario files that run both models side by side.
 TEST(Scenarios, BondGraphAndNewtonEulerAgreeOverTheWholeRun) {
   if (!bond_graph_available()) GTEST_SKIP() << "make_bond_graph_robot is not implemented yet";
   for (const std::string name : {"paper-straight", "paper-circle", "voltage-drive"}) {

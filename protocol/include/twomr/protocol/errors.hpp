@@ -1,5 +1,5 @@
 #pragma once
-// JSON-RPC error codes of protocol.md "Errors" and the exception that carries one from a handler to
+// JSON-RPC error codes of docs/protocol.md "Errors" and the exception that carries one from a handler to
 // the session, which turns it into an error response.
 #include <stdexcept>
 #include <string>

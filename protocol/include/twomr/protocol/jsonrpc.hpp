@@ -2,7 +2,7 @@
 // JSON-RPC 2.0 envelopes: one line of text in, the requests it holds (or the errors to answer at
 // once) out; and the serialisation of results, errors and notifications. Pure: no I/O, no threads.
 //
-// Rules (JSON-RPC 2.0 plus protocol.md):
+// Rules (JSON-RPC 2.0 plus docs/protocol.md "Transport"):
 // - invalid JSON -> -32700 with id null; a valid JSON value that is not a request object (or an
 //   empty batch) -> -32600 with id null;
 // - a request without an "id" member is a notification: it is executed but never answered, even

@@ -1,5 +1,5 @@
 #pragma once
-// Typed params of every method of protocol.md, and their validation. Each parse_* function takes
+// Typed params of every method of docs/protocol.md "Methods", and their validation. Each parse_* function takes
 // the request's params (an object) and either returns the typed request or throws RpcError:
 // -32602 with data naming the field ("dt", "torque[2]", "robots[1].params.m", "render.width"),
 // or -32006 with data naming the limit ("max_robots", "max_step_s", "max_image_px").
@@ -64,7 +64,7 @@ struct AuthParams {
 struct ModelDescribeParams {
   std::string preset = "paper";
   sim::Drive drive = sim::Drive::torque;
-  std::map<std::string, double> params;  // overrides of the preset (extension, docs/protocol-notes.md)
+  std::map<std::string, double> params;  // overrides of the preset (docs/protocol.md "model.describe")
   sim::RobotParams resolved;             // preset + overrides, validated
 };
 

@@ -1,5 +1,5 @@
 #pragma once
-// Results and notification params of protocol.md "Methods", built from twomr_sim's types with its
+// Results and notification params of docs/protocol.md "Methods", built from twomr_sim's types with its
 // to_json functions, so the server never spells a result shape itself.
 #include <cstddef>
 #include <optional>

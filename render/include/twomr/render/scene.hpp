@@ -1,7 +1,7 @@
 #pragma once
 // Plain input types of the renderer. render/ does not depend on sim/: the server copies a
 // simulation's trajectories into RobotTrack values and the protocol's render params into a
-// RenderRequest. Geometry follows model.md section 1 (wheels at alpha = 90, 210, 330 deg, at
+// RenderRequest. Geometry follows docs/model.md "Geometry" (wheels at alpha = 90, 210, 330 deg, at
 // distance L from the centre, axle radial).
 
 #include <array>

@@ -1,5 +1,5 @@
 #pragma once
-// The twomr simulation server: JSON-RPC 2.0 over TCP (protocol.md), many simulations at once.
+// The twomr simulation server: JSON-RPC 2.0 over TCP (docs/protocol.md "Transport"), many simulations at once.
 //
 // Threads: `io_threads` run the sockets (reading, framing, envelope parsing, writing) and answer
 // the cheap methods; `threads` workers (an asio::thread_pool) run everything that integrates,

@@ -1,5 +1,5 @@
 #pragma once
-// One blocking JSON-RPC 2.0 connection to twomr-server over TCP, NDJSON framed (protocol.md).
+// One blocking JSON-RPC 2.0 connection to twomr-server over TCP, NDJSON framed (docs/protocol.md "Transport").
 //
 // Plain POSIX sockets driven by poll(): every wait has a deadline, so a silent server gives a
 // clear timeout instead of a hung client. One request is outstanding at a time; lines that are not

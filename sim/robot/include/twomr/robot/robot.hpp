@@ -1,5 +1,5 @@
 #pragma once
-// The TWOMR as the rest of twomr sees it: parameters (model.md section 5), the two drives, the two
+// The TWOMR as the rest of twomr sees it: parameters (docs/model.md "Parameters"), the two drives, the two
 // model kinds (bond graph, Newton-Euler) behind one interface, and the observable robot state.
 #include <array>
 #include <map>
@@ -14,7 +14,7 @@
 
 namespace twomr::sim {
 
-// Parameters by the names of model.md section 5; SI units.
+// Parameters by the names of docs/model.md "Parameters"; SI units.
 struct RobotParams {
   double m = 9.5;         // body mass (kg)
   double Iz = 0.17;       // body yaw inertia (kg m^2)
@@ -35,7 +35,7 @@ struct RobotParams {
   double beta_y = 1.0;    // body viscous friction along y (N s/m)
   double beta_w = 0.1;    // body viscous friction in yaw (N m s/rad)
 
-  // Named access in the order of model.md section 5.
+  // Named access in the order of docs/model.md "Parameters".
   static const std::vector<std::string>& names();
   double get(const std::string& name) const;          // throws InputError(name) if unknown
   void set(const std::string& name, double value);     // throws InputError(name) if unknown
@@ -45,7 +45,7 @@ struct RobotParams {
   void validate(const std::string& field_prefix = "") const;
 };
 
-// Named presets; "paper" is model.md section 5. Throws InputError("preset") if unknown.
+// Named presets; "paper" is docs/model.md "Parameters". Throws InputError("preset") if unknown.
 const std::map<std::string, RobotParams>& presets();
 const RobotParams& preset(const std::string& name);
 
@@ -65,7 +65,7 @@ struct EnergyState {
   double dissipated_J = 0;  // integral of dissipated power since creation
 };
 
-// What protocol.md calls a robot state (without id and t, which the simulation adds).
+// What docs/protocol.md calls a "Robot state" (without id and t, which the simulation adds).
 struct RobotObservation {
   Pose pose{};                 // [X m, Y m, theta rad]
   Vec3 velocity{};             // [vx m/s, vy m/s, omega rad/s], body frame
@@ -77,7 +77,7 @@ struct RobotObservation {
   double dissipated_power_W = 0;
 };
 
-// What a trajectory keeps of each sample (protocol.md "trajectory").
+// What a trajectory keeps of each sample (docs/protocol.md "Trajectory").
 struct RobotMotion {
   Pose pose{};               // [X m, Y m, theta rad]
   Vec3 velocity{};           // [vx m/s, vy m/s, omega rad/s], body frame

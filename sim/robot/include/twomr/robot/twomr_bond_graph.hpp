@@ -1,5 +1,5 @@
 #pragma once
-// The TWOMR assembled from subsystem bond graphs (model.md section 4) and run by the bond-graph
+// The TWOMR assembled from subsystem bond graphs (docs/model.md "Bond graph") and run by the bond-graph
 // engine. Implemented in src/twomr_bond_graph.cpp.
 #include <memory>
 

@@ -1,5 +1,5 @@
 #pragma once
-// JSON shapes shared by the CLI and the server (protocol.md "Data shapes"). Parsing throws
+// JSON shapes shared by the CLI and the server (docs/protocol.md "Data shapes"). Parsing throws
 // InputError whose field is a path such as "robots[2].commands[0].torque".
 #include <nlohmann/json.hpp>
 

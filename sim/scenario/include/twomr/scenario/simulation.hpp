@@ -31,7 +31,7 @@ struct Command {
 struct RobotSpec {
   std::string id;
   std::string preset = "paper";
-  std::map<std::string, double> params;  // overrides of the preset, by model.md names
+  std::map<std::string, double> params;  // overrides of the preset, by docs/model.md "Parameters" names
   Pose pose{0, 0, 0};
   Drive drive = Drive::torque;
   ModelKind model = ModelKind::bond_graph;
@@ -52,7 +52,7 @@ struct RobotState {
   RobotObservation obs;
 };
 
-// Columnar, one sample per sample_dt; protocol.md "trajectory".
+// Columnar, one sample per sample_dt; docs/protocol.md "Trajectory".
 struct Trajectory {
   std::string id;
   std::vector<double> t_s, x_m, y_m, theta_rad, vx_m_s, vy_m_s, omega_rad_s;
@@ -140,7 +140,7 @@ class Simulation {
   std::int64_t last_sample_ = 0;  // k of the last sample all robots reached (at k * sample_dt)
 };
 
-// A scenario file (protocol.md "scenario"): a simulation config plus a duration.
+// A scenario file (docs/protocol.md "Scenario"): a simulation config plus a duration.
 struct Scenario {
   SimulationConfig config;
   double duration_s = 0;
