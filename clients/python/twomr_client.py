@@ -9,6 +9,7 @@ line (NDJSON). Every protocol method has a wrapper; `call` reaches any method by
         client.sim_command(sim, "r1", torque=[0.0, 1.0, -1.0])
         state = client.sim_step(sim, 2.0)
         png_bytes = client.render(sim, width=400, height=400)
+        client.sim_destroy(sim)  # simulations outlive the connection until destroyed
 
 Responses are matched to requests by id, so requests may be pipelined (`submit` then `result`),
 batched (`batch`) and issued from several threads; whichever caller is waiting reads the socket and
