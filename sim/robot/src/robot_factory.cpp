@@ -5,7 +5,7 @@
 // plan that robots alive use, by weak references, pruned as the map grows. It also keeps the
 // kRetainedPlans plans made or reused last alive after their last robot has gone: a batch of
 // scenarios creates and destroys simulations of the same robot one after another, and compiling the
-// plan (~1 M instructions, ~80 us) would otherwise be a fifth of a 2 s circle run each time.
+// plan each time would cost a large share of a short run (docs/performance.md, "Why the cold start is not the comparison").
 #include <algorithm>
 #include <bit>
 #include <cstdint>
@@ -33,7 +33,8 @@ PlanKey plan_key(ModelKind kind, Drive drive, const RobotParams& params) {
   return {static_cast<int>(kind), static_cast<int>(drive), std::move(bits)};
 }
 
-// A plan is ~69 kB, so the retained ones cost at most ~0.55 MB.
+// Few enough that the retained plans' memory stays small beside one simulation's (a plan's size is
+// in docs/performance.md).
 constexpr std::size_t kRetainedPlans = 8;
 
 class PlanCache {

@@ -15,7 +15,7 @@ class BondGraph;
 BondGraph build_twomr_bond_graph(Drive drive, const RobotParams& params);
 // The immutable part of a bond-graph robot: its compiled plan (graph, names, evaluation plans),
 // where the observed bonds and states are, its drive and parameters. Robots made from one share
-// it and each own only their inputs and workspace (about 1 kB). Throws InputError for bad params.
+// it and each own only their inputs and workspace. Throws InputError for bad params.
 struct BondGraphRobotPlan;
 std::shared_ptr<const BondGraphRobotPlan> compile_bond_graph_robot(Drive drive, const RobotParams& params);
 // A RobotModel on a shared plan: its own inputs (zero) and workspace, no compilation.
