@@ -7,8 +7,6 @@
 
 #include "twomr/render/renderer.hpp"
 
-#include <GL/gl.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -16,6 +14,7 @@
 #include <numbers>
 
 #include "font.hpp"
+#include "gl_functions.hpp"
 #include "mesh.hpp"
 #include "plan.hpp"
 #include "twomr/render/errors.hpp"
@@ -226,51 +225,51 @@ void BuildLayers(const Plan& plan, std::span<const RobotTrack> tracks, int k_int
   }
 }
 
-void DrawMesh(const Mesh& mesh) {
+void DrawMesh(const detail::GlFunctions& gl, const Mesh& mesh) {
   const auto& v = mesh.vertices();
   if (v.empty()) return;
-  glVertexPointer(2, GL_FLOAT, sizeof(detail::Vertex), &v[0].x);
-  glColorPointer(4, GL_UNSIGNED_BYTE, sizeof(detail::Vertex), &v[0].r);
-  glDrawArrays(GL_TRIANGLES, 0, static_cast<GLsizei>(v.size()));
+  gl.glVertexPointer(2, GL_FLOAT, sizeof(detail::Vertex), &v[0].x);
+  gl.glColorPointer(4, GL_UNSIGNED_BYTE, sizeof(detail::Vertex), &v[0].r);
+  gl.glDrawArrays(GL_TRIANGLES, 0, static_cast<GLsizei>(v.size()));
 }
 
 // Draws one tile whose top-left is (tile_x0, tile_y0) in supersampled image pixels.
-void DrawTile(const Layers& layers, const PixelRect& plot, int k, int tile_x0, int tile_y0,
-              int tile_w, int tile_h) {
-  glViewport(0, 0, tile_w, tile_h);
-  glMatrixMode(GL_PROJECTION);
-  glLoadIdentity();
+void DrawTile(const detail::GlFunctions& gl, const Layers& layers, const PixelRect& plot, int k,
+              int tile_x0, int tile_y0, int tile_w, int tile_h) {
+  gl.glViewport(0, 0, tile_w, tile_h);
+  gl.glMatrixMode(GL_PROJECTION);
+  gl.glLoadIdentity();
   // Image y grows downwards: the tile's top row maps to the top of the viewport.
-  glOrtho(tile_x0, tile_x0 + tile_w, tile_y0 + tile_h, tile_y0, -1, 1);
-  glMatrixMode(GL_MODELVIEW);
-  glLoadIdentity();
-  glDisable(GL_DEPTH_TEST);
-  glDisable(GL_CULL_FACE);
-  glDisable(GL_LIGHTING);
-  glDisable(GL_TEXTURE_2D);
-  glDisable(GL_DITHER);
-  glShadeModel(GL_FLAT);
-  glEnable(GL_BLEND);
-  glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
-  glClearColor(style::background.r / 255.0f, style::background.g / 255.0f,
-               style::background.b / 255.0f, 1.0f);
-  glDisable(GL_SCISSOR_TEST);
-  glClear(GL_COLOR_BUFFER_BIT);
-  glEnableClientState(GL_VERTEX_ARRAY);
-  glEnableClientState(GL_COLOR_ARRAY);
+  gl.glOrtho(tile_x0, tile_x0 + tile_w, tile_y0 + tile_h, tile_y0, -1, 1);
+  gl.glMatrixMode(GL_MODELVIEW);
+  gl.glLoadIdentity();
+  gl.glDisable(GL_DEPTH_TEST);
+  gl.glDisable(GL_CULL_FACE);
+  gl.glDisable(GL_LIGHTING);
+  gl.glDisable(GL_TEXTURE_2D);
+  gl.glDisable(GL_DITHER);
+  gl.glShadeModel(GL_FLAT);
+  gl.glEnable(GL_BLEND);
+  gl.glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
+  gl.glClearColor(style::background.r / 255.0f, style::background.g / 255.0f,
+                  style::background.b / 255.0f, 1.0f);
+  gl.glDisable(GL_SCISSOR_TEST);
+  gl.glClear(GL_COLOR_BUFFER_BIT);
+  gl.glEnableClientState(GL_VERTEX_ARRAY);
+  gl.glEnableClientState(GL_COLOR_ARRAY);
 
   const int px0 = static_cast<int>(plot.x0_px) * k, py0 = static_cast<int>(plot.y0_px) * k;
   const int px1 = static_cast<int>(plot.x1_px) * k, py1 = static_cast<int>(plot.y1_px) * k;
-  glEnable(GL_SCISSOR_TEST);
+  gl.glEnable(GL_SCISSOR_TEST);
   // Scissor boxes are in window coordinates, whose y runs up from the viewport's bottom row.
-  glScissor(px0 - tile_x0, (tile_y0 + tile_h) - py1, std::max(0, px1 - px0),
-            std::max(0, py1 - py0));
-  DrawMesh(layers.plot);
-  glDisable(GL_SCISSOR_TEST);
-  DrawMesh(layers.chrome);
+  gl.glScissor(px0 - tile_x0, (tile_y0 + tile_h) - py1, std::max(0, px1 - px0),
+               std::max(0, py1 - py0));
+  DrawMesh(gl, layers.plot);
+  gl.glDisable(GL_SCISSOR_TEST);
+  DrawMesh(gl, layers.chrome);
 
-  glDisableClientState(GL_COLOR_ARRAY);
-  glDisableClientState(GL_VERTEX_ARRAY);
+  gl.glDisableClientState(GL_COLOR_ARRAY);
+  gl.glDisableClientState(GL_VERTEX_ARRAY);
 }
 
 // Box-filters a tile (bottom-up RGBA, K x K samples per output pixel) into the RGB image.
@@ -412,7 +411,8 @@ Image Renderer::render_image(const RenderRequest& request, std::span<const Robot
     for (int ty = 0; ty < tiles_y; ++ty) {
       for (int tx = 0; tx < tiles_x; ++tx) {
         start = Clock::now();
-        DrawTile(layers, plan.layout.plot, k, tx * tile_w, ty * tile_h, tile_w, tile_h);
+        DrawTile(context->gl(), layers, plan.layout.plot, k, tx * tile_w, ty * tile_h, tile_w,
+                 tile_h);
         const RgbaView view = context->finish_and_read();
         t.draw_ms += MillisecondsSince(start);
         start = Clock::now();

@@ -10,6 +10,10 @@
 //
 // A context is current on one thread at a time and every call below must come from the thread
 // that created it (the renderer keeps one per rendering thread).
+//
+// twomr_render links no GL library: a backend loads its library when its first context is made
+// (OSMesa: dlopen of libOSMesa.so.8), so a program that never draws never loads Mesa or LLVM.
+// If the library cannot be loaded, make_offscreen_context() throws BackendError.
 
 #include <cstddef>
 #include <cstdint>
@@ -18,6 +22,10 @@
 #include <vector>
 
 namespace twomr::render {
+
+namespace detail {
+struct GlFunctions;  // the GL entry points of a backend (render/src/gl_functions.hpp)
+}  // namespace detail
 
 enum class OffscreenBackend {
   automatic,  // the first backend built into this library (today: osmesa)
@@ -54,6 +62,9 @@ class OffscreenContext {
   virtual std::string_view renderer_name() const = 0;  // GL_RENDERER, e.g. "llvmpipe (LLVM 15..."
   // Largest colour buffer the backend accepts in one bind() (both sides).
   virtual int max_size_px() const = 0;
+  // The GL entry points to draw with while this context is current (resolved by the backend
+  // when it loaded its library; for twomr_render's own use).
+  virtual const detail::GlFunctions& gl() const = 0;
 
  protected:
   OffscreenContext() = default;
@@ -63,8 +74,10 @@ class OffscreenContext {
 std::vector<OffscreenBackend> available_backends();
 std::string_view backend_name(OffscreenBackend backend);
 
-// Creates a context on the calling thread and binds it at the given size. Throws BackendError if
-// the backend is not built in or fails to create a context.
+// Creates a context on the calling thread and binds it at the given size, loading the backend's
+// library first if no context has loaded it yet (safe from several threads at once). Throws
+// BackendError if the backend is not built in, its library cannot be loaded or it fails to
+// create a context.
 std::unique_ptr<OffscreenContext> make_offscreen_context(
     int width_px, int height_px, OffscreenBackend backend = OffscreenBackend::automatic);
 
