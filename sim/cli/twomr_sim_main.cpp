@@ -3,9 +3,19 @@
 //
 //   twomr-sim run SCENARIO.json [--out RESULT.json] [--threads N] [--png OUT.png [--width W] [--height H]]
 //
-// Exit status: 0 done, 1 the run failed (solver failure, output not writable), 2 bad command line
-// or bad scenario file (the message names the field, and the robot when the field is in one).
+// Exit status: 0 done, 1 the run failed (solver failure, output not writable, no picture could be
+// drawn), 2 bad command line or bad scenario file (the message names the flag or the field, and
+// the robot when the field is in one).
+//
+// Everything the command line decides is checked before the scenario runs: flags and their
+// ranges, the scenario file (read, parsed, validated), the output files (writable, without
+// creating them) and, with --png, the picture (size, layout, font, off-screen context). A run of
+// hours must not end in an error the first millisecond could have reported.
+#include <sys/stat.h>
 #include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
 
 #include <charconv>
 #include <cstdio>
@@ -17,6 +27,7 @@
 #include <optional>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -52,9 +63,28 @@ struct Options {
   int height_px = 800;
 };
 
+// A command line that cannot be run. Structural mistakes (no command, an unknown option) are
+// followed by the usage text; a bad value is one line that names the flag and what it takes.
 struct UsageError {
   std::string message;
+  bool show_usage = true;
 };
+
+UsageError bad_value(std::string message) { return UsageError{std::move(message), false}; }
+
+// The renderer's own limits, so the command line refuses exactly what it would refuse.
+const twomr::render::RenderLimits kPictureLimits = twomr::render::RenderOptions{}.limits;
+
+int parse_pixels(const std::string& flag, const std::string& text, int min_px, int max_px) {
+  int pixels = 0;
+  const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), pixels);
+  if (error != std::errc{} || end != text.data() + text.size() || pixels < min_px ||
+      pixels > max_px) {
+    throw bad_value(flag + " takes an integer number of pixels from " + std::to_string(min_px) +
+                    " to " + std::to_string(max_px) + ", not '" + text + "'");
+  }
+  return pixels;
+}
 
 Options parse_command_line(int argc, char** argv) {
   std::vector<std::string> args(argv + 1, argv + argc);
@@ -65,32 +95,38 @@ Options parse_command_line(int argc, char** argv) {
   }
   if (args[0] != "run") throw UsageError{"unknown command '" + args[0] + "'"};
   Options options;
+  std::optional<std::string> size_flag;  // the first of --width / --height given
   for (std::size_t i = 1; i < args.size(); ++i) {
     const std::string& arg = args[i];
     auto value = [&]() -> const std::string& {
       if (i + 1 >= args.size()) throw UsageError{arg + " needs a value"};
       return args[++i];
     };
+    auto path_value = [&]() -> const std::string& {
+      const std::string& path = value();
+      if (path.empty()) throw bad_value(arg + " needs a file name, not ''");
+      return path;
+    };
     if (arg == "--out") {
-      options.out_path = value();
+      options.out_path = path_value();
     } else if (arg == "--threads") {
       const std::string& text = value();
       std::size_t threads = 0;
       const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), threads);
       if (error != std::errc{} || end != text.data() + text.size() || threads == 0 || threads > 1024) {
-        throw UsageError{"--threads takes an integer from 1 to 1024, not '" + text + "'"};
+        throw bad_value("--threads takes an integer from 1 to 1024, not '" + text + "'");
       }
       options.threads = threads;
     } else if (arg == "--png") {
-      options.png_path = value();
-    } else if (arg == "--width" || arg == "--height") {
-      const std::string& text = value();
-      int pixels = 0;
-      const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), pixels);
-      if (error != std::errc{} || end != text.data() + text.size()) {
-        throw UsageError{arg + " takes an integer number of pixels, not '" + text + "'"};
-      }
-      (arg == "--width" ? options.width_px : options.height_px) = pixels;
+      options.png_path = path_value();
+    } else if (arg == "--width") {
+      options.width_px =
+          parse_pixels(arg, value(), kPictureLimits.min_width_px, kPictureLimits.max_width_px);
+      if (!size_flag) size_flag = arg;
+    } else if (arg == "--height") {
+      options.height_px =
+          parse_pixels(arg, value(), kPictureLimits.min_height_px, kPictureLimits.max_height_px);
+      if (!size_flag) size_flag = arg;
     } else if (arg == "-h" || arg == "--help") {
       std::cout << kUsage;
       std::exit(0);
@@ -103,7 +139,54 @@ Options parse_command_line(int argc, char** argv) {
     }
   }
   if (options.scenario_path.empty()) throw UsageError{"missing SCENARIO.json"};
+  if (size_flag && !options.png_path) {
+    throw bad_value(*size_flag + " sets the size of the picture: it needs --png OUT.png");
+  }
+  if (options.out_path && options.png_path && *options.out_path == *options.png_path) {
+    throw bad_value("--out and --png both name '" + *options.out_path + "': give two files");
+  }
   return options;
+}
+
+// The scenario file exists, is a file and can be read.
+void check_input_file(const std::string& path) {
+  struct stat info {};
+  if (stat(path.c_str(), &info) != 0) {
+    throw bad_value("cannot read SCENARIO.json '" + path + "': " + std::strerror(errno));
+  }
+  if (S_ISDIR(info.st_mode)) {
+    throw bad_value("SCENARIO.json '" + path + "' is a directory, not a scenario file");
+  }
+  if (access(path.c_str(), R_OK) != 0) {
+    throw bad_value("cannot read SCENARIO.json '" + path + "': " + std::strerror(errno));
+  }
+}
+
+// `flag`'s file can be written: an existing file that is writable, or a new name in a writable
+// directory. Nothing is created, so a command line refused later leaves no file behind.
+void check_output_file(const std::string& flag, const std::string& path) {
+  struct stat info {};
+  if (stat(path.c_str(), &info) == 0) {
+    if (S_ISDIR(info.st_mode)) throw bad_value(flag + " '" + path + "' is a directory, not a file");
+    if (access(path.c_str(), W_OK) != 0) {
+      throw bad_value(flag + ": cannot write '" + path + "': " + std::strerror(errno));
+    }
+    return;
+  }
+  if (errno != ENOENT) {
+    throw bad_value(flag + ": cannot write '" + path + "': " + std::strerror(errno));
+  }
+  const std::size_t slash = path.find_last_of('/');
+  const std::string directory =
+      slash == std::string::npos ? "." : (slash == 0 ? "/" : path.substr(0, slash));
+  if (stat(directory.c_str(), &info) != 0 || !S_ISDIR(info.st_mode)) {
+    throw bad_value(flag + ": cannot write '" + path + "': directory '" + directory +
+                    "' does not exist");
+  }
+  if (access(directory.c_str(), W_OK | X_OK) != 0) {
+    throw bad_value(flag + ": cannot create '" + path + "' in '" + directory +
+                    "': " + std::strerror(errno));
+  }
 }
 
 // "robots[3].params.m" -> " (robot 'r4')" when robots[3] has a string id in the file.
@@ -134,7 +217,31 @@ void draw_progress(double fraction) {
   std::fflush(stderr);
 }
 
+// "width" -> "--width": render errors about the size are about the flags that set it.
+std::string picture_flag(const std::string& field) {
+  if (field == "width") return "--width";
+  if (field == "height") return "--height";
+  return "--png";
+}
+
+// Message and exit status of a failed picture. A backend failure (no libOSMesa, no font, no
+// context) is the machine's, not the command line's.
+int report_picture_error(const twomr::render::RenderError& e) {
+  if (e.kind() == twomr::render::RenderErrorKind::backend) {
+    std::cerr << "twomr-sim: --png: cannot draw the picture: " << e.field() << ": " << e.what()
+              << "\n";
+    return kExitFailed;
+  }
+  std::cerr << "twomr-sim: " << picture_flag(e.field()) << ": " << e.what() << "\n";
+  return kExitUsage;
+}
+
 int run(const Options& options) {
+  // The files first: they are named on the command line, so they are checked before the work.
+  check_input_file(options.scenario_path);
+  if (options.out_path) check_output_file("--out", *options.out_path);
+  if (options.png_path) check_output_file("--png", *options.png_path);
+
   std::ifstream in(options.scenario_path);
   if (!in) {
     std::cerr << "twomr-sim: cannot read " << options.scenario_path << "\n";
@@ -142,9 +249,16 @@ int run(const Options& options) {
   }
   nlohmann::json document;
   twomr::sim::Scenario scenario;
+  std::vector<twomr::sim::RobotParams> params;  // each robot's, resolved and validated
   try {
     document = nlohmann::json::parse(in);
     scenario = twomr::sim::parse_scenario(document);
+    // Parameter values are checked when resolved; resolving them here reports a bad one before
+    // anything is drawn or run, with the same field path the run would give.
+    for (std::size_t i = 0; i < scenario.config.robots.size(); ++i) {
+      params.push_back(twomr::sim::resolve_params(scenario.config.robots[i],
+                                                  "robots[" + std::to_string(i) + "]"));
+    }
   } catch (const nlohmann::json::exception& e) {
     // Includes numbers beyond double range (out_of_range 406) and NaN literals (parse_error 101).
     std::cerr << "twomr-sim: " << options.scenario_path << ": not valid JSON: " << e.what() << "\n";
@@ -153,6 +267,36 @@ int run(const Options& options) {
     std::cerr << "twomr-sim: " << options.scenario_path << ": " << e.field()
               << robot_context(e.field(), document) << ": " << e.what() << "\n";
     return kExitUsage;
+  }
+
+  // With --png, the picture is checked before the run: its size and layout (with each robot at
+  // its start pose), the font, and the off-screen context, which loads libOSMesa. The context
+  // is this thread's, so the picture after the run reuses it.
+  std::optional<twomr::render::Renderer> renderer;
+  twomr::render::RenderRequest request;
+  if (options.png_path) {
+    request.width_px = options.width_px;
+    request.height_px = options.height_px;
+    request.title = scenario.config.name;
+    try {
+      renderer.emplace(twomr::render::RenderOptions{});
+      std::vector<twomr::render::RobotTrack> start_poses;
+      for (std::size_t i = 0; i < scenario.config.robots.size(); ++i) {
+        const twomr::sim::RobotSpec& spec = scenario.config.robots[i];
+        twomr::render::RobotTrack track;
+        track.id = spec.id;
+        track.x_m = {spec.pose[0]};
+        track.y_m = {spec.pose[1]};
+        track.theta_rad = {spec.pose[2]};
+        track.wheel_distance_m = params[i].L;
+        track.wheel_radius_m = params[i].rw;
+        start_poses.push_back(std::move(track));
+      }
+      renderer->layout(request, start_poses);
+      renderer->prepare_thread();
+    } catch (const twomr::render::RenderError& e) {
+      return report_picture_error(e);
+    }
   }
 
   std::unique_ptr<twomr::sim::ThreadPool> pool;
@@ -176,15 +320,10 @@ int run(const Options& options) {
     return kExitFailed;
   }
 
-  if (options.png_path) {
+  if (renderer) {
     try {
-      twomr::render::RenderRequest request;
-      request.width_px = options.width_px;
-      request.height_px = options.height_px;
-      request.title = result.name;
-      const twomr::render::Renderer renderer{twomr::render::RenderOptions{}};
-      const std::vector<std::uint8_t> png =
-          renderer.render_png(request, twomr::render::tracks_from(result.trajectories, scenario.config.robots));
+      const std::vector<std::uint8_t> png = renderer->render_png(
+          request, twomr::render::tracks_from(result.trajectories, scenario.config.robots));
       std::ofstream out(*options.png_path, std::ios::binary | std::ios::trunc);
       out.write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
       out.close();
@@ -193,8 +332,7 @@ int run(const Options& options) {
         return kExitFailed;
       }
     } catch (const twomr::render::RenderError& e) {
-      std::cerr << "twomr-sim: cannot draw the picture: " << e.field() << ": " << e.what() << "\n";
-      return e.kind() == twomr::render::RenderErrorKind::backend ? kExitFailed : kExitUsage;
+      return report_picture_error(e);
     }
   }
 
@@ -221,7 +359,8 @@ int main(int argc, char** argv) {
   try {
     return run(parse_command_line(argc, argv));
   } catch (const UsageError& e) {
-    std::cerr << "twomr-sim: " << e.message << "\n" << kUsage;
+    std::cerr << "twomr-sim: " << e.message << "\n";
+    if (e.show_usage) std::cerr << kUsage;
     return kExitUsage;
   } catch (const std::exception& e) {
     std::cerr << "twomr-sim: " << e.what() << "\n";
