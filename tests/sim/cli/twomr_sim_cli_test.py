@@ -75,6 +75,95 @@ class TwomrSimCli(unittest.TestCase):
         self.assertEqual(p.returncode, 2)
         self.assertIn("width", p.stderr.decode())
 
+    def short_scenario(self):
+        # A scenario that runs at all writes a result: the tests below check that none appears.
+        path = self.path("short.json")
+        json.dump({"name": "short", "duration": 0.01, "sample_dt": 0.01,
+                   "robots": [{"id": "a", "commands": [{"t": 0, "torque": [0, 1, -1]}]}]},
+                  open(path, "w"))
+        return path
+
+    def test_too_wide_a_picture_is_refused_before_anything_runs(self):
+        out, png = self.path("r.json"), self.path("r.png")
+        p = run("run", os.path.join(SCENARIOS, "multi-robot.json"), "--out", out, "--png", png,
+                "--width", "10000")
+        self.assertEqual(p.returncode, 2)
+        lines = p.stderr.decode().splitlines()
+        # One line that names the flag and its range, not the usage text.
+        self.assertEqual(len(lines), 1, lines)
+        self.assertIn("--width", lines[0])
+        self.assertIn("16 to 4096", lines[0])
+        self.assertIn("10000", lines[0])
+        # Nothing ran: no result and no picture, and not even an empty file.
+        self.assertFalse(os.path.exists(out))
+        self.assertFalse(os.path.exists(png))
+        self.assertEqual(p.stdout, b"")
+
+    def test_bad_values_name_their_flag_and_what_it_takes(self):
+        scenario = self.short_scenario()
+        out = self.path("r.json")
+        cases = [
+            (["--png", self.path("p.png"), "--height", "3"], ["--height", "16 to 4096"]),
+            (["--png", self.path("p.png"), "--width", "wide"], ["--width", "'wide'"]),
+            (["--width", "320"], ["--width", "needs --png"]),
+            (["--threads", "0"], ["--threads", "1 to 1024"]),
+            (["--png", out], ["--out and --png", "two files"]),
+        ]
+        for extra, fragments in cases:
+            with self.subTest(extra=extra):
+                p = run("run", scenario, "--out", out, *extra)
+                self.assertEqual(p.returncode, 2)
+                message = p.stderr.decode()
+                self.assertEqual(len(message.splitlines()), 1, message)
+                for fragment in fragments:
+                    self.assertIn(fragment, message)
+                self.assertFalse(os.path.exists(out))
+
+    def test_unwritable_outputs_and_unreadable_input_are_refused_before_the_run(self):
+        scenario = self.short_scenario()
+        missing_dir = self.path("no-such-dir")
+        png = self.path("p.png")
+        cases = [
+            (["run", scenario, "--out", os.path.join(missing_dir, "r.json"), "--png", png],
+             ["--out", "does not exist"]),
+            (["run", scenario, "--out", self.dir.name], ["--out", "is a directory"]),
+            (["run", scenario, "--png", os.path.join(missing_dir, "p.png")],
+             ["--png", "does not exist"]),
+            (["run", self.path("absent.json"), "--png", png], ["SCENARIO.json", "absent.json"]),
+            (["run", self.dir.name, "--png", png], ["SCENARIO.json", "is a directory"]),
+        ]
+        for args, fragments in cases:
+            with self.subTest(args=args):
+                p = run(*args)
+                self.assertEqual(p.returncode, 2)
+                message = p.stderr.decode()
+                for fragment in fragments:
+                    self.assertIn(fragment, message)
+                # The other output was not written either, and no result went to stdout.
+                self.assertFalse(os.path.exists(png))
+                self.assertEqual(p.stdout, b"")
+
+    def test_bad_parameters_are_refused_before_the_picture_is_prepared(self):
+        bad = self.path("bad.json")
+        json.dump({"name": "bad", "duration": 1,
+                   "robots": [{"id": "a"}, {"id": "b", "params": {"m": -3}}]}, open(bad, "w"))
+        png = self.path("p.png")
+        p = run("run", bad, "--png", png)
+        self.assertEqual(p.returncode, 2)
+        self.assertIn("robots[1].params.m", p.stderr.decode())
+        self.assertFalse(os.path.exists(png))
+
+    def test_an_existing_output_is_replaced_only_by_a_run_that_succeeds(self):
+        out = self.path("r.json")
+        open(out, "w").write("previous")
+        p = run("run", self.short_scenario(), "--out", out, "--png", self.path("p.png"),
+                "--width", "99999")
+        self.assertEqual(p.returncode, 2)
+        self.assertEqual(open(out).read(), "previous")
+        p = run("run", self.short_scenario(), "--out", out)
+        self.assertEqual(p.returncode, 0, p.stderr.decode())
+        self.assertEqual(json.load(open(out))["name"], "short")
+
     def test_not_json_is_a_usage_error(self):
         bad = self.path("nan.json")
         open(bad, "w").write('{"duration": NaN, "robots": []}')
