@@ -86,5 +86,41 @@ TEST(CommandLine, RejectsBadArguments) {
   ExpectUsageError({"scenario", "s.json", "--width", "0"}, "--width");
 }
 
+TEST(CommandLine, InvalidJsonIsOneLineNamingTheArgumentAndThePosition) {
+  try {
+    ParseCommandLine(Args{"call", "sim.step", "{\"dt\": 0.5,\n  oops}"});
+    FAIL() << "invalid JSON accepted";
+  } catch (const UsageError& error) {
+    const std::string message = error.what();
+    EXPECT_FALSE(error.show_usage()) << "the usage text would bury the one line that matters";
+    EXPECT_NE(message.find("PARAMS_JSON for sim.step is not valid JSON"), std::string::npos)
+        << message;
+    // Where the parser gave up: the second line of the argument, at "oops".
+    EXPECT_NE(message.find("line 2, column 3"), std::string::npos) << message;
+    EXPECT_EQ(message.find('\n'), std::string::npos) << message;
+    EXPECT_EQ(message.find("[json.exception"), std::string::npos) << message;
+  }
+}
+
+TEST(CommandLine, BadValuesStandAloneAndStructuralMistakesShowTheUsage) {
+  const auto shows_usage = [](const Args& args) {
+    try {
+      ParseCommandLine(args);
+    } catch (const UsageError& error) {
+      return error.show_usage();
+    }
+    ADD_FAILURE() << "accepted: " << ::testing::PrintToString(args);
+    return false;
+  };
+  EXPECT_FALSE(shows_usage({"call", "a", "42"}));
+  EXPECT_FALSE(shows_usage({"--port", "0", "call", "a"}));
+  EXPECT_FALSE(shows_usage({"--timeout", "-1", "call", "a"}));
+  EXPECT_FALSE(shows_usage({"scenario", "s.json", "--width", "0"}));
+  EXPECT_TRUE(shows_usage({}));
+  EXPECT_TRUE(shows_usage({"fly"}));
+  EXPECT_TRUE(shows_usage({"--bogus", "call", "a"}));
+  EXPECT_TRUE(shows_usage({"call"}));
+}
+
 }  // namespace
 }  // namespace twomr::clients

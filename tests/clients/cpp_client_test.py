@@ -104,7 +104,19 @@ class CallTest(ClientProcessTest):
     def test_invalid_json_argument(self):
         completed = self.run_client("call", "sim.step", "{dt: 1}")
         self.assertExit(completed, 2)
-        self.assertIn("not valid JSON", completed.stderr)
+        # One line naming the argument and where the JSON went wrong; no usage text under it.
+        lines = completed.stderr.splitlines()
+        self.assertEqual(len(lines), 1, completed.stderr)
+        self.assertIn("PARAMS_JSON for sim.step is not valid JSON", lines[0])
+        self.assertIn("line 1, column 2", lines[0])
+        self.assertNotIn("usage:", completed.stderr)
+        self.assertEqual(completed.stdout, "")
+
+    def test_structural_mistakes_still_show_the_usage(self):
+        completed = subprocess.run([client_executable(), "--frobnicate"], capture_output=True,
+                                   text=True, timeout=30)
+        self.assertExit(completed, 2)
+        self.assertIn("unknown option '--frobnicate'", completed.stderr)
         self.assertIn("usage:", completed.stderr)
 
     def test_bad_arguments(self):

@@ -9,13 +9,31 @@ namespace {
 
 using json = nlohmann::json;
 
+// A bad value of a named argument: the message says what it takes, no usage text needed.
+UsageError BadValue(const std::string& message) {
+  return UsageError(message, UsageError::Show::kMessageOnly);
+}
+
+// nlohmann's what() without its "[json.exception.parse_error.101] " prefix, which means nothing
+// to a user, and on one line whatever the argument held.
+std::string JsonErrorText(const json::exception& error) {
+  std::string text = error.what();
+  if (text.starts_with("[json.exception.")) {
+    if (const auto end = text.find("] "); end != std::string::npos) text.erase(0, end + 2);
+  }
+  for (char& c : text) {
+    if (c == '\n' || c == '\r') c = ' ';
+  }
+  return text;
+}
+
 template <typename Integer>
 Integer ParseInteger(std::string_view option, const std::string& text, Integer low, Integer high) {
   Integer value{};
   const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
   if (error != std::errc() || end != text.data() + text.size() || value < low || value > high) {
-    throw UsageError(std::string(option) + " expects an integer in [" + std::to_string(low) + ", " +
-                     std::to_string(high) + "], got '" + text + "'");
+    throw BadValue(std::string(option) + " expects an integer in [" + std::to_string(low) + ", " +
+                   std::to_string(high) + "], got '" + text + "'");
   }
   return value;
 }
@@ -29,7 +47,7 @@ double ParseSeconds(std::string_view option, const std::string& text) {
     used = 0;
   }
   if (used != text.size() || !std::isfinite(value) || value < 0) {
-    throw UsageError(std::string(option) + " expects a number of seconds >= 0, got '" + text + "'");
+    throw BadValue(std::string(option) + " expects a number of seconds >= 0, got '" + text + "'");
   }
   return value;
 }
@@ -89,7 +107,7 @@ Options ParseCommandLine(const std::vector<std::string>& args) {
       return options;
     } else if (arg == "--host") {
       options.host = value();
-      if (options.host.empty()) throw UsageError("--host must not be empty");
+      if (options.host.empty()) throw BadValue("--host must not be empty");
     } else if (arg == "--port") {
       options.port = ParseInteger<std::uint16_t>("--port", value(), 1, 65535);
     } else if (arg == "--token-file") {
@@ -125,13 +143,14 @@ Options ParseCommandLine(const std::vector<std::string>& args) {
       try {
         options.params = json::parse(positional[2]);
       } catch (const json::exception& error) {
-        throw UsageError("PARAMS_JSON for " + options.method +
-                         " is not valid JSON: " + error.what());
+        // The position (line, column) is in nlohmann's message.
+        throw BadValue("PARAMS_JSON for " + options.method +
+                       " is not valid JSON: " + JsonErrorText(error));
       }
       // JSON-RPC 2.0: params is structured (object or array) or absent.
       if (!options.params->is_object() && !options.params->is_array()) {
-        throw UsageError("PARAMS_JSON for " + options.method +
-                         " must be a JSON object or array, got " + options.params->dump());
+        throw BadValue("PARAMS_JSON for " + options.method +
+                       " must be a JSON object or array, got " + options.params->dump());
       }
     }
     if (options.png_path || options.json_path || saw_size) {

@@ -144,7 +144,8 @@ int main(int argc, char** argv) {
   try {
     options = twomr::clients::ParseCommandLine(args);
   } catch (const twomr::clients::UsageError& error) {
-    std::cerr << "twomr-client: " << error.what() << "\n\n" << twomr::clients::UsageText();
+    std::cerr << "twomr-client: " << error.what() << "\n";
+    if (error.show_usage()) std::cerr << "\n" << twomr::clients::UsageText();
     return kExitUsage;
   }
   if (options.mode == Mode::kHelp) {

@@ -11,10 +11,18 @@
 namespace twomr::clients {
 
 // Bad command line: unknown option, missing value, invalid JSON argument. what() is the message
-// shown to the user, after which the usage text follows.
+// shown to the user, one line. A structural mistake (no command, an unknown option) is followed by
+// the usage text; a bad value (invalid JSON, a port out of range) is not, because the message
+// already names the argument and what it takes, and pages of usage would bury it.
 class UsageError : public std::runtime_error {
  public:
-  using std::runtime_error::runtime_error;
+  enum class Show { kUsage, kMessageOnly };
+  explicit UsageError(const std::string& message, Show show = Show::kUsage)
+      : std::runtime_error(message), show_usage_(show == Show::kUsage) {}
+  bool show_usage() const { return show_usage_; }
+
+ private:
+  bool show_usage_;
 };
 
 enum class Mode { kHelp, kCall, kScenario };
