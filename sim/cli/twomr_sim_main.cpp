@@ -9,17 +9,16 @@
 //
 // Everything the command line decides is checked before the scenario runs: flags and their
 // ranges, the scenario file (read, parsed, validated), the output files (writable, without
-// creating them) and, with --png, the picture (size, layout, font, off-screen context). A run of
-// hours must not end in an error the first millisecond could have reported.
+// creating them) and, with --png, the picture (size, layout, font, off-screen context). A long
+// run must not end in an error that could have been reported before it started.
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
-#include <cstring>
-
 #include <charconv>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <functional>
 #include <fstream>
 #include <iostream>
