@@ -56,7 +56,7 @@ void run_integrator(benchmark::State& state, ModelKind kind, bool analytic_jacob
   constexpr double kNoStop = std::numeric_limits<double>::infinity();
   for (auto _ : state) {
     const std::vector<double> x0 = model->initial_state({0, 0, 0});
-    twomr::sim::Integrator integrator(*model, 0.0, x0, options);
+    twomr::sim::Integrator integrator(*model, 0.0, x0, options, twomr::sim::robot_cvode_kernels());
     if (sampling == Sampling::none) {
       integrator.advance_to(tb::kCircleDuration_s);
     } else {

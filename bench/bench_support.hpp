@@ -27,7 +27,7 @@ inline std::unique_ptr<sim::RobotModel> circle_model(sim::ModelKind kind) {
 // The model's own state at sim time t_s of the circle run.
 inline std::vector<double> circle_state_at(sim::RobotModel& model, double t_s) {
   const std::vector<double> x0 = model.initial_state({0, 0, 0});
-  sim::Integrator integrator(model, 0.0, x0, sim::SolverOptions{});
+  sim::Integrator integrator(model, 0.0, x0, sim::SolverOptions{}, sim::robot_cvode_kernels());
   const int samples = static_cast<int>(t_s / kCircleSampleDt_s + 0.5);
   for (int k = 1; k <= samples; ++k) integrator.advance_to(k * kCircleSampleDt_s);
   return {integrator.x().begin(), integrator.x().end()};

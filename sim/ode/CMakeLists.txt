@@ -6,4 +6,11 @@ target_include_directories(twomr_ode PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                      PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(twomr_ode
   PUBLIC twomr_core
-  PRIVATE SUNDIALS::cvode SUNDIALS::nvecserial SUNDIALS::sunmatrixdense)
+  PRIVATE SUNDIALS::cvode SUNDIALS::nvecserial SUNDIALS::sunmatrixdense SUNDIALS::sunlinsoldense)
+
+# For the sources that instantiate fixed-size CVODE kernels (fixed_size_cvode_kernels<N...>() in
+# cvode_kernels.hpp) for the state sizes of their models: the kernel templates and SUNDIALS'
+# headers, which the rest of twomr never sees.
+add_library(twomr_ode_fixed_size_kernels INTERFACE)
+target_include_directories(twomr_ode_fixed_size_kernels INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(twomr_ode_fixed_size_kernels INTERFACE twomr_ode SUNDIALS::nvecserial SUNDIALS::sunmatrixdense)

@@ -1,8 +1,9 @@
 // CVODE integration of an OdeSystem (SUNDIALS 6.4).
 //
 //   x' = f(t, x), x(t0) = x0, with f and (optionally) df/dx from the OdeSystem.
-//   Method: variable-order BDF, Newton iteration, dense direct linear solver (twomr's LU on a
-//   dense SUNMatrix, with twomr's serial vector kernels: cvode_kernels.hpp says why).
+//   Method: variable-order BDF, Newton iteration, dense direct linear solver on a dense
+//   SUNMatrix: twomr's LU and serial vector kernels for the state sizes of the CvodeKernels given
+//   (cvode_kernels.hpp says why), SUNDIALS' stock ones for any other size.
 //   Jacobian: the system's analytic one when it has one and the options ask for it, otherwise
 //   CVODE's internal difference quotients.
 //   Tolerances: scalar rtol, per-state atol_i = atol * system.atol_scale(i) (CVodeSVtolerances).
@@ -106,7 +107,7 @@ struct Integrator::Impl {
   std::string last_error_message;
   std::string last_warning_message;
 
-  kernels::DenseLuState lu_state;  // linear_solver's pivots: declared first, so it outlives it
+  kernels::DenseLuState lu_state;  // linear_solver's pivots (fixed-size kernels): declared first, so it outlives it
   long budget_steps = 0;  // steps counted against options.max_num_steps since the last reset
 
   // Creation order; members are destroyed in reverse, so CVODE memory goes first, the context last.
@@ -212,7 +213,7 @@ struct Integrator::Impl {
 };
 
 Integrator::Integrator(OdeSystem& system, double t0_s, std::span<const double> x0,
-                       const SolverOptions& options)
+                       const SolverOptions& options, const CvodeKernels& kernels)
     : impl_(std::make_unique<Impl>(system, options)) {
   Impl& s = *impl_;
   if (!(std::isfinite(options.rtol) && options.rtol > 0)) {
@@ -243,14 +244,15 @@ Integrator::Integrator(OdeSystem& system, double t0_s, std::span<const double> x
   }
   s.context.reset(context);
 
+  const kernels::FixedSizeKernels* fixed = kernels.for_size(s.n);
   s.y.reset(N_VNew_Serial(length, context));
   s.check_pointer(s.y.get(), "N_VNew_Serial");
-  kernels::use_fast_vector_ops(s.y.get());
+  if (fixed != nullptr) fixed->use_vector_ops(s.y.get());
   std::copy(x0.begin(), x0.end(), s.view(s.y.get()).begin());
 
   s.abstol.reset(N_VNew_Serial(length, context));
   s.check_pointer(s.abstol.get(), "N_VNew_Serial");
-  kernels::use_fast_vector_ops(s.abstol.get());
+  if (fixed != nullptr) fixed->use_vector_ops(s.abstol.get());
   const std::span<double> abstol = s.view(s.abstol.get());
   for (std::size_t i = 0; i < s.n; ++i) {
     const double scale = system.atol_scale(i);
@@ -262,9 +264,14 @@ Integrator::Integrator(OdeSystem& system, double t0_s, std::span<const double> x
 
   s.matrix.reset(SUNDenseMatrix(length, length, context));
   s.check_pointer(s.matrix.get(), "SUNDenseMatrix");
-  kernels::use_fast_matrix_ops(s.matrix.get());
-  s.linear_solver.reset(kernels::make_dense_lu_solver(context, s.lu_state, length));
-  s.check_pointer(s.linear_solver.get(), "SUNLinSolNewEmpty");
+  if (fixed != nullptr) {
+    fixed->use_matrix_ops(s.matrix.get());
+    s.linear_solver.reset(fixed->make_lu_solver(context, s.lu_state));
+    s.check_pointer(s.linear_solver.get(), "SUNLinSolNewEmpty");
+  } else {
+    s.linear_solver.reset(SUNLinSol_Dense(s.y.get(), s.matrix.get(), context));
+    s.check_pointer(s.linear_solver.get(), "SUNLinSol_Dense");
+  }
 
   s.cvode.reset(CVodeCreate(CV_BDF, context));
   s.check_pointer(s.cvode.get(), "CVodeCreate");

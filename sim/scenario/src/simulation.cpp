@@ -173,7 +173,8 @@ Simulation::Simulation(SimulationConfig config) : config_(std::move(config)) {
     for (const Command& command : spec.commands) robot->commands[snap_to_sample(command.t_s)] = command.value;
     robot->model->set_input(robot->input_at(0.0));
     const std::vector<double> x0 = robot->model->initial_state(spec.pose);
-    robot->integrator = std::make_unique<Integrator>(*robot->model, 0.0, x0, config_.solver);
+    robot->integrator = std::make_unique<Integrator>(*robot->model, 0.0, x0, config_.solver,
+                                                     robot_cvode_kernels());
     robot->record(0.0, robot->model->observe_motion(0.0, x0), config_.record_trajectory);
     robot->sample_state = x0;
     robot->chunk_states.resize(static_cast<std::size_t>(kChunkSamples) * x0.size());

@@ -1,5 +1,6 @@
-// The vector, matrix and LU kernels twomr gives CVODE, against plain arithmetic and SUNDIALS' own
-// dense solver.
+// The fixed-size vector, matrix and LU kernels twomr gives CVODE, against plain arithmetic and
+// SUNDIALS' stock code (its serial vector, dense matrix and dense solver); the sizes are this
+// test's own, instantiated here as a model layer instantiates those of its models.
 #include <gtest/gtest.h>
 
 #include <nvector/nvector_serial.h>
@@ -11,10 +12,14 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <span>
+#include <stdexcept>
+#include <string>
 #include <utility>
 #include <vector>
 
 #include "cvode_kernels.hpp"
+#include "twomr/ode/integrator.hpp"
 
 namespace twomr::sim::kernels {
 namespace {
@@ -43,83 +48,87 @@ std::vector<double> test_matrix(sunindextype n, std::uint64_t seed) {
   return a;
 }
 
-TEST(CvodeKernels, LuSolvesSystemsToRoundOffAndMatchesSundials) {
-  for (sunindextype n : {1, 2, 3, 9, 11, 14}) {
-    const std::vector<double> a = test_matrix(n, 42 + static_cast<std::uint64_t>(n));
-    std::vector<double> x_true(static_cast<std::size_t>(n));
-    for (sunindextype i = 0; i < n; ++i) x_true[static_cast<std::size_t>(i)] = 1.0 + 0.5 * static_cast<double>(i);
-    std::vector<double> b(static_cast<std::size_t>(n), 0.0);
-    for (sunindextype j = 0; j < n; ++j) {
-      for (sunindextype i = 0; i < n; ++i) b[i] += a[j * n + i] * x_true[j];
-    }
-
-    std::vector<double> lu = a;
-    std::vector<sunindextype> pivots(static_cast<std::size_t>(n));
-    ASSERT_EQ(lu_factor(lu.data(), n, pivots.data()), 0) << n;
-    std::vector<double> x = b;
-    lu_solve(lu.data(), n, pivots.data(), x.data());
-
-    // The solver object's path (interchanges as one permutation, unrolled for 11 and 14): the
-    // same bits, into another vector or in place.
-    std::vector<sunindextype> permutation(static_cast<std::size_t>(n));
-    lu_permutation(pivots.data(), n, permutation.data());
-    std::vector<double> x_permuted(static_cast<std::size_t>(n), -1.0), x_in_place = b;
-    lu_solve_permuted(lu.data(), n, pivots.data(), permutation.data(), b.data(), x_permuted.data());
-    lu_solve_permuted(lu.data(), n, pivots.data(), permutation.data(), x_in_place.data(), x_in_place.data());
-    for (sunindextype i = 0; i < n; ++i) {
-      EXPECT_EQ(std::bit_cast<std::uint64_t>(x_permuted[i]), std::bit_cast<std::uint64_t>(x[i])) << n << " row " << i;
-      EXPECT_EQ(std::bit_cast<std::uint64_t>(x_in_place[i]), std::bit_cast<std::uint64_t>(x[i])) << n << " row " << i;
-    }
-
-    // Residual of a backward-stable LU: a small multiple of n eps |A| |x|.
-    double a_norm = 0, x_norm = 0;
-    for (double v : a) a_norm = std::max(a_norm, std::abs(v));
-    for (double v : x) x_norm = std::max(x_norm, std::abs(v));
-    for (sunindextype i = 0; i < n; ++i) {
-      double r = -b[i];
-      for (sunindextype j = 0; j < n; ++j) r += a[j * n + i] * x[j];
-      EXPECT_LE(std::abs(r), 8.0 * static_cast<double>(n * n) * kEps * a_norm * x_norm) << n << " row " << i;
-    }
-
-    // SUNDIALS' dense LU on the same matrix: the same pivots, and the same solution to round-off.
-    Context context;
-    SUNMatrix m = SUNDenseMatrix(n, n, context);
-    N_Vector rhs = N_VNew_Serial(n, context);
-    N_Vector sol = N_VNew_Serial(n, context);
-    for (sunindextype k = 0; k < n * n; ++k) SUNDenseMatrix_Data(m)[k] = a[k];
-    for (sunindextype i = 0; i < n; ++i) NV_Ith_S(rhs, i) = b[i];
-    SUNLinearSolver dense = SUNLinSol_Dense(rhs, m, context);
-    ASSERT_EQ(SUNLinSolSetup(dense, m), 0);
-    ASSERT_EQ(SUNLinSolSolve(dense, m, sol, rhs, 0.0), 0);
-    const sunindextype* sundials_pivots = static_cast<SUNLinearSolverContent_Dense>(dense->content)->pivots;
-    // SUNDIALS' GETRF does the same operations in the same order, so its factors are the same bits.
-    for (sunindextype k = 0; k < n * n; ++k) {
-      EXPECT_EQ(std::bit_cast<std::uint64_t>(lu[k]), std::bit_cast<std::uint64_t>(SUNDenseMatrix_Data(m)[k]))
-          << n << " entry " << k;
-    }
-    for (sunindextype i = 0; i < n; ++i) {
-      EXPECT_EQ(pivots[i], sundials_pivots[i]) << n;
-      EXPECT_NEAR(x[i], NV_Ith_S(sol, i), 64 * kEps * x_norm * static_cast<double>(n)) << n;
-    }
-    SUNLinSolFree(dense);
-    N_VDestroy(sol);
-    N_VDestroy(rhs);
-    SUNMatDestroy(m);
+template <sunindextype n>
+void CheckLuAgainstSundials() {
+  const std::vector<double> a = test_matrix(n, 42 + static_cast<std::uint64_t>(n));
+  std::vector<double> x_true(static_cast<std::size_t>(n));
+  for (sunindextype i = 0; i < n; ++i) x_true[static_cast<std::size_t>(i)] = 1.0 + 0.5 * static_cast<double>(i);
+  std::vector<double> b(static_cast<std::size_t>(n), 0.0);
+  for (sunindextype j = 0; j < n; ++j) {
+    for (sunindextype i = 0; i < n; ++i) b[i] += a[j * n + i] * x_true[j];
   }
+
+  std::vector<double> lu = a;
+  std::vector<sunindextype> pivots(static_cast<std::size_t>(n));
+  ASSERT_EQ(lu_factor<n>(lu.data(), pivots.data()), 0) << n;
+  // The solver object's path (interchanges as one permutation, unrolled), into another vector and
+  // in place: the same bits.
+  std::vector<sunindextype> permutation(static_cast<std::size_t>(n));
+  lu_permutation(pivots.data(), n, permutation.data());
+  std::vector<double> x(static_cast<std::size_t>(n), -1.0), x_in_place = b;
+  lu_solve_permuted<n>(lu.data(), permutation.data(), b.data(), x.data());
+  lu_solve_permuted<n>(lu.data(), permutation.data(), x_in_place.data(), x_in_place.data());
+  for (sunindextype i = 0; i < n; ++i) {
+    EXPECT_EQ(std::bit_cast<std::uint64_t>(x_in_place[i]), std::bit_cast<std::uint64_t>(x[i])) << n << " row " << i;
+  }
+
+  // Residual of a backward-stable LU: a small multiple of n eps |A| |x|.
+  double a_norm = 0, x_norm = 0;
+  for (double v : a) a_norm = std::max(a_norm, std::abs(v));
+  for (double v : x) x_norm = std::max(x_norm, std::abs(v));
+  for (sunindextype i = 0; i < n; ++i) {
+    double r = -b[i];
+    for (sunindextype j = 0; j < n; ++j) r += a[j * n + i] * x[j];
+    EXPECT_LE(std::abs(r), 8.0 * static_cast<double>(n * n) * kEps * a_norm * x_norm) << n << " row " << i;
+  }
+
+  // SUNDIALS' dense LU on the same matrix: GETRF and GETRS do the same operations in the same
+  // order, so the factors, the pivots and the solution are the same bits.
+  Context context;
+  SUNMatrix m = SUNDenseMatrix(n, n, context);
+  N_Vector rhs = N_VNew_Serial(n, context);
+  N_Vector sol = N_VNew_Serial(n, context);
+  for (sunindextype k = 0; k < n * n; ++k) SUNDenseMatrix_Data(m)[k] = a[k];
+  for (sunindextype i = 0; i < n; ++i) NV_Ith_S(rhs, i) = b[i];
+  SUNLinearSolver dense = SUNLinSol_Dense(rhs, m, context);
+  ASSERT_EQ(SUNLinSolSetup(dense, m), 0);
+  ASSERT_EQ(SUNLinSolSolve(dense, m, sol, rhs, 0.0), 0);
+  const sunindextype* sundials_pivots = static_cast<SUNLinearSolverContent_Dense>(dense->content)->pivots;
+  for (sunindextype k = 0; k < n * n; ++k) {
+    EXPECT_EQ(std::bit_cast<std::uint64_t>(lu[k]), std::bit_cast<std::uint64_t>(SUNDenseMatrix_Data(m)[k]))
+        << n << " entry " << k;
+  }
+  for (sunindextype i = 0; i < n; ++i) {
+    EXPECT_EQ(pivots[i], sundials_pivots[i]) << n;
+    EXPECT_EQ(std::bit_cast<std::uint64_t>(x[i]), std::bit_cast<std::uint64_t>(NV_Ith_S(sol, i))) << n << " row " << i;
+  }
+  SUNLinSolFree(dense);
+  N_VDestroy(sol);
+  N_VDestroy(rhs);
+  SUNMatDestroy(m);
+}
+
+TEST(CvodeKernels, LuSolvesSystemsToRoundOffAndMatchesSundials) {
+  CheckLuAgainstSundials<1>();
+  CheckLuAgainstSundials<2>();
+  CheckLuAgainstSundials<3>();
+  CheckLuAgainstSundials<9>();
+  CheckLuAgainstSundials<11>();
+  CheckLuAgainstSundials<14>();
 }
 
 TEST(CvodeKernels, LuReportsTheFirstZeroPivot) {
   // Second column is twice the first: after one elimination step the rest of column 1 is zero.
   std::vector<double> a = {1, 2, 3, 2, 4, 6, 0, 1, 5};
   std::vector<sunindextype> pivots(3);
-  EXPECT_EQ(lu_factor(a.data(), 3, pivots.data()), 2);
+  EXPECT_EQ(lu_factor<3>(a.data(), pivots.data()), 2);
 }
 
 TEST(CvodeKernels, LinearSolverObjectSolvesAndReportsSingularity) {
   Context context;
-  const sunindextype n = 4;
+  constexpr sunindextype n = 4;
   DenseLuState state;
-  SUNLinearSolver solver = make_dense_lu_solver(context, state, n);
+  SUNLinearSolver solver = make_dense_lu_solver<n>(context, state);
   ASSERT_NE(solver, nullptr);
   EXPECT_EQ(SUNLinSolGetType(solver), SUNLINEARSOLVER_DIRECT);
   SUNMatrix m = SUNDenseMatrix(n, n, context);
@@ -145,9 +154,9 @@ TEST(CvodeKernels, LinearSolverObjectSolvesAndReportsSingularity) {
 
 TEST(CvodeKernels, VectorAndMatrixOpsComputeWhatSundialsDefines) {
   Context context;
-  const sunindextype n = 11;
+  constexpr sunindextype n = 11;
   N_Vector x = N_VNew_Serial(n, context);
-  use_fast_vector_ops(x);
+  use_vector_ops<n>(x);
   N_Vector y = N_VClone(x);  // a clone carries the operations, as CVODE's vectors do
   N_Vector z = N_VClone(x);
   for (sunindextype i = 0; i < n; ++i) {
@@ -171,7 +180,7 @@ TEST(CvodeKernels, VectorAndMatrixOpsComputeWhatSundialsDefines) {
   EXPECT_DOUBLE_EQ(N_VWSqrSumLocal(x, z), sum);
 
   SUNMatrix a = SUNDenseMatrix(3, 3, context);
-  use_fast_matrix_ops(a);
+  use_matrix_ops<3>(a);
   for (sunindextype k = 0; k < 9; ++k) SUNDenseMatrix_Data(a)[k] = static_cast<double>(k);
   SUNMatrix b = SUNMatClone(a);  // CVODE's saved Jacobian is such a clone: same operations
   ASSERT_NE(b, nullptr);
@@ -195,11 +204,12 @@ TEST(CvodeKernels, VectorAndMatrixOpsComputeWhatSundialsDefines) {
 // The fused operations against SUNDIALS' own fallbacks (the same vectors with the fused entries of
 // the operation table cleared): the same bits, including the aliasing CVODE uses (Z = Y, and the
 // output among the inputs of a linear combination), at the TWOMR sizes and another one.
-TEST(CvodeKernels, FusedOpsGiveTheBitsOfSundialsFallbacks) {
-  for (sunindextype n : {11, 14, 5}) {
+template <sunindextype n>
+void CheckFusedOps() {
+  {
     Context context;
     N_Vector fused = N_VNew_Serial(n, context);
-    use_fast_vector_ops(fused);
+    use_vector_ops<n>(fused);
     ASSERT_NE(fused->ops->nvlinearcombination, nullptr);
     N_Vector unfused = N_VClone(fused);
     unfused->ops->nvlinearcombination = nullptr;
@@ -255,6 +265,74 @@ TEST(CvodeKernels, FusedOpsGiveTheBitsOfSundialsFallbacks) {
     }
     N_VDestroy(unfused);
     N_VDestroy(fused);
+  }
+}
+
+TEST(CvodeKernels, FusedOpsGiveTheBitsOfSundialsFallbacks) {
+  CheckFusedOps<11>();
+  CheckFusedOps<14>();
+  CheckFusedOps<5>();
+}
+
+TEST(CvodeKernels, ARegistryHasTheKernelsOfItsSizesOnly) {
+  const CvodeKernels kernels = fixed_size_cvode_kernels<5, 11>();
+  ASSERT_NE(kernels.for_size(5), nullptr);
+  ASSERT_NE(kernels.for_size(11), nullptr);
+  EXPECT_EQ(kernels.for_size(5)->size, 5);
+  EXPECT_EQ(kernels.for_size(11)->size, 11);
+  EXPECT_EQ(kernels.for_size(6), nullptr);
+  EXPECT_EQ(CvodeKernels().for_size(5), nullptr);
+  EXPECT_THROW(CvodeKernels({&fixed_size<5>, &fixed_size<5>}), std::invalid_argument);
+}
+
+// Three masses on a line, joined by springs and to the walls, with a cubic spring and a viscous
+// damper, so that the Newton iterations and the Jacobian updates vary with the state: 6 states.
+class SpringChain : public OdeSystem {
+ public:
+  std::size_t state_size() const override { return 6; }
+  void rhs(double, std::span<const double> x, std::span<double> xdot) override {
+    for (int i = 0; i < 3; ++i) {
+      const double left = i == 0 ? 0.0 : x[i - 1], right = i == 2 ? 0.0 : x[i + 1];
+      xdot[i] = x[3 + i];
+      xdot[3 + i] = kSpring * (left - 2 * x[i] + right) - kCubic * x[i] * x[i] * x[i] - kDamping * x[3 + i];
+    }
+  }
+  bool has_jacobian() const override { return true; }
+  void jacobian(double, std::span<const double> x, std::span<double> jac) override {
+    auto at = [&](int row, int column) -> double& { return jac[static_cast<std::size_t>(column * 6 + row)]; };
+    for (int i = 0; i < 3; ++i) {
+      at(i, 3 + i) = 1.0;
+      at(3 + i, i) = -2 * kSpring - 3 * kCubic * x[i] * x[i];
+      if (i > 0) at(3 + i, i - 1) = kSpring;
+      if (i < 2) at(3 + i, i + 1) = kSpring;
+      at(3 + i, 3 + i) = -kDamping;
+    }
+  }
+  std::vector<std::string> state_names() const override { return {"x1", "x2", "x3", "v1", "v2", "v3"}; }
+
+ private:
+  static constexpr double kSpring = 40.0, kCubic = 25.0, kDamping = 0.3;
+};
+
+// The fixed-size kernels change how CVODE's arithmetic is dispatched, not what it computes: a run
+// with them follows SUNDIALS' stock run step for step, to the same state.
+TEST(CvodeKernels, AnIntegratorWithFixedSizeKernelsFollowsTheStockOne) {
+  const std::vector<double> x0 = {0.4, -0.1, 0.25, 0.0, 1.5, -0.7};
+  SolverOptions options;
+  options.rtol = 1e-8;
+  options.atol = 1e-10;
+  SpringChain stock_system, fixed_system;
+  Integrator stock(stock_system, 0.0, x0, options);
+  Integrator fixed(fixed_system, 0.0, x0, options, fixed_size_cvode_kernels<6>());
+  for (int k = 1; k <= 40; ++k) {
+    stock.advance_to(0.1 * k);
+    fixed.advance_to(0.1 * k);
+  }
+  EXPECT_GT(stock.stats().steps, 100);
+  EXPECT_EQ(fixed.stats().steps, stock.stats().steps);
+  EXPECT_EQ(fixed.stats().jacobian_evals, stock.stats().jacobian_evals);
+  for (std::size_t i = 0; i < x0.size(); ++i) {
+    EXPECT_EQ(std::bit_cast<std::uint64_t>(fixed.x()[i]), std::bit_cast<std::uint64_t>(stock.x()[i])) << i;
   }
 }
 

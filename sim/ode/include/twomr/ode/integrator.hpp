@@ -37,6 +37,27 @@ class SolverError : public std::runtime_error {
   int cvode_flag_;
 };
 
+namespace kernels {
+struct FixedSizeKernels;  // cvode_kernels.hpp
+}
+
+// The state sizes an Integrator runs CVODE kernels of a fixed length for (unrolled loops): a
+// registry made by fixed_size_cvode_kernels<N...>() (cvode_kernels.hpp, through the CMake target
+// twomr_ode_fixed_size_kernels) by the layer that knows its models' sizes. Every other size, and
+// every size with the empty registry, runs SUNDIALS' stock serial vector, dense matrix and dense
+// linear solver.
+class CvodeKernels {
+ public:
+  CvodeKernels() = default;
+  // Throws invalid_argument if two kernels are for the same size.
+  explicit CvodeKernels(std::vector<const kernels::FixedSizeKernels*> sizes);
+  // The kernels for state_size, or null.
+  const kernels::FixedSizeKernels* for_size(std::size_t state_size) const;
+
+ private:
+  std::vector<const kernels::FixedSizeKernels*> sizes_;
+};
+
 struct IntegratorStats {
   std::int64_t steps = 0;
   std::int64_t rhs_evals = 0;        // including those for difference-quotient Jacobians
@@ -48,7 +69,9 @@ struct IntegratorStats {
 
 class Integrator {
  public:
-  Integrator(OdeSystem& system, double t0_s, std::span<const double> x0, const SolverOptions& options);
+  // kernels: the fixed-size CVODE kernels to use if the system's state size is among them.
+  Integrator(OdeSystem& system, double t0_s, std::span<const double> x0, const SolverOptions& options,
+             const CvodeKernels& kernels = CvodeKernels());
   ~Integrator();
   Integrator(const Integrator&) = delete;
   Integrator& operator=(const Integrator&) = delete;

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "twomr/core/errors.hpp"
+#include "twomr/ode/integrator.hpp"
 #include "twomr/ode/ode_system.hpp"
 
 namespace twomr::sim {
@@ -116,5 +117,8 @@ std::size_t shared_model_count();
 std::size_t retained_model_count();
 // Lets the retained plans go (those no robot runs are freed): a cold start for benchmarks and tests.
 void release_retained_models();
+
+// The CVODE kernels for the state sizes of the robot models, for whoever builds their Integrator.
+const CvodeKernels& robot_cvode_kernels();
 
 }  // namespace twomr::sim
