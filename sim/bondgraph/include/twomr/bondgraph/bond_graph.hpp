@@ -134,7 +134,7 @@ class BondGraph {
   std::vector<Element> elements_;
   std::vector<Bond> bonds_;
   std::vector<std::string> inputs_;
-  // Looked up for every bond added (the TWOMR graph: ~70 per compile), never iterated.
+  // Looked up for every bond added, never iterated.
   std::unordered_map<std::string, std::size_t> element_by_name_, bond_by_name_;
   std::vector<std::vector<std::size_t>> attached_;
 };
@@ -177,7 +177,7 @@ struct CompileOptions {
 // instances on one Plan may run on different threads.
 class CompiledBondGraph : public OdeSystem {
  public:
-  struct Plan;  // defined in bond_graph_plan.cpp
+  struct Plan;  // defined in src/plan.hpp
 
   // Compiles the graph (assign_causality, then the plans); throws InputError / CausalityError.
   static std::shared_ptr<const Plan> compile(BondGraph graph, CompileOptions options = {});
@@ -227,7 +227,7 @@ class CompiledBondGraph : public OdeSystem {
   // flow(b) for each of `bonds` is what evaluate(t, x) gives, bit for bit; other efforts and flows
   // are unspecified until the next evaluate(). A probe is immutable and serves every instance of
   // the plan it was made from.
-  struct FlowProbe;  // defined in bond_graph_plan.cpp
+  struct FlowProbe;  // defined in src/plan.hpp
   std::shared_ptr<const FlowProbe> flow_probe(std::span<const std::size_t> bonds) const;
   static std::size_t operation_count(const FlowProbe& probe);
   void evaluate_flows(const FlowProbe& probe, double t, std::span<const double> x);

@@ -1,0 +1,173 @@
+#pragma once
+// The compiled plan's internals, shared by its stages; not part of the public API.
+//
+//   plan_compile.cpp    the graph's variables as slots, one operation per element law
+//   plan_schedule.cpp   the operations in an order where each reads only slots already written
+//   plan_fold.cpp       scalings folded into the junction sums that read them (rhs and Jacobian)
+//   plan_lower.cpp      a scheduled plan as byte code (plan_records.hpp)
+//   plan_interpret.cpp  the byte code run on doubles (rhs, evaluate) and duals (Jacobian)
+//   plan_instance.cpp   CompiledBondGraph: a plan shared by instances with their own inputs
+//
+// Every effort and flow becomes a slot of one value array; variables that a junction makes equal
+// (the efforts at a 0-junction, the flows at a 1-junction) share one slot, so junctions cost only
+// their sum. Each slot is written by exactly one operation, and the operations are sorted so that
+// each reads only slots already written. The same plan runs on doubles (rhs) and on dual numbers
+// (one Jacobian column per pass, forward-mode differentiation).
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "bond_graph_internal.hpp"
+#include "dual.hpp"
+#include "plan_records.hpp"
+#include "twomr/bondgraph/bond_graph.hpp"
+
+namespace twomr::sim::plan {
+
+enum class Code : std::uint8_t { constant, state, scale, sum, signal, mul, div, law };
+
+struct Term {
+  std::uint32_t slot;
+  double coefficient;
+};
+
+struct Operation {
+  Code code = Code::constant;
+  std::uint32_t out = 0;
+  std::uint32_t a = 0;      // input slot / state index / signal source index
+  std::uint32_t m = 0;      // modulus slot (mul, div); law index (law)
+  std::uint32_t begin = 0;  // terms of a sum
+  std::uint32_t end = 0;
+  double c = 1;             // coefficient; signal gain
+  double offset = 0;        // signal offset
+  Source source = Source::slot;
+  Signal::Function function = Signal::Function::linear;
+};
+
+struct Law {
+  ResistorLaw::Kind kind;
+  double saturation = 0;
+  double sharpness = 0;
+  std::shared_ptr<const detail::CustomLaw> custom;
+};
+
+struct Derivative {
+  std::uint32_t state;
+  std::uint32_t slot;
+  double sign;
+};
+
+struct PowerTerm {
+  std::uint32_t effort_slot;
+  std::uint32_t flow_slot;
+  double sign;
+};
+
+// Constants and signals of inputs are not in the programs: they change only when an instance is
+// created or its inputs are set, and are written into the instance's values then.
+struct HoistedConstant {
+  std::uint32_t slot;
+  double value;
+};
+
+struct HoistedSignal {  // v[slot] = gain * function(inputs[input]) + offset
+  std::uint32_t slot;
+  std::uint32_t input;
+  Signal::Function function;
+  double gain;
+  double offset;
+};
+
+template <class T>
+T signal_value(const HoistedSignal& s, T input) {
+  return s.gain * apply_function(s.function, input) + T{s.offset};
+}
+
+// An operation before scheduling, with the element that owns it and the slots it reads.
+struct PendingOp {
+  Operation op;
+  std::vector<Term> terms;
+  std::vector<std::uint32_t> reads;
+  std::size_t element;
+};
+
+}  // namespace twomr::sim::plan
+
+namespace twomr::sim {
+
+// The immutable part of a compiled graph: what every instance running the graph shares.
+struct CompiledBondGraph::Plan {
+  BondGraph graph;
+  std::vector<EffortSetter> causality;
+  CompileOptions options;
+
+  // Compilation: every effort and flow, scheduled (ops), and the same with scalings folded into
+  // the junction sums that read them (folded_ops, fold_scalings), which leaves the folded slots
+  // unwritten. Both are lowered into Programs; the folded ones are then dropped, the full ones
+  // kept for flow probes.
+  std::vector<plan::Operation> ops;
+  std::vector<plan::Term> terms;
+  std::vector<plan::Operation> folded_ops;
+  std::vector<plan::Term> folded_terms;
+  std::size_t operation_count = 0, folded_operation_count = 0;
+
+  plan::Program full;    // what evaluate() runs
+  plan::Program folded;  // what rhs() and jacobian() run
+  std::vector<plan::HoistedConstant> hoisted_constants;
+  std::vector<plan::HoistedSignal> hoisted_signals;
+  std::vector<plan::Law> laws;
+  std::vector<plan::Derivative> derivatives;
+  std::vector<plan::PowerTerm> supplied, dissipated;
+  std::vector<std::uint32_t> effort_slot, flow_slot;  // per bond
+  std::vector<std::string> state_names;
+  std::vector<std::size_t> state_element;  // element index per dynamic state
+  std::vector<double> stored_energy_weight;  // 1/(2*I) or 1/(2*C) per dynamic state, 0 for FI
+  std::size_t dynamic_states = 0;
+  std::optional<std::size_t> supplied_index, dissipated_index;
+  std::size_t input_count = 0;
+  std::size_t slot_count = 0;
+
+  // plan_compile.cpp: everything above from graph, causality and options.
+  void compile();
+  // plan_schedule.cpp: `pending` in an order where each operation reads only slots written before
+  // it, into ops and terms; throws CausalityError for two writers of a slot, a read of a slot
+  // nothing writes, or a cycle (an algebraic loop through a modulating signal).
+  void schedule(std::vector<plan::PendingOp>& pending);
+  // plan_fold.cpp: folded_ops and folded_terms from ops and terms.
+  void fold_scalings();
+  // plan_lower.cpp: a scheduled plan (ops or a part of them, in their order) as byte code.
+  plan::Program lower(const std::vector<plan::Operation>& plan, const std::vector<plan::Term>& plan_terms) const;
+
+  // plan_interpret.cpp: a program on (t, x) into the values v, the derivatives xdot and the powers.
+  template <class T>
+  void run(const plan::Program& program, double t, const T* x, T* v, T* xdot, T& supplied_power,
+           T& dissipated_power) const;
+  // The batches of a program alone: the values of its slots, no derivatives or powers.
+  template <class T>
+  void run_batches(const plan::Program& program, double t, const T* x, T* v) const;
+  template <ResistorLaw::Kind L, class T>
+  const std::byte* run_laws(const std::byte* pc, std::uint32_t count, T* v) const;
+};
+
+// What one instance owns: its inputs and the values of its last evaluation (the hoisted slots
+// always hold their current values).
+struct CompiledBondGraph::Impl {
+  std::shared_ptr<const Plan> plan;
+  std::vector<double> inputs;
+  std::vector<double> values;
+  double last_supplied = 0, last_dissipated = 0;
+};
+
+// A slice of the full plan: the operations that the wanted flows depend on, in plan order, lowered
+// like any plan. Each kept operation reads what it reads in the full plan, so its value is the same
+// bit for bit.
+struct CompiledBondGraph::FlowProbe {
+  const Plan* plan = nullptr;
+  plan::Program program;
+  std::size_t operation_count = 0;
+};
+
+}  // namespace twomr::sim
