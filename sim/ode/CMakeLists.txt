@@ -9,8 +9,7 @@ target_link_libraries(twomr_ode
   PRIVATE SUNDIALS::cvode SUNDIALS::nvecserial SUNDIALS::sunmatrixdense SUNDIALS::sunlinsoldense)
 
 # For the sources that instantiate fixed-size CVODE kernels (fixed_size_cvode_kernels<N...>() in
-# cvode_kernels.hpp) for the state sizes of their models: the kernel templates and SUNDIALS'
-# headers, which the rest of twomr never sees.
+# twomr/ode/cvode_kernels.hpp) for the state sizes of their models: only they include that header,
+# since it brings SUNDIALS' headers, which the rest of twomr never sees.
 add_library(twomr_ode_fixed_size_kernels INTERFACE)
-target_include_directories(twomr_ode_fixed_size_kernels INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(twomr_ode_fixed_size_kernels INTERFACE twomr_ode SUNDIALS::nvecserial SUNDIALS::sunmatrixdense)

@@ -1,6 +1,6 @@
 // The parts of the fixed-size CVODE kernels that do not depend on the size, and the registry of
 // sizes; see cvode_kernels.hpp for why.
-#include "cvode_kernels.hpp"
+#include "twomr/ode/cvode_kernels.hpp"
 
 #include <algorithm>
 #include <stdexcept>

@@ -32,7 +32,7 @@
 #include <sstream>
 #include <type_traits>
 
-#include "cvode_kernels.hpp"
+#include "twomr/ode/cvode_kernels.hpp"
 #include "twomr/core/errors.hpp"
 
 namespace twomr::sim {

@@ -1,5 +1,5 @@
 // The state sizes of the TWOMR models get CVODE kernels of a fixed length (cvode_kernels.hpp).
-#include "cvode_kernels.hpp"
+#include "twomr/ode/cvode_kernels.hpp"
 #include "twomr/robot/robot.hpp"
 
 namespace twomr::sim {

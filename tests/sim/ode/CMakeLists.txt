@@ -1,8 +1,7 @@
 add_executable(twomr_ode_tests
   cvode_kernels_test.cpp
   integrator_test.cpp)
-target_link_libraries(twomr_ode_tests PRIVATE twomr_ode GTest::gtest_main
+# The kernels' test compares them with SUNDIALS' own routines, so it links SUNDIALS itself.
+target_link_libraries(twomr_ode_tests PRIVATE twomr_ode twomr_ode_fixed_size_kernels GTest::gtest_main
   SUNDIALS::cvode SUNDIALS::nvecserial SUNDIALS::sunmatrixdense SUNDIALS::sunlinsoldense)
-# The CVODE kernels are internal to the library; their test reaches the header directly.
-target_include_directories(twomr_ode_tests PRIVATE ${PROJECT_SOURCE_DIR}/sim/ode/src)
 gtest_discover_tests(twomr_ode_tests DISCOVERY_TIMEOUT 60)

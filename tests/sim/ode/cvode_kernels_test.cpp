@@ -18,7 +18,7 @@
 #include <utility>
 #include <vector>
 
-#include "cvode_kernels.hpp"
+#include "twomr/ode/cvode_kernels.hpp"
 #include "twomr/ode/integrator.hpp"
 
 namespace twomr::sim::kernels {
