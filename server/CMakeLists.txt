@@ -1,14 +1,22 @@
 # twomr_server: sockets, sessions, strands, the simulation registry, scheduling (no physics).
 add_library(twomr_server
+  src/clock.cpp
   src/config.cpp
   src/core.cpp
-  src/handlers.cpp
+  src/creation.cpp
+  src/memory_budget.cpp
+  src/method_table.cpp
   src/outbox.cpp
   src/pictures.cpp
+  src/pieces.cpp
+  src/registry.cpp
   src/reply.cpp
+  src/run_pacer.cpp
   src/server.cpp
   src/session.cpp
-  src/sim_entry.cpp)
+  src/sim_actor.cpp
+  src/sim_methods.cpp
+  src/subscriptions.cpp)
 target_include_directories(twomr_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                         PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(twomr_server PUBLIC twomr_protocol twomr_scenario Boost::headers Threads::Threads

@@ -244,11 +244,17 @@ std::string serialize_result_text(const json& id, std::string_view result) {
 }
 
 std::string serialize_notification_text(std::string_view method, std::string_view params) {
+  std::size_t params_at = 0;
+  return serialize_notification_text(method, params, params_at);
+}
+
+std::string serialize_notification_text(std::string_view method, std::string_view params, std::size_t& params_at) {
   std::string out;
   out.reserve(48 + method.size() + params.size());
   out += "{\"jsonrpc\":\"2.0\",\"method\":";
   text::append_string(out, method);
   out += ",\"params\":";
+  params_at = out.size();
   out += params;
   out += '}';
   return out;

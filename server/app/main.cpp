@@ -24,6 +24,12 @@ int main(int argc, char** argv) {
     return 0;
   }
   try {
+    twomr::server::check_exposure(command_line.config);
+  } catch (const std::exception& e) {  // an open port without a token, not asked for
+    std::cerr << "twomr-server: " << e.what() << "\n";
+    return 2;
+  }
+  try {
     twomr::server::Server server(std::move(command_line.config));
     server.start();
     server.run_until_signal([&server] {

@@ -4,8 +4,6 @@
 #include <iostream>
 #include <thread>
 
-#include "sim_entry.hpp"
-
 namespace twomr::server {
 
 void Logger::line(const std::string& text) {
@@ -22,55 +20,6 @@ void Logger::line(const std::string& text) {
   std::cerr << "twomr-server: " << clean << '\n' << std::flush;
 }
 
-std::optional<std::string> Registry::reserve() {
-  std::lock_guard lock(mutex_);
-  if (entries_.size() + reserved_ >= max_) return std::nullopt;
-  ++reserved_;
-  return "sim-" + std::to_string(next_id_++);
-}
-
-void Registry::release() {
-  std::lock_guard lock(mutex_);
-  if (reserved_ > 0) --reserved_;
-}
-
-void Registry::add(std::shared_ptr<SimEntry> entry) {
-  std::lock_guard lock(mutex_);
-  if (reserved_ > 0) --reserved_;
-  entries_[entry->id()] = std::move(entry);
-}
-
-void Registry::remove(const std::string& id) {
-  std::lock_guard lock(mutex_);
-  entries_.erase(id);
-}
-
-std::shared_ptr<SimEntry> Registry::find(const std::string& id) const {
-  std::lock_guard lock(mutex_);
-  auto it = entries_.find(id);
-  return it == entries_.end() ? nullptr : it->second;
-}
-
-std::vector<std::shared_ptr<SimEntry>> Registry::all() const {
-  std::lock_guard lock(mutex_);
-  std::vector<std::shared_ptr<SimEntry>> out;
-  out.reserve(entries_.size());
-  for (const auto& [id, entry] : entries_) out.push_back(entry);
-  return out;
-}
-
-std::size_t Registry::size() const {
-  std::lock_guard lock(mutex_);
-  return entries_.size();
-}
-
-std::size_t Registry::robots() const {
-  std::lock_guard lock(mutex_);
-  std::size_t n = 0;
-  for (const auto& [id, entry] : entries_) n += entry->robot_ids().size();
-  return n;
-}
-
 namespace {
 std::size_t worker_count(const ServerConfig& config) {
   if (config.threads > 0) return config.threads;
@@ -81,7 +30,10 @@ std::size_t worker_count(const ServerConfig& config) {
 ServerCore::ServerCore(ServerConfig c)
     : config(std::move(c)),
       log(config.log),
+      clock(config.clock ? config.clock : std::make_shared<SteadyClock>()),
       worker_threads(worker_count(config)),
+      started(clock->now()),
+      memory(config.limits.memory_budget_mb),
       workers(worker_threads),
       registry(config.limits.max_simulations),
       pictures(config.limits.max_image_px) {

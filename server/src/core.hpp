@@ -1,6 +1,6 @@
 #pragma once
-// What every session and simulation of one server shares: configuration, the I/O context, the
-// worker pool, the simulation registry and the log.
+// What every session and simulation of one server shares: configuration, the clock, the I/O
+// context, the worker pool, the memory budget, the simulation registry and the log.
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
@@ -15,14 +15,16 @@
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/thread_pool.hpp>
 
+#include "memory_budget.hpp"
 #include "pictures.hpp"
+#include "registry.hpp"
 #include "twomr/protocol/requests.hpp"
+#include "twomr/server/clock.hpp"
 #include "twomr/server/config.hpp"
 
 namespace twomr::server {
 
 class Session;
-class SimEntry;
 
 class Logger {
  public:
@@ -35,40 +37,20 @@ class Logger {
   std::mutex mutex_;
 };
 
-// Simulations by id. A slot is reserved before a simulation is built (so that the limit holds
-// while several are built at once) and becomes an entry when it is added.
-class Registry {
- public:
-  explicit Registry(std::size_t max_simulations) : max_(max_simulations) {}
-  // A fresh id with a reserved slot, or nullopt when the limit is reached.
-  std::optional<std::string> reserve();
-  void release();                              // a reservation that will not be added
-  void add(std::shared_ptr<SimEntry> entry);   // consumes a reservation
-  void remove(const std::string& id);          // frees the slot
-  std::shared_ptr<SimEntry> find(const std::string& id) const;
-  std::vector<std::shared_ptr<SimEntry>> all() const;
-  std::size_t size() const;
-  std::size_t robots() const;
-
- private:
-  const std::size_t max_;
-  mutable std::mutex mutex_;
-  std::map<std::string, std::shared_ptr<SimEntry>> entries_;
-  std::size_t reserved_ = 0;
-  std::uint64_t next_id_ = 1;
-};
-
 // Members are destroyed in reverse order: the registry (and its simulations) first, then the
 // worker pool and the io_context, which destroy the handlers left queued at shutdown. Those may
-// still log (an unanswered Reply does), so the log is declared before both.
+// still log (an unanswered Reply does) and give back memory charges and registry slots, so the
+// log, the clock and the memory budget are declared before both.
 struct ServerCore {
   explicit ServerCore(ServerConfig config);
 
   ServerConfig config;
   Logger log;
+  std::shared_ptr<Clock> clock;  // config.clock, or the steady clock
   protocol::RequestLimits request_limits;
   std::size_t worker_threads;
-  std::chrono::steady_clock::time_point started = std::chrono::steady_clock::now();
+  Clock::time_point started;
+  MemoryBudget memory;
   boost::asio::io_context io;
   boost::asio::thread_pool workers;
   Registry registry;

@@ -1,11 +1,6 @@
 #include "pictures.hpp"
 
-#include "twomr/render/errors.hpp"
-
 namespace twomr::server {
-
-using protocol::ErrorCode;
-using protocol::RpcError;
 
 namespace {
 render::RenderOptions options_for(int max_image_px) {
@@ -47,22 +42,8 @@ std::string Pictures::png(const PictureRequest& request, const std::vector<rende
   r.window_m = request.window_m;
   r.robots = request.robots;
   r.title = request.title;
-  try {
-    const std::vector<std::uint8_t> bytes = renderer_.render_png(r, tracks);
-    return std::string(bytes.begin(), bytes.end());
-  } catch (const render::RenderError& e) {
-    switch (e.kind()) {
-      case render::RenderErrorKind::invalid_request:
-        throw RpcError(ErrorCode::invalid_params, e.what(), e.field());
-      case render::RenderErrorKind::limit_exceeded:
-        throw RpcError(ErrorCode::limit_exceeded, e.what(), "max_image_px");
-      case render::RenderErrorKind::unknown_robot:
-        throw RpcError(ErrorCode::unknown_robot, e.what(), e.field());
-      case render::RenderErrorKind::backend:
-        break;
-    }
-    throw RpcError(ErrorCode::internal_error, std::string("rendering failed: ") + e.what(), e.field());
-  }
+  const std::vector<std::uint8_t> bytes = renderer_.render_png(r, tracks);
+  return std::string(bytes.begin(), bytes.end());
 }
 
 }  // namespace twomr::server

@@ -1,7 +1,7 @@
 #pragma once
 // The bridge to twomr_render: a simulation's trajectories become RobotTracks (taken on the
 // simulation's strand, so the picture shows one consistent moment), and the picture is drawn
-// wherever the caller likes (a worker, off the strand). Render errors become JSON-RPC errors.
+// wherever the caller likes (a worker, off the strand).
 #include <array>
 #include <optional>
 #include <string>
@@ -25,7 +25,8 @@ class Pictures {
   explicit Pictures(int max_image_px);
   // Every robot's samples so far, with its wheel geometry.
   static std::vector<render::RobotTrack> tracks(const sim::Simulation& simulation);
-  // PNG bytes; throws protocol::RpcError (-32602, -32002, -32006 or -32603).
+  // PNG bytes; throws render::RenderError, which protocol's to_rpc_error answers (-32602, -32002,
+  // -32006 or -32603).
   std::string png(const PictureRequest& request, const std::vector<render::RobotTrack>& tracks) const;
 
  private:

@@ -10,9 +10,9 @@
 #include <boost/asio/write.hpp>
 
 #include "core.hpp"
-#include "handlers.hpp"
+#include "method_table.hpp"
 #include "session.hpp"
-#include "sim_entry.hpp"
+#include "sim_actor.hpp"
 #include "twomr/protocol/jsonrpc.hpp"
 
 namespace twomr::server {
@@ -120,6 +120,7 @@ void Server::start() {
   {
     std::lock_guard lock(s.state_mutex);
     if (s.started) return;
+    check_exposure(s.core.config);  // before anything listens
     s.started = true;
   }
   const auto address = asio::ip::make_address(s.core.config.bind);

@@ -7,9 +7,10 @@
 #include <boost/asio/write.hpp>
 
 #include "core.hpp"
-#include "handlers.hpp"
+#include "method_table.hpp"
 #include "reply.hpp"
-#include "sim_entry.hpp"
+#include "sim_actor.hpp"
+#include "sim_methods.hpp"
 
 namespace twomr::server {
 
@@ -205,15 +206,15 @@ void Session::close_now(const char* why) {
   core_.session_closed(id_, outbox_.dropped_total(), outbox_.max_bytes_seen());
 }
 
-bool Session::add_subscription(const std::string& id, std::weak_ptr<SimEntry> entry) {
+bool Session::add_subscription(const std::string& id, std::weak_ptr<SimActor> entry) {
   std::lock_guard lock(subscriptions_mutex_);
   if (closed_flag_.load() || subscriptions_.size() >= core_.config.max_subscriptions) return false;
   subscriptions_[id] = std::move(entry);
   return true;
 }
 
-std::weak_ptr<SimEntry> Session::take_subscription(const std::string& id) {
-  std::weak_ptr<SimEntry> entry;
+std::weak_ptr<SimActor> Session::take_subscription(const std::string& id) {
+  std::weak_ptr<SimActor> entry;
   {
     std::lock_guard lock(subscriptions_mutex_);
     auto it = subscriptions_.find(id);
@@ -239,22 +240,21 @@ void Session::forget_subscription(const std::string& id) {
 }
 
 void Session::end_subscriptions() {
-  std::map<std::string, std::weak_ptr<SimEntry>> ended;
+  std::map<std::string, std::weak_ptr<SimActor>> ended;
   {
     std::lock_guard lock(subscriptions_mutex_);
     ended.swap(subscriptions_);
   }
   for (auto& [id, weak] : ended) {
     outbox_.forget(id);
-    if (auto entry = weak.lock()) entry->unsubscribe(id);
+    if (auto actor = weak.lock()) sim_methods::unsubscribe(*actor, id);
   }
 }
 
 void Session::log_error(const std::string& method, const RpcError& error) const {
   constexpr std::size_t kErrorsLoggedPerSecond = 20;
-  const std::int64_t second = std::chrono::duration_cast<std::chrono::seconds>(
-                                  std::chrono::steady_clock::now().time_since_epoch())
-                                  .count();
+  const std::int64_t second =
+      std::chrono::duration_cast<std::chrono::seconds>(core_.clock->now().time_since_epoch()).count();
   std::size_t suppressed = 0;
   {
     std::lock_guard lock(log_mutex_);

@@ -23,7 +23,7 @@
 namespace twomr::server {
 
 struct ServerCore;
-class SimEntry;
+class SimActor;
 
 class Session : public std::enable_shared_from_this<Session> {
  public:
@@ -48,8 +48,8 @@ class Session : public std::enable_shared_from_this<Session> {
 
   // Subscriptions this connection owns (they end with it). add_subscription returns false when
   // the connection is closed or already holds max_subscriptions.
-  bool add_subscription(const std::string& id, std::weak_ptr<SimEntry> entry);
-  std::weak_ptr<SimEntry> take_subscription(const std::string& id);  // expired if not owned
+  bool add_subscription(const std::string& id, std::weak_ptr<SimActor> entry);
+  std::weak_ptr<SimActor> take_subscription(const std::string& id);  // expired if not owned
   bool owns_subscription(const std::string& id) const;
   void forget_subscription(const std::string& id);                    // its simulation is gone
   bool is_open() const { return !closed_flag_.load(); }
@@ -96,7 +96,7 @@ class Session : public std::enable_shared_from_this<Session> {
   std::atomic<bool> closed_flag_{false};
 
   mutable std::mutex subscriptions_mutex_;
-  std::map<std::string, std::weak_ptr<SimEntry>> subscriptions_;
+  std::map<std::string, std::weak_ptr<SimActor>> subscriptions_;
 
   // A client that sends garbage in a loop must not flood the log: at most kErrorsLoggedPerSecond
   // error lines a second per connection, then one line saying how many were left out.

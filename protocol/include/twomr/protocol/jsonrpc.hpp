@@ -67,6 +67,9 @@ std::string serialize_notification(std::string_view method, const json& params);
 // *_text functions), for answers too frequent to build as json first.
 std::string serialize_result_text(const json& id, std::string_view result);
 std::string serialize_notification_text(std::string_view method, std::string_view params);
+// The same, also telling where params begins in the line (its "{" for an object), for a writer
+// that adds a member to params later (the server's "dropped" count) without knowing the envelope.
+std::string serialize_notification_text(std::string_view method, std::string_view params, std::size_t& params_at);
 // "[a,b,...]" from already serialised members.
 std::string serialize_batch(const std::vector<std::string>& members);
 

@@ -1,0 +1,121 @@
+#pragma once
+// One simulation as an actor on its own strand of the worker pool. Requests become jobs
+// (sim_methods.cpp), run one at a time in arrival order; a job that advances time (sim.step,
+// scenario.run) works for at most one work slice per turn and then lets other strands use the
+// thread. A background run (sim.run) takes turns with the queued jobs, so sim.state, sim.command
+// and sim.pause answer while it goes. Time only ever advances whole pieces of samples (or to a
+// request's end) per Simulation::advance_to call, so slicing never changes a result.
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <limits>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <boost/asio/strand.hpp>
+#include <boost/asio/thread_pool.hpp>
+
+#include "memory_budget.hpp"
+#include "pieces.hpp"
+#include "reply.hpp"
+#include "run_pacer.hpp"
+#include "subscriptions.hpp"
+#include "twomr/protocol/errors.hpp"
+#include "twomr/protocol/results.hpp"
+#include "twomr/scenario/simulation.hpp"
+
+namespace twomr::server {
+
+struct ServerCore;
+class Session;
+
+class SimActor : public std::enable_shared_from_this<SimActor> {
+ public:
+  using Strand = boost::asio::strand<boost::asio::thread_pool::executor_type>;
+  // One request's work: true when finished; false to be called again on a later turn.
+  using Job = std::function<bool()>;
+  enum class Progress { more, done, failed };
+
+  // `records`: the simulation keeps its samples (its charge grows with them). `charge` is what
+  // creating it took from the memory budget.
+  SimActor(ServerCore& core, std::string id, std::unique_ptr<sim::Simulation> simulation, bool records,
+           MemoryBudget::Charge charge);
+  ~SimActor();
+  SimActor(const SimActor&) = delete;
+  SimActor& operator=(const SimActor&) = delete;
+
+  const std::string& id() const { return id_; }
+  const std::string& name() const { return name_; }
+  const std::vector<std::string>& robot_ids() const { return robot_ids_; }
+  // Lock-free views for sim.list and server.info (never wait behind a long step).
+  double t() const { return t_.load(); }
+  bool running() const { return running_.load(); }
+  ServerCore& core() const { return core_; }
+
+  // Any thread: queues a job on the strand.
+  void enqueue(Job job);
+  void stop_run();  // server shutdown: the run ends as if paused
+
+  // ---- The rest is for jobs, on the strand. ----
+  sim::Simulation& simulation() { return *sim_; }
+  bool destroyed() const { return destroyed_; }
+  bool alive(const Reply& reply);  // false (and answers -32001) once destroyed
+  bool run_active() const { return run_.active; }
+  // The -32006 error if reaching t_end_s would record more than max_samples robot-samples or take
+  // the memory budget past its end; otherwise the budget now holds what reaching it needs.
+  std::optional<protocol::RpcError> admit(double t_end_s);
+  // Advances towards t_end_s (absolute) for at most one work slice.
+  Progress advance_slice(double t_end_s, std::optional<protocol::RpcError>& error);
+  // sim.run: starts the run the next turns advance; its starter hears sim.finished.
+  void start_run(double rate, double until_s, std::weak_ptr<Session> starter);
+  void finish_run(protocol::FinishReason reason, const protocol::RpcError* error = nullptr);
+  Subscriptions& subscriptions() { return subscriptions_; }
+  // sim.destroy: ends the run and the subscriptions, leaves the registry, frees the simulation
+  // and its share of the memory budget now (queued requests are then refused with -32001).
+  void destroy();
+
+ private:
+  void schedule();
+  void turn();
+  bool run_ready() const { return run_.active && !pacer_.waiting(); }
+  void run_slice();
+  // Advances `samples` sample intervals (at most to limit_s) in one Simulation::advance_to call;
+  // false if time could not move.
+  bool advance_piece(double limit_s, int samples = 1);
+  std::optional<protocol::RpcError> over_sample_limit(double t_end_s) const;
+  std::optional<protocol::RpcError> over_memory_budget(double t_end_s);
+  void publish_time();
+
+  ServerCore& core_;
+  const std::string id_;
+  const std::string name_;
+  const std::vector<std::string> robot_ids_;
+  const bool records_;
+  Strand strand_;
+  std::atomic<double> t_{0.0};
+  std::atomic<bool> running_{false};
+
+  // Strand only from here on.
+  std::unique_ptr<sim::Simulation> sim_;
+  MemoryBudget::Charge charge_;
+  bool destroyed_ = false;
+  std::deque<Job> jobs_;
+  bool turn_scheduled_ = false;
+  bool last_turn_was_run_ = false;
+  PieceSizer pieces_;
+
+  struct Run {
+    bool active = false;
+    std::weak_ptr<Session> starter;
+    double until_s = std::numeric_limits<double>::infinity();
+  };
+  Run run_;
+  RunPacer pacer_;
+  Subscriptions subscriptions_;
+};
+
+}  // namespace twomr::server

@@ -1,0 +1,240 @@
+#include "sim_methods.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <limits>
+
+#include <boost/asio/post.hpp>
+
+#include "core.hpp"
+#include "pictures.hpp"
+#include "session.hpp"
+#include "sim_actor.hpp"
+#include "twomr/protocol/results.hpp"
+
+namespace twomr::server::sim_methods {
+
+namespace asio = boost::asio;
+using protocol::ErrorCode;
+using protocol::RpcError;
+
+namespace {
+
+std::string format_number(double x) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.6g", x);
+  return text;
+}
+
+}  // namespace
+
+void step(SimActor& actor, protocol::SimStepParams params, Reply reply) {
+  auto t_end = std::make_shared<std::optional<double>>();
+  actor.enqueue([&actor, params = std::move(params), reply = std::move(reply), t_end]() -> bool {
+    sim::Simulation* sim = nullptr;
+    if (!t_end->has_value()) {
+      if (!actor.alive(reply)) return true;
+      sim = &actor.simulation();
+      if (actor.run_active()) {
+        reply.error(RpcError(ErrorCode::busy, "simulation " + actor.id() + " is running (sim.pause it first)", "sim"));
+        return true;
+      }
+      const double end = sim->t() + params.dt_s;
+      if (!std::isfinite(end) || !(end > sim->t())) {
+        reply.error(protocol::invalid_params("dt", "too small to advance the simulation time"));
+        return true;
+      }
+      if (auto over = actor.admit(end)) {
+        reply.error(*over);
+        return true;
+      }
+      *t_end = end;
+    }
+    sim = &actor.simulation();
+    std::optional<RpcError> error;
+    switch (actor.advance_slice(**t_end, error)) {
+      case SimActor::Progress::more: return false;
+      case SimActor::Progress::done: reply.result_text(protocol::states_result_text(sim->t(), sim->states())); return true;
+      case SimActor::Progress::failed: reply.error(*error); return true;
+    }
+    return true;
+  });
+}
+
+void run(SimActor& actor, protocol::SimRunParams params, Reply reply) {
+  actor.enqueue([&actor, params = std::move(params), reply = std::move(reply)]() -> bool {
+    if (!actor.alive(reply)) return true;
+    if (actor.run_active()) {
+      reply.error(RpcError(ErrorCode::busy, "simulation " + actor.id() + " is already running", "sim"));
+      return true;
+    }
+    const double t = actor.simulation().t();
+    double until = std::numeric_limits<double>::infinity();
+    if (params.duration_s) {
+      until = t + *params.duration_s;
+      if (!std::isfinite(until) || !(until > t)) {
+        reply.error(protocol::invalid_params("duration", "too small or too large to run for"));
+        return true;
+      }
+    } else if (params.until_s) {
+      until = *params.until_s;
+      if (!(until > t)) {
+        reply.error(protocol::invalid_params("until", "must be after the simulation time " + format_number(t) + " s"));
+        return true;
+      }
+    }
+    if (std::isfinite(until)) {
+      if (auto over = actor.admit(until)) {
+        reply.error(*over);
+        return true;
+      }
+    }
+    actor.start_run(params.rate, until, reply.weak_session());
+    reply.result(protocol::running_result(t, true));
+    return true;  // turn() schedules the run's first slice
+  });
+}
+
+void pause(SimActor& actor, protocol::SimRefParams, Reply reply) {
+  actor.enqueue([&actor, reply = std::move(reply)]() -> bool {
+    if (!actor.alive(reply)) return true;
+    actor.finish_run(protocol::FinishReason::paused);
+    reply.result(protocol::running_result(actor.simulation().t(), false));
+    return true;
+  });
+}
+
+void command(SimActor& actor, protocol::SimCommandParams params, Reply reply) {
+  actor.enqueue([&actor, params = std::move(params), reply = std::move(reply)]() -> bool {
+    if (!actor.alive(reply)) return true;
+    sim::Simulation& sim = actor.simulation();
+    if (!sim.has_robot(params.robot)) {
+      reply.error(protocol::unknown_robot(params.robot));
+      return true;
+    }
+    const sim::Drive drive = sim.drive(params.robot);
+    if (drive != params.input) {
+      const std::string given = sim::to_string(params.input);
+      reply.error(protocol::invalid_params(given, "robot '" + params.robot + "' is in " + sim::to_string(drive) +
+                                                      " drive: send " + sim::to_string(drive)));
+      return true;
+    }
+    // While running the simulation sits at a sample boundary between slices: "now" is that
+    // boundary, the first one the integration has not passed.
+    const double at = params.at_s.value_or(sim.t());
+    try {
+      sim.command(params.robot, at, params.value);
+    } catch (...) {
+      reply.error(protocol::current_rpc_error({.input_field = "at", .t_s = std::nullopt}));
+      return true;
+    }
+    reply.result(protocol::time_result(std::max(at, sim.t())));
+    return true;
+  });
+}
+
+void state(SimActor& actor, protocol::SimStateParams params, Reply reply) {
+  actor.enqueue([&actor, params = std::move(params), reply = std::move(reply)]() -> bool {
+    if (!actor.alive(reply)) return true;
+    if (!reply.session().is_open()) {  // a query nobody will read
+      reply.abandon();
+      return true;
+    }
+    const sim::Simulation& sim = actor.simulation();
+    if (params.robot) {
+      if (!sim.has_robot(*params.robot)) {
+        reply.error(protocol::unknown_robot(*params.robot));
+        return true;
+      }
+      reply.result_text(protocol::states_result_text(sim.t(), {sim.state(*params.robot)}));
+    } else {
+      reply.result_text(protocol::states_result_text(sim.t(), sim.states()));
+    }
+    return true;
+  });
+}
+
+void trajectory(SimActor& actor, protocol::SimTrajectoryParams params, Reply reply) {
+  actor.enqueue([&actor, params = std::move(params), reply = std::move(reply)]() -> bool {
+    if (!actor.alive(reply)) return true;
+    if (!reply.session().is_open()) {  // a query nobody will read
+      reply.abandon();
+      return true;
+    }
+    const sim::Simulation& sim = actor.simulation();
+    if (params.robot) {
+      if (!sim.has_robot(*params.robot)) {
+        reply.error(protocol::unknown_robot(*params.robot));
+        return true;
+      }
+      reply.result(protocol::trajectories_result({sim.trajectory(*params.robot, params.since_s, params.stride)}));
+    } else {
+      reply.result(protocol::trajectories_result(sim.trajectories(params.since_s, params.stride)));
+    }
+    return true;
+  });
+}
+
+void render(SimActor& actor, protocol::SimRenderParams params, Reply reply) {
+  actor.enqueue([&actor, params = std::move(params), reply = std::move(reply)]() -> bool {
+    if (!actor.alive(reply)) return true;
+    if (!reply.session().is_open()) {  // nobody to show it to
+      reply.abandon();
+      return true;
+    }
+    // The samples are taken here, in order with the other requests; drawing takes long enough
+    // to be done off the strand, so the simulation can go on meanwhile.
+    ServerCore& core = actor.core();
+    PictureRequest picture{params.size, params.robots, params.window_m, actor.name()};
+    asio::post(core.workers, [&core, picture = std::move(picture), tracks = Pictures::tracks(actor.simulation()),
+                              reply]() {
+      try {
+        reply.result(protocol::png_result(picture.size.width_px, picture.size.height_px,
+                                          core.pictures.png(picture, tracks)));
+      } catch (...) {
+        reply.error(protocol::current_rpc_error());
+      }
+    });
+    return true;
+  });
+}
+
+void subscribe(SimActor& actor, protocol::SimSubscribeParams params, Reply reply) {
+  actor.enqueue([&actor, every_s = params.every_s, reply = std::move(reply)]() -> bool {
+    if (!actor.alive(reply)) return true;
+    ServerCore& core = actor.core();
+    const std::string id = "sub-" + std::to_string(core.next_subscription.fetch_add(1));
+    Session& session = reply.session();
+    if (!session.add_subscription(id, actor.weak_from_this())) {
+      if (!session.is_open()) {
+        reply.abandon();
+      } else {
+        reply.error(protocol::limit_exceeded("max_subscriptions", "a connection may hold " +
+                                                                      std::to_string(core.config.max_subscriptions) +
+                                                                      " subscriptions"));
+      }
+      return true;
+    }
+    actor.subscriptions().add(id, reply.weak_session(), every_s, actor.simulation().t());
+    reply.result(protocol::subscription_result(id));
+    return true;
+  });
+}
+
+void unsubscribe(SimActor& actor, std::string subscription) {
+  actor.enqueue([&actor, subscription = std::move(subscription)]() -> bool {
+    actor.subscriptions().remove(subscription);
+    return true;
+  });
+}
+
+void destroy(SimActor& actor, protocol::SimRefParams, Reply reply) {
+  actor.enqueue([&actor, reply = std::move(reply)]() -> bool {
+    if (!actor.alive(reply)) return true;
+    actor.destroy();
+    reply.result(protocol::empty_result());
+    return true;
+  });
+}
+
+}  // namespace twomr::server::sim_methods
