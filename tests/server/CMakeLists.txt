@@ -2,6 +2,7 @@ add_executable(twomr_server_tests
   concurrency_test.cpp
   errors_test.cpp
   lifecycle_test.cpp
+  limits_test.cpp
   methods_test.cpp
   process_test.cpp
   render_test.cpp

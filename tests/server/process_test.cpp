@@ -153,6 +153,25 @@ TEST(Process, BadCommandLinesExitWithStatusTwo) {
   EXPECT_EQ(no_token.wait(), 2);
 }
 
+TEST(Process, ANonLoopbackBindWithoutATokenIsRefusedUnlessInsecure) {
+  ServerProcess open({"--bind", "0.0.0.0", "--port", "0"});
+  EXPECT_EQ(open.wait(), 2);
+  EXPECT_EQ(open.first_line(100ms), "") << "it must not have listened";
+  const std::string why = open.stderr_text();
+  EXPECT_NE(why.find("--token-file FILE"), std::string::npos) << why;
+  EXPECT_NE(why.find("--insecure"), std::string::npos) << why;
+
+  ServerProcess insecure({"--bind", "0.0.0.0", "--port", "0", "--insecure"});
+  std::smatch m;
+  const std::string ready = insecure.first_line();
+  ASSERT_TRUE(std::regex_match(ready, m, std::regex(R"(^twomr-server listening on 0\.0\.0\.0:(\d+)$)"))) << ready;
+  {
+    TestClient c(static_cast<std::uint16_t>(std::stoi(m[1])));
+    EXPECT_EQ(c.result("server.info").at("protocol"), 1);
+  }
+  EXPECT_EQ(insecure.signal_and_wait(SIGTERM), 0);
+}
+
 TEST(Process, AnInFlightStepIsAnsweredBeforeTheServerExits) {
   ServerProcess process({"--port", "0", "--threads", "2"});
   const std::uint16_t port = port_of(process.first_line());

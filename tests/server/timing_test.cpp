@@ -1,80 +1,90 @@
-// Real-time pacing, pausing, subscription cadence, and bounded memory for clients that never read.
+// Real-time pacing (on a manual clock), pausing, subscription cadence, and bounded memory for
+// clients that never read.
 #include "server_test_util.hpp"
 
 #include <atomic>
 #include <cmath>
+
+#include "twomr/server/clock.hpp"
 
 namespace twomr::server::testing {
 namespace {
 
 class Timing : public ServerFixture {};
 
-double seconds_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
+// Pacing on a ManualClock: the wall clock moves only when the test moves it, and a paced run that
+// has caught up with it waits on its timer, which is how the test knows the server is done.
+class Paced : public ServerFixture {
+ protected:
+  void SetUp() override {
+    ServerConfig config = quiet_config();
+    config.clock = clock;
+    start(config);
+  }
+  // Moves the wall clock on, then waits until the run has taken every sample now due.
+  void advance(std::chrono::milliseconds by) {
+    clock->advance(by);
+    ASSERT_TRUE(clock->wait_for_pending()) << "the run should be waiting for its next sample again";
+  }
+  double sim_time(TestClient& c, const std::string& sim) { return c.result("sim.state", {{"sim", sim}}).at("t"); }
 
-// Sim time read with sim.state, and the wall-clock interval (s since t0) it was read in.
-struct ClockReading {
-  double wall_before_s, wall_after_s, t_s;
+  std::shared_ptr<ManualClock> clock = std::make_shared<ManualClock>();
 };
 
-ClockReading read_clock(TestClient& c, const std::string& sim, std::chrono::steady_clock::time_point t0) {
-  const double before = seconds_since(t0);
-  const double t = c.result("sim.state", {{"sim", sim}}).at("t");
-  return {before, seconds_since(t0), t};
+constexpr double kSampleDt = 0.01;
+
+// Sim time stays within half a sample of rate x wall time since the run began.
+void expect_paced(double t_s, double rate, double wall_s) {
+  EXPECT_LE(std::abs(t_s - rate * wall_s), 0.5 * kSampleDt + 1e-9) << "t " << t_s << " s after " << wall_s << " s";
 }
 
-// The pace between two readings is known only within the round trips that read them (and half a
-// sample of pacing at each end): the test asks that this range meets rate x (1 +- 5 %), so that a
-// loaded machine widens the range instead of failing the check.
-void expect_rate(const ClockReading& a, const ClockReading& b, double rate, double sample_dt_s) {
-  const double sim_s = b.t_s - a.t_s;
-  const double slowest = (sim_s - sample_dt_s) / (b.wall_after_s - a.wall_before_s);
-  const double fastest = (sim_s + sample_dt_s) / (b.wall_before_s - a.wall_after_s);
-  EXPECT_LE(slowest, rate * 1.05) << sim_s << " s of sim time in about " << (b.wall_before_s - a.wall_before_s) << " s";
-  EXPECT_GE(fastest, rate * 0.95) << sim_s << " s of sim time in about " << (b.wall_before_s - a.wall_before_s) << " s";
-}
-
-TEST_F(Timing, RateOneKeepsToTheWallClockAndPauseStopsIt) {
+TEST_F(Paced, RateOneKeepsToTheWallClockAndPauseStopsIt) {
   auto c = connect();
   const std::string sim = sim_of(c->result("sim.create", {{"robots", {robot("r", "bond-graph", 0, 1, 1)}}}));
-  const auto t0 = std::chrono::steady_clock::now();
   c->result("sim.run", {{"sim", sim}, {"rate", 1}});
-  std::this_thread::sleep_for(150ms);
-  const ClockReading first = read_clock(*c, sim, t0);
-  std::this_thread::sleep_for(1000ms);
-  const ClockReading second = read_clock(*c, sim, t0);
-  expect_rate(first, second, 1.0, 0.01);
+  ASSERT_TRUE(clock->wait_for_pending());  // waiting for its first sample
+  EXPECT_EQ(sim_time(*c, sim), 0.0);
+  advance(150ms);
+  const double first = sim_time(*c, sim);
+  expect_paced(first, 1.0, 0.15);
+  advance(1000ms);
+  const double second = sim_time(*c, sim);
+  expect_paced(second, 1.0, 1.15);
+  EXPECT_NEAR(second - first, 1.0, kSampleDt);
 
   const double paused_t = c->result("sim.pause", {{"sim", sim}}).at("t");
   EXPECT_EQ(c->notification("sim.finished").at("params").at("reason"), "paused");
-  std::this_thread::sleep_for(200ms);
-  EXPECT_EQ(c->result("sim.state", {{"sim", sim}}).at("t").get<double>(), paused_t);
+  EXPECT_EQ(clock->pending(), 0u) << "a paused run waits for nothing";
+  clock->advance(200ms);
+  EXPECT_EQ(sim_time(*c, sim), paused_t);
   EXPECT_EQ(c->result("sim.list").at("simulations")[0].at("running"), false);
 }
 
-TEST_F(Timing, RateTwoRunsTwiceAsFast) {
+TEST_F(Paced, RateTwoRunsTwiceAsFast) {
   auto c = connect();
   const std::string sim = sim_of(c->result("sim.create", {{"robots", {robot("r", "newton-euler", 0, 1, 1)}}}));
-  const auto t0 = std::chrono::steady_clock::now();
   c->result("sim.run", {{"sim", sim}, {"rate", 2}, {"duration", 100}});
-  std::this_thread::sleep_for(100ms);
-  const ClockReading first = read_clock(*c, sim, t0);
-  std::this_thread::sleep_for(500ms);
-  const ClockReading second = read_clock(*c, sim, t0);
-  expect_rate(first, second, 2.0, 0.01);
+  ASSERT_TRUE(clock->wait_for_pending());
+  advance(100ms);
+  const double first = sim_time(*c, sim);
+  expect_paced(first, 2.0, 0.1);
+  advance(500ms);
+  const double second = sim_time(*c, sim);
+  expect_paced(second, 2.0, 0.6);
+  EXPECT_NEAR((second - first) / 0.5, 2.0, kSampleDt / 0.5);
 }
 
-TEST_F(Timing, CommandWhileRunningTakesEffectAtTheNextSampleBoundary) {
+TEST_F(Paced, CommandWhileRunningTakesEffectAtTheNextSampleBoundary) {
   auto c = connect();
   const std::string sim = sim_of(c->result("sim.create", {{"robots", {json{{"id", "r"}, {"model", "newton-euler"}}}}}));
   c->result("sim.run", {{"sim", sim}, {"rate", 1}});
-  std::this_thread::sleep_for(200ms);
+  ASSERT_TRUE(clock->wait_for_pending());
+  advance(200ms);
   const double at = c->result("sim.command", {{"sim", sim}, {"robot", "r"}, {"torque", {0, 1, -1}}}).at("t");
   EXPECT_GT(at, 0.1);
   // On a sample boundary (k * 0.01).
   EXPECT_NEAR(at / 0.01, std::round(at / 0.01), 1e-6);
-  std::this_thread::sleep_for(200ms);
+  advance(200ms);
   c->result("sim.pause", {{"sim", sim}});
   const json tr = c->result("sim.trajectory", {{"sim", sim}}).at("robots")[0];
   // At rest until the command's time, moving after it.
@@ -86,6 +96,43 @@ TEST_F(Timing, CommandWhileRunningTakesEffectAtTheNextSampleBoundary) {
     }
   }
   EXPECT_LT(tr.at("y").back().get<double>(), 0.0);
+}
+
+// Each notification is sent when the wall clock reaches its sim time: the test moves the clock a
+// sample at a time and, after each step, reads what has been sent by then (a sim.state answer
+// comes after every notification its simulation sent before it).
+TEST_F(Paced, PacedSubscriptionArrivesInWallTime) {
+  auto c = connect();
+  const std::string sim = sim_of(c->result("sim.create", {{"robots", {robot("r", "newton-euler", 0, 1, 1)}}}));
+  c->result("sim.subscribe", {{"sim", sim}, {"every", 0.1}});
+  c->result("sim.run", {{"sim", sim}, {"duration", 0.6}, {"rate", 1}});
+  ASSERT_TRUE(clock->wait_for_pending());
+  std::vector<double> arrivals, times;
+  for (int k = 1; k <= 60; ++k) {
+    if (k < 60) {
+      advance(10ms);
+    } else {
+      clock->advance(10ms);  // the last sample ends the run: nothing to wait for after it
+      c->notification("sim.finished");
+    }
+    sim_time(*c, sim);
+    for (auto it = c->notifications.begin(); it != c->notifications.end();) {
+      if (it->at("method") == "sim.state") {
+        arrivals.push_back(0.01 * k);
+        times.push_back(it->at("params").at("t"));
+        it = c->notifications.erase(it);
+      } else {
+        ++it;
+      }
+    }
+  }
+  ASSERT_EQ(arrivals.size(), 6u);
+  for (std::size_t j = 0; j < arrivals.size(); ++j) {
+    EXPECT_NEAR(times[j], 0.1 * static_cast<double>(j + 1), 1e-9);
+    EXPECT_NEAR(arrivals[j], times[j], 0.5 * kSampleDt + 1e-9) << "notification " << j;
+  }
+  // Six notifications 0.1 s of sim time apart take 0.5 s between the first and the last.
+  EXPECT_NEAR(arrivals.back() - arrivals.front(), 0.5, kSampleDt);
 }
 
 TEST_F(Timing, SubscriptionsDeliverTheirCadenceDuringARun) {
@@ -104,21 +151,6 @@ TEST_F(Timing, SubscriptionsDeliverTheirCadenceDuringARun) {
   ASSERT_EQ(slow_t.size(), 4u);
   for (std::size_t k = 0; k < fast_t.size(); ++k) EXPECT_NEAR(fast_t[k], 0.05 * (k + 1), 1e-9);
   for (std::size_t k = 0; k < slow_t.size(); ++k) EXPECT_NEAR(slow_t[k], 0.25 * (k + 1), 1e-9);
-}
-
-TEST_F(Timing, PacedSubscriptionArrivesInWallTime) {
-  auto c = connect();
-  const std::string sim = sim_of(c->result("sim.create", {{"robots", {robot("r", "newton-euler", 0, 1, 1)}}}));
-  c->result("sim.subscribe", {{"sim", sim}, {"every", 0.1}});
-  c->result("sim.run", {{"sim", sim}, {"duration", 0.6}, {"rate", 1}});
-  const auto t0 = std::chrono::steady_clock::now();
-  std::vector<double> arrivals;
-  for (int k = 0; k < 6; ++k) {
-    c->notification("sim.state", 5s);
-    arrivals.push_back(seconds_since(t0));
-  }
-  // Six notifications 0.1 s of sim time apart take about 0.5 s between the first and the last.
-  EXPECT_NEAR(arrivals.back() - arrivals.front(), 0.5, 0.15);
 }
 
 // A client subscribes to every sample and never reads: the server keeps at most the
