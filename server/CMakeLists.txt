@@ -2,6 +2,7 @@
 add_library(twomr_server
   src/clock.cpp
   src/config.cpp
+  src/connections.cpp
   src/core.cpp
   src/creation.cpp
   src/memory_budget.cpp

@@ -36,20 +36,11 @@ ServerCore::ServerCore(ServerConfig c)
       memory(config.limits.memory_budget_mb),
       workers(worker_threads),
       registry(config.limits.max_simulations),
-      pictures(config.limits.max_image_px) {
+      pictures(config.limits.max_image_px),
+      connections(config.limits.max_connections) {
   request_limits.max_robots = config.limits.max_robots;
   request_limits.max_step_s = config.limits.max_step_s;
   request_limits.max_image_px = config.limits.max_image_px;
-}
-
-void ServerCore::session_closed(std::uint64_t id, std::uint64_t dropped, std::size_t max_queued) {
-  {
-    std::lock_guard lock(sessions_mutex);
-    sessions.erase(id);
-    dropped_by_closed_sessions += dropped;
-    max_queued_bytes_seen = std::max(max_queued_bytes_seen, max_queued);
-  }
-  sessions_changed.notify_all();
 }
 
 }  // namespace twomr::server

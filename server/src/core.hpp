@@ -1,20 +1,18 @@
 #pragma once
 // What every session and simulation of one server shares: configuration, the clock, the I/O
-// context, the worker pool, the memory budget, the simulation registry and the log.
+// context, the worker pool, the memory budget, the simulation registry, the open connections and
+// the log.
 #include <atomic>
-#include <chrono>
-#include <condition_variable>
 #include <cstdint>
-#include <map>
 #include <memory>
 #include <mutex>
-#include <optional>
 #include <string>
 #include <vector>
 
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/thread_pool.hpp>
 
+#include "connections.hpp"
 #include "memory_budget.hpp"
 #include "pictures.hpp"
 #include "registry.hpp"
@@ -58,17 +56,8 @@ struct ServerCore {
   std::atomic<bool> stopping{false};
   std::atomic<std::uint64_t> next_subscription{1};
 
-  // Open sessions, for stats and shutdown.
-  std::mutex sessions_mutex;
-  std::condition_variable sessions_changed;
-  std::map<std::uint64_t, std::weak_ptr<Session>> sessions;
-  std::uint64_t connections_accepted = 0;
-  std::uint64_t connections_refused = 0;
-  std::uint64_t dropped_by_closed_sessions = 0;
-  std::size_t max_queued_bytes_seen = 0;
-
+  Connections connections;
   std::vector<std::string> methods;  // what this server answers, for server.info
-  void session_closed(std::uint64_t id, std::uint64_t dropped, std::size_t max_queued);
 };
 
 }  // namespace twomr::server

@@ -70,11 +70,6 @@ std::size_t Registry::size() const {
   return entries_.size();
 }
 
-std::size_t Registry::reserved() const {
-  std::lock_guard lock(mutex_);
-  return reserved_;
-}
-
 std::size_t Registry::robots() const {
   std::lock_guard lock(mutex_);
   std::size_t n = 0;

@@ -42,10 +42,8 @@ class Registry {
   void remove(const std::string& id);  // frees the place
   std::shared_ptr<SimActor> find(const std::string& id) const;
   std::vector<std::shared_ptr<SimActor>> all() const;
-  std::size_t size() const;      // registered (reservations not included)
-  std::size_t reserved() const;  // places held by slots not yet committed
+  std::size_t size() const;  // registered (reservations not included)
   std::size_t robots() const;
-  std::size_t max() const { return max_; }
 
  private:
   const std::size_t max_;

@@ -38,7 +38,6 @@ struct Server::Impl {
   asio::steady_timer retry_timer;
   std::optional<asio::executor_work_guard<asio::io_context::executor_type>> work;
   std::vector<std::thread> io_threads;
-  std::uint64_t next_session_id = 1;  // acceptor handler only
   std::string address;
   std::uint16_t port = 0;
 
@@ -73,18 +72,8 @@ void Server::Impl::accepted(tcp::socket socket) {
   socket.set_option(tcp::no_delay(true), ec);
   const auto remote = socket.remote_endpoint(ec);
   const std::string peer = ec ? std::string("?") : remote.address().to_string() + ":" + std::to_string(remote.port());
-  std::shared_ptr<Session> session;
-  {
-    std::lock_guard lock(core.sessions_mutex);
-    if (core.sessions.size() >= core.config.limits.max_connections) {
-      ++core.connections_refused;
-    } else {
-      ++core.connections_accepted;
-      const std::uint64_t id = next_session_id++;
-      session = std::make_shared<Session>(core, std::move(socket), id, peer);
-      core.sessions[id] = session;
-    }
-  }
+  auto session = core.connections.open(
+      [&](std::uint64_t id) { return std::make_shared<Session>(core, std::move(socket), id, peer); });
   if (session) {
     session->start();
   } else {
@@ -200,28 +189,10 @@ void Server::stop() {
     }
   }
 
-  std::vector<std::shared_ptr<Session>> sessions;
-  {
-    std::lock_guard lock(core.sessions_mutex);
-    for (const auto& [id, weak] : core.sessions) {
-      if (auto session = weak.lock()) sessions.push_back(session);
-    }
-  }
-  for (const auto& session : sessions) session->shutdown();
-  sessions.clear();
-  {
-    std::unique_lock lock(core.sessions_mutex);
-    core.sessions_changed.wait_for(lock, core.config.shutdown_grace, [&core] { return core.sessions.empty(); });
-    for (const auto& [id, weak] : core.sessions) {
-      if (auto session = weak.lock()) sessions.push_back(session);
-    }
-  }
-  for (const auto& session : sessions) session->force_close();
-  sessions.clear();
-  {
-    std::unique_lock lock(core.sessions_mutex);
-    core.sessions_changed.wait_for(lock, std::chrono::seconds(2), [&core] { return core.sessions.empty(); });
-  }
+  for (const auto& session : core.connections.sessions()) session->shutdown();
+  core.connections.wait_until_none(core.config.shutdown_grace);
+  for (const auto& session : core.connections.sessions()) session->force_close();
+  core.connections.wait_until_none(std::chrono::seconds(2));
   // Every run sees `stopping` and ends; every advancing job gives up at its next piece.
   core.workers.join();
   s.work.reset();
@@ -246,17 +217,12 @@ ServerStats Server::stats() const {
   ServerStats out;
   out.simulations = core.registry.size();
   std::vector<std::shared_ptr<Session>> sessions;
-  {
-    std::lock_guard lock(core.sessions_mutex);
-    out.connections = core.sessions.size();
-    out.connections_accepted = core.connections_accepted;
-    out.connections_refused = core.connections_refused;
-    out.notifications_dropped = core.dropped_by_closed_sessions;
-    out.max_queued_bytes_seen = core.max_queued_bytes_seen;
-    for (const auto& [id, weak] : core.sessions) {
-      if (auto session = weak.lock()) sessions.push_back(session);
-    }
-  }
+  const Connections::Counts counts = core.connections.counts(&sessions);
+  out.connections = counts.open;
+  out.connections_accepted = counts.accepted;
+  out.connections_refused = counts.refused;
+  out.notifications_dropped = counts.dropped_by_closed;
+  out.max_queued_bytes_seen = counts.max_queued_bytes_seen;
   for (const auto& session : sessions) {
     const Outbox& outbox = session->outbox();
     out.queued_bytes += outbox.bytes();

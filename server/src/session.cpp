@@ -203,7 +203,7 @@ void Session::close_now(const char* why) {
   frames_.clear();
   end_subscriptions();
   core_.log.line("conn " + std::to_string(id_) + " closed (" + why + ")");
-  core_.session_closed(id_, outbox_.dropped_total(), outbox_.max_bytes_seen());
+  core_.connections.closed(id_, outbox_.dropped_total(), outbox_.max_bytes_seen());
 }
 
 bool Session::add_subscription(const std::string& id, std::weak_ptr<SimActor> entry) {

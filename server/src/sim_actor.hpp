@@ -6,8 +6,6 @@
 // and sim.pause answer while it goes. Time only ever advances whole pieces of samples (or to a
 // request's end) per Simulation::advance_to call, so slicing never changes a result.
 #include <atomic>
-#include <chrono>
-#include <cstdint>
 #include <deque>
 #include <functional>
 #include <limits>

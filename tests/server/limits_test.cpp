@@ -20,7 +20,11 @@ namespace {
 
 json newton_euler_robots(int n) {
   json robots = json::array();
-  for (int k = 0; k < n; ++k) robots.push_back(json{{"id", "r" + std::to_string(k)}, {"model", "newton-euler"}});
+  for (int k = 0; k < n; ++k) {
+    std::string id = std::to_string(k);
+    id.insert(0, 1, 'r');  // not "r" + ...: GCC 12 warns (-Wrestrict) about that, wrongly
+    robots.push_back(json{{"id", id}, {"model", "newton-euler"}});
+  }
   return robots;
 }
 
