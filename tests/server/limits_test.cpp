@@ -36,8 +36,12 @@ TEST_F(Limits, TheDefaultsTakeAThousandRobotSimulationAndATenThousandRobotScenar
   const json created = c->result("sim.create", {{"robots", newton_euler_robots(1000)}});
   EXPECT_EQ(created.at("robots").size(), 1000u);
   EXPECT_EQ(c->result("sim.step", {{"sim", sim_of(created)}, {"dt", 0.02}}).at("robots").size(), 1000u);
-  const json scenario = c->result(
-      "scenario.run", {{"scenario", {{"duration", 0.02}, {"robots", newton_euler_robots(10000)}}}, {"trajectory", false}});
+  // Building ten thousand robots takes a while on a loaded machine under the sanitizers.
+  const json answer = c->call(
+      "scenario.run", {{"scenario", {{"duration", 0.02}, {"robots", newton_euler_robots(10000)}}}, {"trajectory", false}},
+      100s);
+  ASSERT_TRUE(answer.contains("result")) << answer.dump().substr(0, 400);
+  const json& scenario = answer.at("result");
   ASSERT_EQ(scenario.at("robots").size(), 10000u);
   EXPECT_DOUBLE_EQ(scenario.at("t").get<double>(), 0.02);
 }
