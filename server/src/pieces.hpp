@@ -1,8 +1,8 @@
 #pragma once
 // The size of a piece: how many sample intervals one Simulation::advance_to call takes. Each call
 // ends in a pass over every robot and a barrier, so taking several samples per call, when they fit
-// in a quarter of a work slice, is much faster for large swarms (docs/performance.md, "the
-// server's pieces"). Results do not depend on where a run is cut, so piece sizes change no number.
+// in a quarter of a work slice, is much faster for large swarms (docs/performance.md, section 3,
+// "Many robots"). Results do not depend on where a run is cut, so piece sizes change no number.
 // The sizes follow the time integration takes (measured on steady_clock: CPU work, not pacing).
 #include <chrono>
 
