@@ -7,9 +7,6 @@ add_library(twomr_protocol
   src/results.cpp)
 target_include_directories(twomr_protocol PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(twomr_protocol PUBLIC twomr_scenario nlohmann_json::nlohmann_json)
-# errors.cpp maps render::RenderError to JSON-RPC errors. That class is header-only: protocol
-# reads the header and does not link the renderer (nor OSMesa), also in fuzz/'s standalone build.
-target_include_directories(twomr_protocol PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../render/include)
 if(TWOMR_FUZZ)
   # Coverage feedback for tests/protocol's libFuzzer target reaches into the library.
   target_compile_options(twomr_protocol PRIVATE -fsanitize=fuzzer-no-link)

@@ -12,6 +12,7 @@ add_library(twomr_server
   src/pieces.cpp
   src/registry.cpp
   src/reply.cpp
+  src/rpc_errors.cpp
   src/run_pacer.cpp
   src/server.cpp
   src/session.cpp

@@ -10,6 +10,7 @@
 #include "registry.hpp"
 #include "sim_actor.hpp"
 #include "twomr/protocol/results.hpp"
+#include "twomr/server/rpc_errors.hpp"
 
 namespace twomr::server {
 
@@ -110,7 +111,7 @@ void run_scenario(ServerCore& core, protocol::ScenarioRunParams params, const Re
                                                trajectory ? &trajectories : nullptr, picture ? &png : nullptr);
             if (kept_slot) kept_slot->commit(owned);
           } catch (...) {
-            failure = protocol::current_rpc_error();
+            failure = current_rpc_error();
           }
         }
       }

@@ -12,6 +12,7 @@
 #include "sim_methods.hpp"
 #include "twomr/protocol/results.hpp"
 #include "twomr/robot/twomr_bond_graph.hpp"
+#include "twomr/server/rpc_errors.hpp"
 
 #ifndef TWOMR_VERSION
 #define TWOMR_VERSION "0.0.0"
@@ -198,7 +199,7 @@ void dispatch(Session& session, protocol::Request&& request, Reply reply) {
     if (!entry) throw RpcError(ErrorCode::method_not_found, "unknown method '" + reply.method() + "'", "method");
     entry->handle(session, core, request.params, reply);
   } catch (...) {
-    reply.error(protocol::current_rpc_error());
+    reply.error(current_rpc_error());
   }
 }
 

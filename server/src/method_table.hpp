@@ -28,7 +28,7 @@ struct MethodEntry {
 // The entry of a method this build answers, or null.
 const MethodEntry* find_method_entry(protocol::Method method);
 void dispatch(Session& session, protocol::Request&& request, Reply reply);
-// Names of the methods this build answers, in protocol.md's order.
+// Names of the methods this build answers, in the order of docs/protocol.md "Methods".
 std::vector<std::string> available_methods();
 // Compares without an early exit, so the time taken does not tell how much of a guess was right.
 bool constant_time_equal(const std::string& a, const std::string& b);

@@ -7,6 +7,7 @@
 
 #include "core.hpp"
 #include "reply.hpp"
+#include "twomr/server/rpc_errors.hpp"
 
 namespace twomr::server {
 
@@ -16,7 +17,7 @@ void on_workers(ServerCore& core, const Reply& reply, F fn) {
     try {
       fn(reply);
     } catch (...) {
-      reply.error(protocol::current_rpc_error());
+      reply.error(current_rpc_error());
     }
   });
 }

@@ -25,7 +25,7 @@ class Pictures {
   explicit Pictures(int max_image_px);
   // Every robot's samples so far, with its wheel geometry.
   static std::vector<render::RobotTrack> tracks(const sim::Simulation& simulation);
-  // PNG bytes; throws render::RenderError, which protocol's to_rpc_error answers (-32602, -32002,
+  // PNG bytes; throws render::RenderError, which to_rpc_error (rpc_errors.hpp) answers (-32602, -32002,
   // -32006 or -32603).
   std::string png(const PictureRequest& request, const std::vector<render::RobotTrack>& tracks) const;
 

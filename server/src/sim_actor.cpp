@@ -10,6 +10,7 @@
 #include "core.hpp"
 #include "session.hpp"
 #include "twomr/protocol/jsonrpc.hpp"
+#include "twomr/server/rpc_errors.hpp"
 
 namespace twomr::server {
 
@@ -142,7 +143,7 @@ SimActor::Progress SimActor::advance_slice(double t_end_s, std::optional<RpcErro
     return Progress::done;
   } catch (...) {
     publish_time();
-    error.emplace(protocol::current_rpc_error({.input_field = "dt", .t_s = sim_->t()}));
+    error.emplace(current_rpc_error({.input_field = "dt", .t_s = sim_->t()}));
   }
   publish_time();
   return Progress::failed;
@@ -192,7 +193,7 @@ void SimActor::run_slice() {
       if (!advance_piece(run_.until_s, samples)) return finish_run(protocol::FinishReason::done);
     } catch (...) {
       publish_time();
-      const RpcError error = protocol::current_rpc_error({.input_field = "", .t_s = sim_->t()});
+      const RpcError error = current_rpc_error({.input_field = "", .t_s = sim_->t()});
       return finish_run(protocol::FinishReason::error, &error);
     }
     if (WorkClock::now() >= deadline) return;  // the next turn goes on; queued requests come first

@@ -11,6 +11,7 @@
 #include "session.hpp"
 #include "sim_actor.hpp"
 #include "twomr/protocol/results.hpp"
+#include "twomr/server/rpc_errors.hpp"
 
 namespace twomr::server::sim_methods {
 
@@ -125,7 +126,7 @@ void command(SimActor& actor, protocol::SimCommandParams params, Reply reply) {
     try {
       sim.command(params.robot, at, params.value);
     } catch (...) {
-      reply.error(protocol::current_rpc_error({.input_field = "at", .t_s = std::nullopt}));
+      reply.error(current_rpc_error({.input_field = "at", .t_s = std::nullopt}));
       return true;
     }
     reply.result(protocol::time_result(std::max(at, sim.t())));
@@ -192,7 +193,7 @@ void render(SimActor& actor, protocol::SimRenderParams params, Reply reply) {
         reply.result(protocol::png_result(picture.size.width_px, picture.size.height_px,
                                           core.pictures.png(picture, tracks)));
       } catch (...) {
-        reply.error(protocol::current_rpc_error());
+        reply.error(current_rpc_error());
       }
     });
     return true;

@@ -9,6 +9,7 @@
 #include "twomr/core/errors.hpp"
 #include "twomr/ode/integrator.hpp"
 #include "twomr/protocol/errors.hpp"
+#include "twomr/server/rpc_errors.hpp"
 #include "twomr/protocol/jsonrpc.hpp"
 #include "twomr/render/errors.hpp"
 #include "twomr/scenario/simulation.hpp"
@@ -194,8 +195,8 @@ TEST(ManualClockTest, TimersFireOnlyWhenTheClockReachesThemOnTheirExecutor) {
 TEST(ErrorMapping, EveryKindOfExceptionHasOneAnswer) {
   using protocol::ErrorCode;
   using protocol::RpcError;
-  auto map = [](auto exception, protocol::ErrorContext context = {}) {
-    return protocol::to_rpc_error(std::make_exception_ptr(exception), context);
+  auto map = [](auto exception, server::ErrorContext context = {}) {
+    return server::to_rpc_error(std::make_exception_ptr(exception), context);
   };
   const RpcError passed = map(RpcError(ErrorCode::busy, "busy", "sim"));
   EXPECT_EQ(passed.code(), ErrorCode::busy);

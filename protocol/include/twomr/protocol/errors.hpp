@@ -1,11 +1,8 @@
 #pragma once
 // JSON-RPC error codes of docs/protocol.md "Errors" and the exception that carries one from a handler to
 // the session, which turns it into an error response.
-#include <exception>
-#include <optional>
 #include <stdexcept>
 #include <string>
-#include <string_view>
 
 #include <nlohmann/json.hpp>
 
@@ -46,27 +43,5 @@ RpcError invalid_params(const std::string& field, const std::string& message);
 RpcError limit_exceeded(const std::string& limit, const std::string& message);
 RpcError unknown_simulation(const std::string& id);  // -32001, data "sim"
 RpcError unknown_robot(const std::string& id);       // -32002, data "robot"
-
-// What an exception alone does not tell: the field to blame when an input error names none, and
-// the simulation time a solver failure is reported at.
-struct ErrorContext {
-  std::string_view input_field;  // for a sim::InputError whose field() is empty
-  std::optional<double> t_s;     // data {"t": t_s} of a solver failure (default: the time it reached)
-};
-
-// The one mapping from exceptions to JSON-RPC errors (protocol.md "Errors"):
-//   RpcError                      -> itself
-//   sim::InputError               -> -32602, data = its field (or context.input_field)
-//   sim::UnknownRobot             -> -32002 "unknown robot 'ID'", data "robot"
-//   sim::SolverError              -> -32003 with its message, data {"t": ...}
-//   render::RenderError           -> by kind: -32602 / -32006 (data "max_image_px") / -32002, data
-//                                    = its field; backend failures -32603 "rendering failed: ..."
-//   any other std::exception      -> -32603 with its message
-//   anything else                 -> -32603 "unknown error"
-RpcError to_rpc_error(std::exception_ptr error, const ErrorContext& context = {});
-// The same for the exception being handled: call it inside a catch block.
-inline RpcError current_rpc_error(const ErrorContext& context = {}) {
-  return to_rpc_error(std::current_exception(), context);
-}
 
 }  // namespace twomr::protocol
