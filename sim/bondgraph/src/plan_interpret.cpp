@@ -230,7 +230,9 @@ void CompiledBondGraph::rhs(double t, std::span<const double> x, std::span<doubl
   p.run<double>(p.folded, t, x.data(), w.values.data(), xdot.data(), w.last_supplied, w.last_dissipated);
 }
 
-void CompiledBondGraph::jacobian(double t, std::span<const double> x, std::span<double> jac) {
+// flatten: the dual-number pass (run, run_batches and the laws on Dual) is inlined here, its one
+// caller, as it was when all of the plan was one file; called out of line it costs more per column.
+[[gnu::flatten]] void CompiledBondGraph::jacobian(double t, std::span<const double> x, std::span<double> jac) {
   using plan::Dual;
   Impl& w = *impl_;
   const Plan& p = *w.plan;
