@@ -14,6 +14,18 @@ class InputError : public std::invalid_argument {
       : std::invalid_argument(message), field_(std::move(field)) {}
   const std::string& field() const { return field_; }
 
+  // The same error seen from `prefix` ("solver", "robots[1]"): the field becomes prefix.field, and a
+  // message that starts with the old field name starts with the new one.
+  InputError within(const std::string& prefix) const {
+    if (prefix.empty()) return *this;
+    const std::string field = field_.empty() ? prefix : prefix + "." + field_;
+    std::string message = what();
+    if (!field_.empty() && message.compare(0, field_.size(), field_) == 0) {
+      message = field + message.substr(field_.size());
+    }
+    return InputError(field, message);
+  }
+
  private:
   std::string field_;
 };
