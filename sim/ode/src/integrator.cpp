@@ -28,11 +28,11 @@
 #include <cstdlib>
 #include <exception>
 #include <limits>
-#include <sstream>
 #include <type_traits>
 
 #include "cvode_kernels.hpp"
 #include "twomr/core/errors.hpp"
+#include "twomr/core/format.hpp"
 
 namespace twomr::sim {
 namespace {
@@ -61,12 +61,8 @@ using MatrixPtr = std::unique_ptr<std::remove_pointer_t<SUNMatrix>, MatrixDelete
 using LinearSolverPtr = std::unique_ptr<std::remove_pointer_t<SUNLinearSolver>, LinearSolverDeleter>;
 using CvodePtr = std::unique_ptr<void, CvodeDeleter>;
 
-std::string format_time(double t) {
-  std::ostringstream out;
-  out.precision(17);
-  out << t;
-  return out.str();
-}
+// Times in messages are the exact doubles: a user compares them with the times they asked for.
+std::string format_time(double t) { return format_number(t); }
 
 // CVodeGetReturnFlagName hands back a malloc'ed string that the caller frees.
 std::string flag_name(int flag) {
@@ -211,22 +207,33 @@ struct Integrator::Impl {
   }
 };
 
-Integrator::Integrator(OdeSystem& system, double t0_s, std::span<const double> x0,
-                       const SolverOptions& options)
-    : impl_(std::make_unique<Impl>(system, options)) {
-  Impl& s = *impl_;
-  if (!(std::isfinite(options.rtol) && options.rtol > 0)) {
-    throw InputError("solver.rtol", "rtol must be finite and > 0");
-  }
-  if (!(std::isfinite(options.atol) && options.atol > 0)) {
-    throw InputError("solver.atol", "atol must be finite and > 0");
-  }
+ValidSolverOptions ValidSolverOptions::check(const SolverOptions& options) {
+  auto positive = [](double value, const char* name) {
+    if (!(std::isfinite(value) && value > 0)) {
+      throw InputError(name, std::string(name) + " must be finite and > 0 (got " + format_number(value) + ")");
+    }
+  };
+  positive(options.rtol, "rtol");
+  positive(options.atol, "atol");
   if (!(std::isfinite(options.max_step_s) && options.max_step_s >= 0)) {
-    throw InputError("solver.max_step", "max_step must be finite and > 0 (0 = unlimited)");
+    throw InputError("max_step", "max_step must be finite and > 0, or 0 for unlimited (got " +
+                                     format_number(options.max_step_s) + ")");
   }
   if (options.max_num_steps <= 0) {
-    throw InputError("solver.max_num_steps", "max_num_steps must be > 0");
+    throw InputError("max_num_steps",
+                     "max_num_steps must be > 0 (got " + std::to_string(options.max_num_steps) + ")");
   }
+  return ValidSolverOptions(options);
+}
+
+Integrator::Integrator(OdeSystem& system, double t0_s, std::span<const double> x0, const SolverOptions& options)
+    : Integrator(system, t0_s, x0, ValidSolverOptions::check(options)) {}
+
+Integrator::Integrator(OdeSystem& system, double t0_s, std::span<const double> x0,
+                       const ValidSolverOptions& valid_options)
+    : impl_(std::make_unique<Impl>(system, valid_options)) {
+  Impl& s = *impl_;
+  const SolverOptions& options = valid_options;
   if (s.n == 0) throw std::invalid_argument("Integrator: the system has no states");
   if (x0.size() != s.n) {
     throw std::invalid_argument("Integrator: initial state has " + std::to_string(x0.size()) +

@@ -123,7 +123,11 @@ PlanCache& plan_cache() {
 }  // namespace
 
 std::unique_ptr<RobotModel> make_robot_model(ModelKind kind, Drive drive, const RobotParams& params) {
-  params.validate();
+  return make_robot_model(kind, drive, ValidRobotParams::check(params));
+}
+
+std::unique_ptr<RobotModel> make_robot_model(ModelKind kind, Drive drive, const ValidRobotParams& valid) {
+  const RobotParams& params = valid;
   switch (kind) {
     case ModelKind::newton_euler:
       return make_newton_euler_robot(drive, params);

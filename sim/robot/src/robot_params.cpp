@@ -1,8 +1,8 @@
 // RobotParams by name (model.md section 5), presets, and the drive / model-kind names users type.
 #include <cmath>
-#include <sstream>
 #include <utility>
 
+#include "twomr/core/format.hpp"
 #include "twomr/robot/robot.hpp"
 
 namespace twomr::sim {
@@ -35,14 +35,7 @@ const ParamInfo* find_param(const std::string& name) {
 }
 
 [[noreturn]] void throw_unknown(const std::string& name) {
-  throw InputError(name, "unknown robot parameter '" + name + "'");
-}
-
-std::string format_number(double value) {
-  std::ostringstream out;
-  out.precision(17);
-  out << value;
-  return out.str();
+  throw InputError(name, unknown_name_message("robot parameter", name, RobotParams::names()));
 }
 
 }  // namespace
@@ -100,32 +93,61 @@ const RobotParams& preset(const std::string& name) {
   const auto& table = presets();
   const auto it = table.find(name);
   if (it == table.end()) {
-    std::string known;
-    for (const auto& [preset_name, params] : table) {
-      known += (known.empty() ? "" : ", ") + ("'" + preset_name + "'");
-    }
-    throw InputError("preset", "unknown preset '" + name + "' (known: " + known + ")");
+    std::vector<std::string> known;
+    for (const auto& entry : table) known.push_back(entry.first);
+    throw InputError("preset", unknown_name_message("preset", name, known));
   }
   return it->second;
+}
+
+ValidRobotParams ValidRobotParams::check(const RobotParams& params, const std::string& field_prefix) {
+  params.validate(field_prefix);
+  return ValidRobotParams(params);
+}
+
+ValidRobotParams resolve_robot_params(const std::string& preset_name, const std::map<std::string, double>& overrides,
+                                      const std::string& path) {
+  const std::string prefix = path.empty() ? "" : path + ".";
+  RobotParams params;
+  try {
+    params = preset(preset_name);
+  } catch (const InputError& e) {
+    throw e.within(path);
+  }
+  for (const auto& [name, value] : overrides) {
+    try {
+      params.set(name, value);
+    } catch (const InputError& e) {
+      throw e.within(prefix + "params");
+    }
+  }
+  return ValidRobotParams::check(params, prefix + "params.");
+}
+
+const std::vector<std::string>& drive_names() {
+  static const std::vector<std::string> names = {"torque", "voltage"};
+  return names;
+}
+
+const std::vector<std::string>& model_kind_names() {
+  static const std::vector<std::string> names = {"bond-graph", "newton-euler"};
+  return names;
 }
 
 Drive parse_drive(const std::string& text) {
   if (text == "torque") return Drive::torque;
   if (text == "voltage") return Drive::voltage;
-  throw InputError("drive", "unknown drive '" + text + "' (expected \"torque\" or \"voltage\")");
+  throw InputError("drive", unknown_name_message("drive", text, drive_names()));
 }
 
 ModelKind parse_model_kind(const std::string& text) {
   if (text == "bond-graph") return ModelKind::bond_graph;
   if (text == "newton-euler") return ModelKind::newton_euler;
-  throw InputError("model",
-                   "unknown model '" + text + "' (expected \"bond-graph\" or \"newton-euler\")");
+  throw InputError("model", unknown_name_message("model", text, model_kind_names()));
 }
 
-std::string to_string(Drive drive) { return drive == Drive::torque ? "torque" : "voltage"; }
+std::string to_string(Drive drive) { return drive_names()[drive == Drive::torque ? 0 : 1]; }
 
-std::string to_string(ModelKind kind) {
-  return kind == ModelKind::bond_graph ? "bond-graph" : "newton-euler";
-}
+std::string to_string(ModelKind kind) { return model_kind_names()[kind == ModelKind::bond_graph ? 0 : 1]; }
 
 }  // namespace twomr::sim

@@ -15,37 +15,18 @@
 #include <exception>
 #include <limits>
 #include <set>
-#include <sstream>
 
+#include "twomr/core/format.hpp"
 #include "twomr/scenario/thread_pool.hpp"
 
 namespace twomr::sim {
 namespace {
 
-std::string format_number(double value) {
-  std::ostringstream out;
-  out.precision(17);
-  out << value;
-  return out.str();
-}
-
 std::string robot_path(std::size_t i) { return "robots[" + std::to_string(i) + "]"; }
 
-void require_positive(double value, const std::string& field, const std::string& what) {
+void require_positive(double value, const std::string& field) {
   if (!(std::isfinite(value) && value > 0)) {
-    throw InputError(field, what + " must be finite and > 0 (got " + format_number(value) + ")");
-  }
-}
-
-void validate_solver(const SolverOptions& solver) {
-  require_positive(solver.rtol, "solver.rtol", "rtol");
-  require_positive(solver.atol, "solver.atol", "atol");
-  if (!(std::isfinite(solver.max_step_s) && solver.max_step_s >= 0)) {
-    throw InputError("solver.max_step", "max_step must be finite and > 0 (got " +
-                                            format_number(solver.max_step_s) + ")");
-  }
-  if (solver.max_num_steps <= 0) {
-    throw InputError("solver.max_num_steps", "max_num_steps must be > 0");
+    throw InputError(field, field + " must be finite and > 0 (got " + format_number(value) + ")");
   }
 }
 
@@ -59,23 +40,8 @@ void validate_value(const Vec3& value, const std::string& field) {
 
 }  // namespace
 
-// The preset with the spec's overrides, validated; fields are named under `path`.
 RobotParams resolve_params(const RobotSpec& spec, const std::string& path) {
-  RobotParams params;
-  try {
-    params = preset(spec.preset);
-  } catch (const InputError& e) {
-    throw InputError(path + ".preset", e.what());
-  }
-  for (const auto& [name, value] : spec.params) {
-    try {
-      params.set(name, value);
-    } catch (const InputError& e) {
-      throw InputError(path + ".params." + name, e.what());
-    }
-  }
-  params.validate(path + ".params.");
-  return params;
+  return resolve_robot_params(spec.preset, spec.params, path).get();
 }
 
 // Samples per chunk: long enough that the barrier and the cache refill of a robot are paid rarely,
@@ -131,11 +97,15 @@ struct Simulation::Robot {
 };
 
 Simulation::Simulation(SimulationConfig config) : config_(std::move(config)) {
-  require_positive(config_.sample_dt_s, "sample_dt", "sample_dt");
-  validate_solver(config_.solver);
+  require_positive(config_.sample_dt_s, "sample_dt");
+  try {
+    solver_ = ValidSolverOptions::check(config_.solver);
+  } catch (const InputError& e) {
+    throw e.within("solver");
+  }
 
   // Everything is checked before any model is built, so a bad robot late in the list costs nothing.
-  std::vector<RobotParams> params;
+  std::vector<ValidRobotParams> params;
   for (std::size_t i = 0; i < config_.robots.size(); ++i) {
     RobotSpec& spec = config_.robots[i];
     const std::string path = robot_path(i);
@@ -144,7 +114,7 @@ Simulation::Simulation(SimulationConfig config) : config_(std::move(config)) {
       throw InputError(path + ".id", "duplicate robot id '" + spec.id + "'");
     }
     index_.emplace(spec.id, i);
-    params.push_back(resolve_params(spec, path));
+    params.push_back(resolve_robot_params(spec.preset, spec.params, path));
     for (std::size_t k = 0; k < 3; ++k) {
       if (!std::isfinite(spec.pose[k])) {
         throw InputError(path + ".pose", "pose entry " + std::to_string(k) + " is not finite");
@@ -154,7 +124,7 @@ Simulation::Simulation(SimulationConfig config) : config_(std::move(config)) {
       const Command& command = spec.commands[j];
       const std::string command_path = path + ".commands[" + std::to_string(j) + "]";
       if (!(std::isfinite(command.t_s) && command.t_s >= 0)) {
-        throw InputError(command_path + ".t", "command time must be finite and >= 0 (got " +
+        throw InputError(command_path + ".t", command_path + ".t must be finite and >= 0 (got " +
                                                   format_number(command.t_s) + ")");
       }
       validate_value(command.value, command_path + "." + to_string(spec.drive));
@@ -173,7 +143,7 @@ Simulation::Simulation(SimulationConfig config) : config_(std::move(config)) {
     for (const Command& command : spec.commands) robot->commands[snap_to_sample(command.t_s)] = command.value;
     robot->model->set_input(robot->input_at(0.0));
     const std::vector<double> x0 = robot->model->initial_state(spec.pose);
-    robot->integrator = std::make_unique<Integrator>(*robot->model, 0.0, x0, config_.solver);
+    robot->integrator = std::make_unique<Integrator>(*robot->model, 0.0, x0, solver_);
     robot->record(0.0, robot->model->observe_motion(0.0, x0), config_.record_trajectory);
     robot->sample_state = x0;
     robot->chunk_states.resize(static_cast<std::size_t>(kChunkSamples) * x0.size());
@@ -193,7 +163,7 @@ bool Simulation::has_robot(const std::string& id) const { return index_.count(id
 
 Simulation::Robot& Simulation::robot(const std::string& id) const {
   const auto it = index_.find(id);
-  if (it == index_.end()) throw UnknownRobot(id);
+  if (it == index_.end()) throw UnknownRobot(id, ids_);
   return *robots_[it->second];
 }
 
@@ -411,7 +381,7 @@ IntegratorStats Simulation::stats(const std::string& robot_id) const {
 
 ScenarioResult run_scenario(const Scenario& scenario, ThreadPool* pool,
                             const std::function<void(double)>& progress) {
-  require_positive(scenario.duration_s, "duration", "duration");
+  require_positive(scenario.duration_s, "duration");
   Simulation sim(scenario.config);
   if (progress) {
     // Progress stops fall on sample boundaries, which leaves the result unchanged.

@@ -356,25 +356,50 @@ TEST(Integrator, ReinitAndResetRestartFromGivenState) {
   EXPECT_GT(stats.rhs_evals, stats.steps);
 }
 
-TEST(Integrator, RejectsBadOptionsNamingTheField) {
+// The options are checked once, by ValidSolverOptions::check, which names the option itself: the
+// ode layer knows nothing of where they were read (a scenario names "solver.rtol", see
+// tests/sim/scenario). An Integrator given a ValidSolverOptions has nothing left to check.
+TEST(Integrator, BadOptionsAreRejectedNamingTheOption) {
+  struct Case {
+    SolverOptions options;
+    const char* field;
+    const char* message;
+  };
+  SolverOptions rtol, atol, max_step, steps;
+  rtol.rtol = -1;
+  atol.atol = std::nan("");
+  max_step.max_step_s = std::numeric_limits<double>::infinity();
+  steps.max_num_steps = 0;
+  for (const Case& c : {Case{rtol, "rtol", "rtol must be finite and > 0 (got -1)"},
+                        Case{atol, "atol", "atol must be finite and > 0 (got nan)"},
+                        Case{max_step, "max_step", "max_step must be finite and > 0, or 0 for unlimited (got inf)"},
+                        Case{steps, "max_num_steps", "max_num_steps must be > 0 (got 0)"}}) {
+    try {
+      ValidSolverOptions::check(c.options);
+      ADD_FAILURE() << c.field << " accepted";
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.field(), c.field);
+      EXPECT_EQ(std::string(e.what()), c.message);
+    }
+    // An Integrator made from plain options checks them the same way.
+    Decay system(1.0);
+    const double x0[] = {1.0};
+    try {
+      Integrator integrator(system, 0.0, x0, c.options);
+      ADD_FAILURE() << c.field << " accepted";
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.field(), c.field);
+    }
+  }
+  SolverOptions fine;
+  fine.rtol = 1e-8;
+  fine.max_step_s = 0;  // unlimited
+  const ValidSolverOptions valid = ValidSolverOptions::check(fine);
+  EXPECT_EQ(valid->rtol, 1e-8);
   Decay system(1.0);
   const double x0[] = {1.0};
-  SolverOptions bad_rtol;
-  bad_rtol.rtol = -1;
-  try {
-    Integrator integrator(system, 0.0, x0, bad_rtol);
-    FAIL();
-  } catch (const InputError& e) {
-    EXPECT_EQ(e.field(), "solver.rtol");
-  }
-  SolverOptions bad_atol;
-  bad_atol.atol = std::nan("");
-  try {
-    Integrator integrator(system, 0.0, x0, bad_atol);
-    FAIL();
-  } catch (const InputError& e) {
-    EXPECT_EQ(e.field(), "solver.atol");
-  }
+  Integrator integrator(system, 0.0, x0, valid);
+  EXPECT_EQ(integrator.options().rtol, 1e-8);
 }
 
 TEST(Integrator, MaxStepLimitsTheStepSize) {

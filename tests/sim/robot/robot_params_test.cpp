@@ -44,9 +44,18 @@ TEST(RobotParams, UnknownNameIsInputErrorNamingIt) {
     FAIL();
   } catch (const InputError& e) {
     EXPECT_EQ(e.field(), "mass");
-    EXPECT_NE(std::string(e.what()).find("mass"), std::string::npos);
+    EXPECT_EQ(std::string(e.what()),
+              "unknown robot parameter 'mass' (valid: Bm, Iz, Jm, Jw, L, La, N, Ra, beta_w, beta_x, beta_y, g, "
+              "k_slip, kt, m, mu_r, mu_w, rw)");
   }
-  EXPECT_THROW(p.get("Jwheel"), InputError);
+  try {
+    p.get("jw");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.field(), "jw");
+    EXPECT_EQ(std::string(e.what()).rfind("unknown robot parameter 'jw' (did you mean 'Jw'? valid: Bm,", 0), 0u)
+        << e.what();
+  }
 }
 
 TEST(RobotParams, ValidationNamesTheParameter) {
@@ -82,6 +91,35 @@ TEST(RobotParams, UnknownPresetIsInputError) {
     FAIL();
   } catch (const InputError& e) {
     EXPECT_EQ(e.field(), "preset");
+    EXPECT_EQ(std::string(e.what()), "unknown preset 'moon' (valid: paper)");
+  }
+}
+
+// resolve_robot_params is the one way from user input (preset + overrides) to parameters: it
+// names every field under the path it is given, and lists the valid names.
+TEST(RobotParams, ResolveNamesTheFieldUnderThePath) {
+  EXPECT_EQ(resolve_robot_params("paper", {{"m", 12}, {"beta_w", 0}})->m, 12.0);
+  struct Case {
+    std::string preset;
+    std::map<std::string, double> overrides;
+    std::string path, field, message;
+  };
+  for (const Case& c : std::vector<Case>{
+           {"moon", {}, "robots[1]", "robots[1].preset", "unknown preset 'moon' (valid: paper)"},
+           {"paper", {{"m", -9.5}}, "robots[1]", "robots[1].params.m", "parameter m must be positive (got -9.5)"},
+           {"paper", {{"Jw", -1e-7}}, "", "params.Jw", "parameter Jw must be zero or positive (got -1e-07)"},
+           {"paper", {{"N", -4000060}}, "", "params.N", "parameter N must be positive (got -4000060)"},
+           {"paper", {{"Ra", std::nan("")}}, "", "params.Ra", "parameter Ra must be finite (got nan)"},
+           {"paper", {{"friction", 0.2}}, "robots[0]", "robots[0].params.friction",
+            "unknown robot parameter 'friction' (valid: Bm, Iz, Jm, Jw, L, La, N, Ra, beta_w, beta_x, beta_y, g, k_slip, kt, "
+            "m, mu_r, mu_w, rw)"}}) {
+    try {
+      resolve_robot_params(c.preset, c.overrides, c.path);
+      ADD_FAILURE() << c.field << " accepted";
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.field(), c.field);
+      EXPECT_EQ(std::string(e.what()), c.message);
+    }
   }
 }
 
@@ -97,6 +135,7 @@ TEST(RobotParams, DriveAndModelNamesRoundTrip) {
     FAIL();
   } catch (const InputError& e) {
     EXPECT_EQ(e.field(), "drive");
+    EXPECT_EQ(std::string(e.what()), "unknown drive 'current' (valid: torque, voltage)");
   }
   try {
     parse_model_kind("lagrange");

@@ -44,12 +44,30 @@ bool bond_graph_available() {
     GTEST_SKIP() << "make_bond_graph_robot is not implemented yet";                 \
   }
 
-std::string dump(const Simulation& sim) {
+// Every number of a state or a trajectory (dump() writes doubles so that they read back bit for
+// bit, so equal texts are bit-identical results).
+nlohmann::json numbers_of(const RobotState& state) {
+  const RobotObservation& o = state.obs;
+  return nlohmann::json{state.id, state.t_s, o.pose, o.velocity, o.wheel_speed_rad_s, o.current_A, o.slip_m_s,
+                        o.energy.stored_J, o.energy.supplied_J, o.energy.dissipated_J};
+}
+
+nlohmann::json numbers_of(const Trajectory& t) {
+  return nlohmann::json{t.id, t.t_s, t.x_m, t.y_m, t.theta_rad, t.vx_m_s, t.vy_m_s, t.omega_rad_s, t.wheel_speed_rad_s};
+}
+
+std::string dump(double t_s, const std::vector<RobotState>& states, const std::vector<Trajectory>& trajectories) {
   nlohmann::json j = nlohmann::json::object();
-  j["t"] = sim.t();
-  for (const RobotState& state : sim.states()) j["states"].push_back(to_json(state));
-  for (const Trajectory& trajectory : sim.trajectories()) j["trajectories"].push_back(to_json(trajectory));
+  j["t"] = t_s;
+  for (const RobotState& state : states) j["states"].push_back(numbers_of(state));
+  for (const Trajectory& trajectory : trajectories) j["trajectories"].push_back(numbers_of(trajectory));
   return j.dump();
+}
+
+std::string dump(const Simulation& sim) { return dump(sim.t(), sim.states(), sim.trajectories()); }
+
+std::string dump(const ScenarioResult& result) {
+  return result.name + " " + dump(result.t_s, result.final_states, result.trajectories);
 }
 
 RobotSpec ne_robot(const std::string& id, Drive drive = Drive::torque, std::vector<Command> commands = {}) {
@@ -243,13 +261,13 @@ TEST_P(PerModel, ResultsAreBitIdenticalForAnyThreadCount) {
   SKIP_IF_NO_BOND_GRAPH(GetParam());
   const Scenario scenario = with_model(load_scenario("multi-robot"), GetParam());
   ASSERT_GE(scenario.config.robots.size(), 8u);
-  const std::string serial = to_json(run_scenario(scenario)).dump();
+  const std::string serial = dump(run_scenario(scenario));
   ThreadPool one(1), four(4);
-  EXPECT_EQ(to_json(run_scenario(scenario, &one)).dump(), serial);
-  EXPECT_EQ(to_json(run_scenario(scenario, &four)).dump(), serial);
+  EXPECT_EQ(dump(run_scenario(scenario, &one)), serial);
+  EXPECT_EQ(dump(run_scenario(scenario, &four)), serial);
   // Progress reporting stops the run at sample boundaries only: still the same bytes.
   int calls = 0;
-  EXPECT_EQ(to_json(run_scenario(scenario, &four, [&](double) { ++calls; })).dump(), serial);
+  EXPECT_EQ(dump(run_scenario(scenario, &four, [&](double) { ++calls; })), serial);
   EXPECT_GT(calls, 2);
 }
 
@@ -361,12 +379,12 @@ TEST(Simulation, ValidationNamesTheField) {
   {
     SimulationConfig c = config_of({ne_robot("a")});
     c.robots[0].params["mass"] = 9.5;
-    expect_input_error(c, "robots[0].params.mass", "mass");
+    expect_input_error(c, "robots[0].params.mass", "unknown robot parameter 'mass' (valid: Bm, Iz,");
   }
   {
     SimulationConfig c = config_of({ne_robot("a")});
     c.robots[0].preset = "moon";
-    expect_input_error(c, "robots[0].preset", "moon");
+    expect_input_error(c, "robots[0].preset", "unknown preset 'moon' (valid: paper)");
   }
   expect_input_error(config_of({ne_robot("a", Drive::torque, {{0.0, {0, 1, 1}}, {-0.5, {0, 0, 0}}})}),
                      "robots[0].commands[1].t");
@@ -377,12 +395,12 @@ TEST(Simulation, ValidationNamesTheField) {
     c.robots[0].pose = {0, nan, 0};
     expect_input_error(c, "robots[0].pose");
   }
-  expect_input_error(config_of({ne_robot("a")}, 0.0), "sample_dt");
+  expect_input_error(config_of({ne_robot("a")}, 0.0), "sample_dt", "sample_dt must be finite and > 0 (got 0)");
   expect_input_error(config_of({ne_robot("a")}, -0.01), "sample_dt");
   {
     SimulationConfig c = config_of({ne_robot("a")});
     c.solver.rtol = 0;
-    expect_input_error(c, "solver.rtol");
+    expect_input_error(c, "solver.rtol", "solver.rtol must be finite and > 0 (got 0)");
   }
   {
     SimulationConfig c = config_of({ne_robot("a")});
@@ -404,6 +422,7 @@ TEST(Simulation, CommandAndQueryErrors) {
     FAIL();
   } catch (const InputError& e) {
     EXPECT_EQ(e.field(), "at");
+    EXPECT_EQ(std::string(e.what()), "command time 0.25 s is before the simulation time 0.5 s");
   }
   try {
     sim.command("v", 0.6, {0, std::nan(""), 1});
@@ -411,7 +430,19 @@ TEST(Simulation, CommandAndQueryErrors) {
   } catch (const InputError& e) {
     EXPECT_EQ(e.field(), "voltage");
   }
-  EXPECT_THROW(sim.command("ghost", 1.0, {0, 0, 0}), UnknownRobot);
+  try {
+    sim.command("ghost", 1.0, {0, 0, 0});
+    FAIL();
+  } catch (const UnknownRobot& e) {
+    EXPECT_EQ(e.id(), "ghost");
+    EXPECT_EQ(std::string(e.what()), "unknown robot 'ghost' (valid: a, v)");
+  }
+  try {
+    sim.state("A");
+    FAIL();
+  } catch (const UnknownRobot& e) {
+    EXPECT_EQ(std::string(e.what()), "unknown robot 'A' (did you mean 'a'? valid: a, v)");
+  }
   EXPECT_THROW(sim.state("ghost"), UnknownRobot);
   EXPECT_THROW(sim.trajectory("ghost"), UnknownRobot);
   EXPECT_THROW(sim.trajectory("a", 0, 0), InputError);

@@ -25,6 +25,23 @@ struct SolverOptions {
   bool analytic_jacobian = true;  // false: CVODE's difference-quotient Jacobian
 };
 
+// SolverOptions that passed check(): rtol and atol finite and > 0, max_step finite and >= 0,
+// max_num_steps > 0. check() is the only way to make one, so an Integrator given one has nothing
+// left to reject. Errors name the option as above ("rtol", "max_step"); whoever read the options
+// from somewhere names where (InputError::within("solver")).
+class ValidSolverOptions {
+ public:
+  ValidSolverOptions() = default;  // the defaults are valid
+  static ValidSolverOptions check(const SolverOptions& options);
+  const SolverOptions& get() const { return options_; }
+  operator const SolverOptions&() const { return options_; }
+  const SolverOptions* operator->() const { return &options_; }
+
+ private:
+  explicit ValidSolverOptions(const SolverOptions& options) : options_(options) {}
+  SolverOptions options_;
+};
+
 class SolverError : public std::runtime_error {
  public:
   SolverError(const std::string& what, double t_reached_s, int cvode_flag)
@@ -48,6 +65,8 @@ struct IntegratorStats {
 
 class Integrator {
  public:
+  Integrator(OdeSystem& system, double t0_s, std::span<const double> x0, const ValidSolverOptions& options);
+  // Checks the options first (ValidSolverOptions::check: InputError naming the option).
   Integrator(OdeSystem& system, double t0_s, std::span<const double> x0, const SolverOptions& options);
   ~Integrator();
   Integrator(const Integrator&) = delete;

@@ -40,19 +40,45 @@ struct RobotParams {
   double get(const std::string& name) const;          // throws InputError(name) if unknown
   void set(const std::string& name, double value);     // throws InputError(name) if unknown
   std::map<std::string, double> to_map() const;
-  // Throws InputError(field_prefix + name) for a non-finite value, or a non-positive one where the
-  // parameter must be positive (beta_*, Bm and Jw may be zero).
+  // The rules of model.md section 5, written only here: throws InputError(field_prefix + name) for
+  // a non-finite value, or a non-positive one where the parameter must be positive (beta_*, Bm and
+  // Jw may be zero).
   void validate(const std::string& field_prefix = "") const;
 };
 
-// Named presets; "paper" is model.md section 5. Throws InputError("preset") if unknown.
+// RobotParams that passed RobotParams::validate. check() is the only way to make one, so whatever
+// takes a ValidRobotParams (make_robot_model, Simulation's robots) has nothing left to reject.
+class ValidRobotParams {
+ public:
+  ValidRobotParams() = default;  // the paper preset, valid by construction
+  static ValidRobotParams check(const RobotParams& params, const std::string& field_prefix = "");
+  const RobotParams& get() const { return params_; }
+  operator const RobotParams&() const { return params_; }
+  const RobotParams* operator->() const { return &params_; }
+
+ private:
+  explicit ValidRobotParams(const RobotParams& params) : params_(params) {}
+  RobotParams params_;
+};
+
+// Named presets; "paper" is model.md section 5. Throws InputError("preset") listing the presets
+// if unknown.
 const std::map<std::string, RobotParams>& presets();
 const RobotParams& preset(const std::string& name);
 
+// A preset with overrides by name, validated: the one way user input becomes robot parameters.
+// Errors name fields under `path` ("robots[1]" gives "robots[1].preset", "robots[1].params.m";
+// "" gives "preset", "params.m"); an unknown preset or parameter lists the valid ones.
+ValidRobotParams resolve_robot_params(const std::string& preset_name, const std::map<std::string, double>& overrides,
+                                      const std::string& path = "");
+
 enum class Drive { torque, voltage };
 enum class ModelKind { bond_graph, newton_euler };
-Drive parse_drive(const std::string& text);          // throws InputError("drive")
-ModelKind parse_model_kind(const std::string& text);  // throws InputError("model")
+// The names users type, in enum order; parse_* throw InputError("drive" / "model") listing them.
+const std::vector<std::string>& drive_names();
+const std::vector<std::string>& model_kind_names();
+Drive parse_drive(const std::string& text);
+ModelKind parse_model_kind(const std::string& text);
 std::string to_string(Drive drive);                  // "torque" | "voltage"
 std::string to_string(ModelKind kind);               // "bond-graph" | "newton-euler"
 
@@ -110,6 +136,8 @@ class RobotModel : public OdeSystem {
 // reused last stay compiled after their last robot has gone, for the next simulation of the same
 // robot (a batch of scenarios). Thread-safe.
 std::unique_ptr<RobotModel> make_robot_model(ModelKind kind, Drive drive, const RobotParams& params);
+// The same without a check: the parameters have passed one already.
+std::unique_ptr<RobotModel> make_robot_model(ModelKind kind, Drive drive, const ValidRobotParams& params);
 // The number of shared plans that robots made by make_robot_model run now (for tests, diagnostics).
 std::size_t shared_model_count();
 // The number of plans kept compiled for reuse (at most 8), whether robots run them or not.

@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "twomr/core/format.hpp"
 #include "twomr/ode/integrator.hpp"
 #include "twomr/robot/robot.hpp"
 
@@ -60,14 +61,17 @@ struct Trajectory {
   std::size_t size() const { return t_s.size(); }
 };
 
-// The spec's preset with its overrides, validated; errors name fields under `path`
-// (e.g. "robots[1]" gives "robots[1].params.m").
+// The spec's preset with its overrides, validated by resolve_robot_params; errors name fields
+// under `path` (e.g. "robots[1]" gives "robots[1].params.m").
 RobotParams resolve_params(const RobotSpec& spec, const std::string& path = "robot");
 
 class UnknownRobot : public std::invalid_argument {
  public:
   explicit UnknownRobot(const std::string& id)
       : std::invalid_argument("unknown robot '" + id + "'"), id_(id) {}
+  // The message lists the robots there are (sorted), and the nearest id if one is near.
+  UnknownRobot(const std::string& id, const std::vector<std::string>& known)
+      : std::invalid_argument(unknown_name_message("robot", id, known)), id_(id) {}
   const std::string& id() const { return id_; }
 
  private:
@@ -133,6 +137,7 @@ class Simulation {
   void integrate_robot_to(Robot& robot, double t_s) const;
 
   SimulationConfig config_;
+  ValidSolverOptions solver_;  // config_.solver, checked
   std::vector<std::string> ids_;
   std::vector<std::unique_ptr<Robot>> robots_;
   std::map<std::string, std::size_t> index_;  // robot id -> position in robots_
