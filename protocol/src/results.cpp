@@ -4,11 +4,71 @@
 #include <type_traits>
 
 #include "json_text.hpp"
-#include "twomr/scenario/json.hpp"
+#include "twomr/protocol/shapes.hpp"
 
 namespace twomr::protocol {
 
 using nlohmann::json;
+
+json to_json(const sim::RobotState& state) {
+  json out = json::object();
+  for_each_member(state, [&out](const char* key, const auto& value) {
+    if constexpr (std::is_same_v<std::decay_t<decltype(value)>, sim::EnergyState>) {
+      json& energy = out[key] = json::object();
+      for_each_member(value, [&energy](const char* name, double joules) { energy[name] = joules; });
+    } else {
+      out[key] = value;
+    }
+  });
+  return out;
+}
+
+json to_json(const sim::Trajectory& trajectory) {
+  return json{{"id", trajectory.id},
+              {"t", trajectory.t_s},
+              {"x", trajectory.x_m},
+              {"y", trajectory.y_m},
+              {"theta", trajectory.theta_rad},
+              {"vx", trajectory.vx_m_s},
+              {"vy", trajectory.vy_m_s},
+              {"omega", trajectory.omega_rad_s},
+              {"wheel_speed", trajectory.wheel_speed_rad_s}};
+}
+
+namespace {
+
+json state_array(const std::vector<sim::RobotState>& states) {
+  json robots = json::array();
+  for (const auto& state : states) robots.push_back(to_json(state));
+  return robots;
+}
+
+json trajectory_array(const std::vector<sim::Trajectory>& trajectories) {
+  json robots = json::array();
+  for (const auto& trajectory : trajectories) robots.push_back(to_json(trajectory));
+  return robots;
+}
+
+// scenario.run and twomr-sim answer with this one shape.
+json scenario_shape(const std::string& name, double t_s, const std::vector<sim::RobotState>& states,
+                    const std::vector<sim::Trajectory>* trajectories) {
+  json out{{"name", name}, {"t", t_s}, {"robots", state_array(states)}};
+  if (trajectories) out["trajectories"] = trajectory_array(*trajectories);
+  return out;
+}
+
+}  // namespace
+
+json to_json(const sim::ScenarioResult& result, bool with_trajectories) {
+  return scenario_shape(result.name, result.t_s, result.final_states,
+                        with_trajectories ? &result.trajectories : nullptr);
+}
+
+json to_json(const sim::RobotParams& params) {
+  json out = json::object();
+  for (const std::string& name : sim::RobotParams::names()) out[name] = params.get(name);
+  return out;
+}
 
 json server_info_result(const ServerInfo& info) {
   return json{
@@ -33,7 +93,7 @@ json server_info_result(const ServerInfo& info) {
 
 json presets_result() {
   json presets = json::object();
-  for (const auto& [name, params] : sim::presets()) presets[name] = sim::to_json(params);
+  for (const auto& [name, params] : sim::presets()) presets[name] = to_json(params);
   return json{{"presets", std::move(presets)}};
 }
 
@@ -54,14 +114,6 @@ json empty_result() { return json::object(); }
 json time_result(double t_s) { return json{{"t", t_s}}; }
 
 json running_result(double t_s, bool running) { return json{{"t", t_s}, {"running", running}}; }
-
-namespace {
-json state_array(const std::vector<sim::RobotState>& states) {
-  json robots = json::array();
-  for (const auto& state : states) robots.push_back(sim::to_json(state));
-  return robots;
-}
-}  // namespace
 
 json states_result(double t_s, const std::vector<sim::RobotState>& states) {
   return json{{"t", t_s}, {"robots", state_array(states)}};
@@ -85,12 +137,12 @@ void put_value(text::Writer& out, const std::array<double, 3>& value) {
   out.put(']');
 }
 
-// An object in sim::for_each_member's order, which is the sorted order dump() uses; the keys
+// An object in for_each_member's order, which is the sorted order dump() uses; the keys
 // are plain ASCII identifiers, so they need no escaping.
 template <class Value>
 void put_object(text::Writer& out, const Value& value) {
   char separator = '{';
-  sim::for_each_member(value, [&out, &separator](std::string_view key, const auto& member) {
+  for_each_member(value, [&out, &separator](std::string_view key, const auto& member) {
     out.put(separator);
     separator = ',';
     out.put('"');
@@ -131,9 +183,7 @@ std::string states_result_text(double t_s, const std::vector<sim::RobotState>& s
 }
 
 json trajectories_result(const std::vector<sim::Trajectory>& trajectories) {
-  json robots = json::array();
-  for (const auto& trajectory : trajectories) robots.push_back(sim::to_json(trajectory));
-  return json{{"robots", std::move(robots)}};
+  return json{{"robots", trajectory_array(trajectories)}};
 }
 
 json subscription_result(const std::string& subscription) { return json{{"subscription", subscription}}; }
@@ -142,13 +192,11 @@ json png_result(int width_px, int height_px, const std::string& png_bytes) {
   return json{{"format", "png"}, {"width", width_px}, {"height", height_px}, {"png", base64_encode(png_bytes)}};
 }
 
-json scenario_result(const std::optional<std::string>& sim, double t_s, const std::vector<sim::RobotState>& states,
-                     const std::vector<sim::Trajectory>* trajectories, const std::string* png_bytes) {
-  json out = json::object();
+json scenario_result(const std::optional<std::string>& sim, const std::string& name, double t_s,
+                     const std::vector<sim::RobotState>& states, const std::vector<sim::Trajectory>* trajectories,
+                     const std::string* png_bytes) {
+  json out = scenario_shape(name, t_s, states, trajectories);
   if (sim) out["sim"] = *sim;
-  out["t"] = t_s;
-  out["robots"] = state_array(states);
-  if (trajectories) out["trajectories"] = trajectories_result(*trajectories).at("robots");
   if (png_bytes) out["png"] = base64_encode(*png_bytes);
   return out;
 }

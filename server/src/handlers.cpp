@@ -134,7 +134,7 @@ void run_scenario(ServerCore& core, protocol::ScenarioRunParams params, const Re
             if (trajectory) trajectories = simulation.trajectories();
             std::string png;
             if (picture) png = core.pictures.png(*picture, Pictures::tracks(simulation));
-            auto result = protocol::scenario_result(kept_id, simulation.t(), simulation.states(),
+            auto result = protocol::scenario_result(kept_id, simulation.name(), simulation.t(), simulation.states(),
                                                     trajectory ? &trajectories : nullptr, picture ? &png : nullptr);
             if (kept_id) core.registry.add(owned);
             reply.result(result);

@@ -24,6 +24,7 @@
 #include "twomr/render/errors.hpp"
 #include "twomr/render/renderer.hpp"
 #include "sim_tracks.hpp"
+#include "twomr/protocol/shapes.hpp"
 #include "twomr/scenario/json.hpp"
 #include "twomr/scenario/simulation.hpp"
 #include "twomr/scenario/thread_pool.hpp"
@@ -198,7 +199,7 @@ int run(const Options& options) {
     }
   }
 
-  const std::string text = twomr::sim::to_json(result).dump() + "\n";
+  const std::string text = twomr::protocol::to_json(result).dump() + "\n";
   if (options.out_path) {
     std::ofstream out(*options.out_path, std::ios::binary | std::ios::trunc);
     out << text;

@@ -2,7 +2,8 @@ add_executable(twomr_protocol_tests
   framing_test.cpp
   jsonrpc_test.cpp
   requests_test.cpp
-  results_test.cpp)
+  results_test.cpp
+  shapes_test.cpp)
 target_link_libraries(twomr_protocol_tests PRIVATE twomr_protocol GTest::gtest_main)
 gtest_discover_tests(twomr_protocol_tests TEST_PREFIX protocol. DISCOVERY_TIMEOUT 60 PROPERTIES LABELS protocol)
 

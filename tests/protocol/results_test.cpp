@@ -83,13 +83,15 @@ TEST(States, ResultShapesFromARealSimulation) {
   EXPECT_EQ(note.at("subscription"), "sub1");
   EXPECT_EQ(note.at("robots").size(), 1u);
 
-  const auto scenario = scenario_result(std::nullopt, simulation.t(), simulation.states(), nullptr, nullptr);
+  const auto scenario = scenario_result(std::nullopt, "line", simulation.t(), simulation.states(), nullptr, nullptr);
+  EXPECT_EQ(scenario.at("name"), "line");
   EXPECT_FALSE(scenario.contains("sim"));
   EXPECT_FALSE(scenario.contains("trajectories"));
   EXPECT_FALSE(scenario.contains("png"));
   const auto kept_trajectories = simulation.trajectories();
   const std::string png = "PNG";
-  const auto full = scenario_result(std::string("s9"), simulation.t(), simulation.states(), &kept_trajectories, &png);
+  const auto full =
+      scenario_result(std::string("s9"), "line", simulation.t(), simulation.states(), &kept_trajectories, &png);
   EXPECT_EQ(full.at("sim"), "s9");
   EXPECT_EQ(full.at("trajectories").size(), 1u);
   EXPECT_EQ(full.at("png"), "UE5H");

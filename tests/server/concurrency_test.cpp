@@ -4,6 +4,7 @@
 #include <atomic>
 #include <vector>
 
+#include "twomr/protocol/shapes.hpp"
 #include "twomr/scenario/json.hpp"
 #include "twomr/scenario/simulation.hpp"
 
@@ -64,8 +65,8 @@ TEST_F(Concurrency, SixteenClientsGetExactlyTheTrajectoriesTheirScenariosGiveAlo
       ASSERT_TRUE(failures[i].empty()) << "client " << i << ": " << failures[i];
       const sim::ScenarioResult alone = sim::run_scenario(sim::parse_scenario(scenario_for(i, model)));
       ASSERT_EQ(trajectories[i].at("robots").size(), 1u);
-      EXPECT_EQ(trajectories[i].at("robots")[0], sim::to_json(alone.trajectories[0])) << model << " client " << i;
-      EXPECT_EQ(states[i].at("robots")[0], sim::to_json(alone.final_states[0])) << model << " client " << i;
+      EXPECT_EQ(trajectories[i].at("robots")[0], protocol::to_json(alone.trajectories[0])) << model << " client " << i;
+      EXPECT_EQ(states[i].at("robots")[0], protocol::to_json(alone.final_states[0])) << model << " client " << i;
       EXPECT_DOUBLE_EQ(states[i].at("t").get<double>(), 0.6);
     }
   }

@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "twomr/protocol/shapes.hpp"
 #include "twomr/scenario/json.hpp"
 #include "twomr/scenario/simulation.hpp"
 
@@ -231,13 +232,14 @@ TEST_F(Methods, ScenarioRunMatchesTheScenarioRunAlone) {
     EXPECT_DOUBLE_EQ(result.at("t").get<double>(), 0.4);
 
     const sim::ScenarioResult alone = sim::run_scenario(sim::parse_scenario(scenario));
-    const json expected = sim::to_json(alone, true);
+    // The same shape as twomr-sim's output, name included.
+    EXPECT_EQ(result, protocol::to_json(alone, true)) << model;
+    EXPECT_EQ(result.at("name"), "circle");
     ASSERT_EQ(result.at("robots").size(), 2u);
     for (std::size_t i = 0; i < 2; ++i) {
-      EXPECT_EQ(result.at("robots")[i], sim::to_json(alone.final_states[i])) << model;
-      EXPECT_EQ(result.at("trajectories")[i], sim::to_json(alone.trajectories[i])) << model;
+      EXPECT_EQ(result.at("robots")[i], protocol::to_json(alone.final_states[i])) << model;
+      EXPECT_EQ(result.at("trajectories")[i], protocol::to_json(alone.trajectories[i])) << model;
     }
-    (void)expected;
 
     const json no_trajectory = c->result("scenario.run", {{"scenario", scenario}, {"trajectory", false}});
     EXPECT_FALSE(no_trajectory.contains("trajectories"));

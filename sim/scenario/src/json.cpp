@@ -1,109 +1,45 @@
-// protocol.md "Data shapes" <-> twomr::sim types. Reading takes user input, so every field is
-// fetched by name, type-checked and range-checked here, and every error names its field by path.
+// Scenario files and simulation configs from JSON, through core's JsonReader: every field is
+// fetched by name, type- and range-checked, and every error names its field by path.
 #include "twomr/scenario/json.hpp"
 
-#include <algorithm>
-#include <cmath>
-#include <initializer_list>
 #include <set>
-#include <sstream>
-#include <type_traits>
+
+#include "twomr/core/json_reader.hpp"
 
 namespace twomr::sim {
 namespace {
 
 using nlohmann::json;
 
-std::string join(const std::string& path, const std::string& key) {
-  return path.empty() ? key : path + "." + key;
-}
-
-std::string type_name(const json& j) { return j.type_name(); }
-
-void require_object(const json& j, const std::string& path) {
-  if (!j.is_object()) {
-    throw InputError(path, (path.empty() ? std::string("value") : path) + " must be an object, not " +
-                               type_name(j));
-  }
-}
-
-void reject_unknown_keys(const json& j, const std::string& path, std::initializer_list<const char*> known) {
-  for (const auto& [key, value] : j.items()) {
-    bool ok = false;
-    for (const char* name : known) ok = ok || key == name;
-    if (!ok) {
-      std::string list;
-      for (const char* name : known) list += (list.empty() ? "" : ", ") + std::string(name);
-      throw InputError(join(path, key), "unknown field '" + key + "' (expected one of: " + list + ")");
-    }
-  }
-}
-
-double read_number(const json& j, const std::string& field) {
-  if (!j.is_number()) throw InputError(field, field + " must be a number, not " + type_name(j));
-  const double value = j.get<double>();
-  if (!std::isfinite(value)) throw InputError(field, field + " must be finite");
-  return value;
-}
-
-double read_positive(const json& j, const std::string& field) {
-  const double value = read_number(j, field);
-  if (!(value > 0)) throw InputError(field, field + " must be > 0");
-  return value;
-}
-
-std::string read_string(const json& j, const std::string& field) {
-  if (!j.is_string()) throw InputError(field, field + " must be a string, not " + type_name(j));
-  return j.get<std::string>();
-}
-
-std::array<double, 3> read_triple(const json& j, const std::string& field) {
-  if (!j.is_array() || j.size() != 3) {
-    throw InputError(field, field + " must be an array of 3 numbers");
-  }
-  std::array<double, 3> result{};
-  for (std::size_t k = 0; k < 3; ++k) result[k] = read_number(j[k], field + "[" + std::to_string(k) + "]");
-  return result;
-}
-
-const json& required(const json& j, const std::string& path, const char* key) {
-  const auto it = j.find(key);
-  if (it == j.end()) throw InputError(join(path, key), join(path, key) + " is required");
-  return *it;
-}
-
-Command parse_command(const json& j, const std::string& path, Drive drive) {
-  require_object(j, path);
-  reject_unknown_keys(j, path, {"t", "torque", "voltage"});
+Command parse_command(const JsonValue& value, Drive drive) {
+  JsonReader reader(value);
+  // sim.command's time is "at"; a command in a spec holds from "t".
+  reader.alias("at", "t", "a command in a robot spec starts at its time t (s)");
   Command command;
-  command.t_s = read_number(required(j, path, "t"), join(path, "t"));
-  if (command.t_s < 0) throw InputError(join(path, "t"), join(path, "t") + " must be >= 0");
+  command.t_s = reader.required("t").at_least(0);
   const std::string wanted = to_string(drive);
   const std::string other = drive == Drive::torque ? "voltage" : "torque";
-  if (j.contains(other)) {
-    throw InputError(join(path, other), "this robot has " + wanted + " drive: its commands take \"" +
-                                            wanted + "\", not \"" + other + "\"");
+  if (reader.contains(other)) {
+    throw InputError(reader.field(other), "this robot has " + wanted + " drive: its commands take \"" + wanted +
+                                              "\", not \"" + other + "\" (or set \"drive\": \"" + other + "\")");
   }
-  command.value = read_triple(required(j, path, wanted.c_str()), join(path, wanted));
+  reader.known(other);
+  command.value = reader.required(wanted).numbers<3>();
+  reader.finish();
   return command;
 }
 
-SimulationConfig parse_config_fields(const json& j, const std::string& path) {
+SimulationConfig parse_config_fields(JsonReader& reader) {
+  reader.alias("dt", "sample_dt", "samples are taken every sample_dt seconds");
   SimulationConfig config;
-  if (const auto it = j.find("name"); it != j.end()) config.name = read_string(*it, join(path, "name"));
-  if (const auto it = j.find("sample_dt"); it != j.end()) {
-    config.sample_dt_s = read_positive(*it, join(path, "sample_dt"));
-  }
-  if (const auto it = j.find("solver"); it != j.end()) config.solver = parse_solver(*it, join(path, "solver"));
-  const json& robots = required(j, path, "robots");
-  const std::string robots_path = join(path, "robots");
-  if (!robots.is_array()) throw InputError(robots_path, robots_path + " must be an array of robot specs");
+  config.name = reader.optional<std::string>("name", "");
+  if (auto value = reader.find("sample_dt")) config.sample_dt_s = value->positive();
+  if (auto value = reader.find("solver")) config.solver = parse_solver(value->json(), value->path());
   std::set<std::string> ids;
-  for (std::size_t i = 0; i < robots.size(); ++i) {
-    const std::string robot_path = robots_path + "[" + std::to_string(i) + "]";
-    RobotSpec spec = parse_robot_spec(robots[i], robot_path);
+  for (const JsonValue& robot : reader.required("robots").elements("robot specs")) {
+    RobotSpec spec = parse_robot_spec(robot.json(), robot.path());
     if (!ids.insert(spec.id).second) {
-      throw InputError(robot_path + ".id", "duplicate robot id '" + spec.id + "'");
+      throw InputError(robot.path() + ".id", "duplicate robot id '" + spec.id + "': ids name robots, so each must be unique");
     }
     config.robots.push_back(std::move(spec));
   }
@@ -113,143 +49,62 @@ SimulationConfig parse_config_fields(const json& j, const std::string& path) {
 }  // namespace
 
 RobotSpec parse_robot_spec(const json& j, const std::string& path) {
-  require_object(j, path);
-  reject_unknown_keys(j, path, {"id", "preset", "params", "pose", "drive", "model", "commands"});
+  JsonReader reader(j, path, "robot spec");
   RobotSpec spec;
-  spec.id = read_string(required(j, path, "id"), join(path, "id"));
-  if (spec.id.empty()) throw InputError(join(path, "id"), "robot id must not be empty");
-  if (const auto it = j.find("preset"); it != j.end()) {
-    spec.preset = read_string(*it, join(path, "preset"));
-    try {
-      preset(spec.preset);
-    } catch (const InputError& e) {
-      throw InputError(join(path, "preset"), e.what());
+  spec.id = reader.required("id").nonempty_string();
+  if (auto value = reader.find("preset")) spec.preset = value->string();
+  if (auto value = reader.find("params")) {
+    JsonReader params(*value);
+    for (const auto& [name, number] : value->json().items()) {
+      spec.params[name] = JsonValue(number, params.field(name)).number();
     }
   }
-  if (const auto it = j.find("params"); it != j.end()) {
-    const std::string params_path = join(path, "params");
-    require_object(*it, params_path);
-    const auto& known = RobotParams::names();
-    for (const auto& [name, value] : it->items()) {
-      const std::string field = params_path + "." + name;
-      if (std::find(known.begin(), known.end(), name) == known.end()) {
-        throw InputError(field, "unknown robot parameter '" + name + "'");
-      }
-      spec.params[name] = read_number(value, field);
-    }
+  if (auto value = reader.find("pose")) spec.pose = value->numbers<3>();
+  if (auto value = reader.find("drive")) spec.drive = static_cast<Drive>(value->one_of(drive_names(), "drive"));
+  if (auto value = reader.find("model")) {
+    spec.model = static_cast<ModelKind>(value->one_of(model_kind_names(), "model"));
   }
-  if (const auto it = j.find("pose"); it != j.end()) spec.pose = read_triple(*it, join(path, "pose"));
-  if (const auto it = j.find("drive"); it != j.end()) {
-    const std::string field = join(path, "drive");
-    try {
-      spec.drive = parse_drive(read_string(*it, field));
-    } catch (const InputError& e) {
-      throw InputError(field, e.what());
-    }
+  if (auto value = reader.find("commands")) {
+    for (const JsonValue& command : value->elements("commands")) spec.commands.push_back(parse_command(command, spec.drive));
   }
-  if (const auto it = j.find("model"); it != j.end()) {
-    const std::string field = join(path, "model");
-    try {
-      spec.model = parse_model_kind(read_string(*it, field));
-    } catch (const InputError& e) {
-      throw InputError(field, e.what());
-    }
-  }
-  if (const auto it = j.find("commands"); it != j.end()) {
-    const std::string commands_path = join(path, "commands");
-    if (!it->is_array()) throw InputError(commands_path, commands_path + " must be an array of commands");
-    for (std::size_t k = 0; k < it->size(); ++k) {
-      spec.commands.push_back(parse_command((*it)[k], commands_path + "[" + std::to_string(k) + "]", spec.drive));
-    }
-  }
-  // The parameter values themselves (sign, finiteness) are checked where they meet the preset.
-  RobotParams params = preset(spec.preset);
-  for (const auto& [name, value] : spec.params) params.set(name, value);
-  params.validate(join(path, "params") + ".");
+  reader.finish();
+  // The values of the parameters (unknown names, sign, finiteness) are checked against the preset.
+  resolve_robot_params(spec.preset, spec.params, path);
   return spec;
 }
 
 SolverOptions parse_solver(const json& j, const std::string& path) {
-  require_object(j, path);
-  reject_unknown_keys(j, path, {"rtol", "atol", "max_step", "max_num_steps", "analytic_jacobian"});
+  JsonReader reader(j, path);
   SolverOptions options;
-  if (const auto it = j.find("rtol"); it != j.end()) options.rtol = read_positive(*it, join(path, "rtol"));
-  if (const auto it = j.find("atol"); it != j.end()) options.atol = read_positive(*it, join(path, "atol"));
-  if (const auto it = j.find("max_step"); it != j.end() && !it->is_null()) {
-    options.max_step_s = read_positive(*it, join(path, "max_step"));
-  }
-  if (const auto it = j.find("max_num_steps"); it != j.end()) {
-    const std::string field = join(path, "max_num_steps");
-    if (!it->is_number_integer() || it->get<long long>() <= 0) {
-      throw InputError(field, field + " must be a positive integer");
-    }
-    options.max_num_steps = static_cast<long>(it->get<long long>());
-  }
-  if (const auto it = j.find("analytic_jacobian"); it != j.end()) {
-    const std::string field = join(path, "analytic_jacobian");
-    if (!it->is_boolean()) throw InputError(field, field + " must be true or false");
-    options.analytic_jacobian = it->get<bool>();
+  options.rtol = reader.optional<double>("rtol", options.rtol);
+  options.atol = reader.optional<double>("atol", options.atol);
+  if (auto value = reader.find("max_step"); value && !value->json().is_null()) options.max_step_s = value->number();
+  if (auto value = reader.find("max_num_steps")) options.max_num_steps = static_cast<long>(value->integer());
+  options.analytic_jacobian = reader.optional<bool>("analytic_jacobian", options.analytic_jacobian);
+  reader.finish();
+  try {
+    ValidSolverOptions::check(options);
+  } catch (const InputError& e) {
+    throw e.within(path);
   }
   return options;
 }
 
 SimulationConfig parse_simulation_config(const json& j, const std::string& path) {
-  require_object(j, path);
-  reject_unknown_keys(j, path, {"name", "robots", "sample_dt", "solver"});
-  return parse_config_fields(j, path);
+  JsonReader reader(j, path, "simulation config");
+  SimulationConfig config = parse_config_fields(reader);
+  reader.finish();
+  return config;
 }
 
 Scenario parse_scenario(const json& j) {
-  require_object(j, "");
-  reject_unknown_keys(j, "", {"name", "description", "duration", "robots", "sample_dt", "solver"});
-  if (const auto it = j.find("description"); it != j.end()) read_string(*it, "description");
+  JsonReader reader(j, "", "scenario");
+  if (auto value = reader.find("description")) value->string();
   Scenario scenario;
-  scenario.config = parse_config_fields(j, "");
-  scenario.duration_s = read_positive(required(j, "", "duration"), "duration");
+  scenario.config = parse_config_fields(reader);
+  scenario.duration_s = reader.required("duration").positive();
+  reader.finish();
   return scenario;
-}
-
-json to_json(const RobotState& state) {
-  json out = json::object();
-  for_each_member(state, [&out](const char* key, const auto& value) {
-    if constexpr (std::is_same_v<std::decay_t<decltype(value)>, EnergyState>) {
-      json& energy = out[key] = json::object();
-      for_each_member(value, [&energy](const char* name, double joules) { energy[name] = joules; });
-    } else {
-      out[key] = value;
-    }
-  });
-  return out;
-}
-
-json to_json(const Trajectory& trajectory) {
-  return json{{"id", trajectory.id},
-              {"t", trajectory.t_s},
-              {"x", trajectory.x_m},
-              {"y", trajectory.y_m},
-              {"theta", trajectory.theta_rad},
-              {"vx", trajectory.vx_m_s},
-              {"vy", trajectory.vy_m_s},
-              {"omega", trajectory.omega_rad_s},
-              {"wheel_speed", trajectory.wheel_speed_rad_s}};
-}
-
-json to_json(const ScenarioResult& result, bool with_trajectories) {
-  json robots = json::array();
-  for (const RobotState& state : result.final_states) robots.push_back(to_json(state));
-  json out{{"name", result.name}, {"t", result.t_s}, {"robots", std::move(robots)}};
-  if (with_trajectories) {
-    json trajectories = json::array();
-    for (const Trajectory& trajectory : result.trajectories) trajectories.push_back(to_json(trajectory));
-    out["trajectories"] = std::move(trajectories);
-  }
-  return out;
-}
-
-json to_json(const RobotParams& params) {
-  json out = json::object();
-  for (const std::string& name : RobotParams::names()) out[name] = params.get(name);
-  return out;
 }
 
 }  // namespace twomr::sim

@@ -40,6 +40,9 @@ class TwomrSimCli(unittest.TestCase):
                 "--width", "640", "--height", "480")
         self.assertEqual(p.returncode, 0, p.stderr.decode())
         result = json.load(open(out))
+        # The shape scenario.run answers with, the scenario's name included.
+        self.assertEqual(result["name"], json.load(open(os.path.join(SCENARIOS, "paper-straight.json")))["name"])
+        self.assertEqual(set(result), {"name", "t", "robots", "trajectories"})
         self.assertAlmostEqual(result["t"], 2.0, places=12)
         for robot in result["robots"]:
             x, y, theta = robot["pose"]

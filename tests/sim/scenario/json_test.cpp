@@ -1,4 +1,4 @@
-// JSON shapes of protocol.md: parsing with errors that name the field, and output keys.
+// Scenario files and simulation configs: parsing with errors that name the field and say how to fix it.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -13,12 +13,6 @@ namespace twomr::sim {
 namespace {
 
 using nlohmann::json;
-
-std::set<std::string> keys(const json& j) {
-  std::set<std::string> result;
-  for (const auto& [key, value] : j.items()) result.insert(key);
-  return result;
-}
 
 TEST(Json, RobotSpecDefaultsAndFullForm) {
   const RobotSpec minimal = parse_robot_spec(json::parse(R"({"id": "r1"})"), "robots[0]");
@@ -128,90 +122,71 @@ TEST(Json, PathPrefixAppliesToEveryField) {
   EXPECT_THROW(parse_simulation_config(json::parse(R"({"duration": 1, "robots": []})")), InputError);
 }
 
-TEST(Json, RobotStateHasProtocolShape) {
-  RobotState state;
-  state.id = "r1";
-  state.t_s = 0.5;
-  state.obs.pose = {1, 2, 3};
-  state.obs.velocity = {4, 5, 6};
-  state.obs.wheel_speed_rad_s = {7, 8, 9};
-  state.obs.current_A = {0.1, 0.2, 0.3};
-  state.obs.slip_m_s = {-1, 0, 1};
-  state.obs.energy = {10, 20, 12};
-  const json j = to_json(state);
-  EXPECT_EQ(keys(j), (std::set<std::string>{"id", "t", "pose", "velocity", "wheel_speed", "current", "slip", "energy"}));
-  EXPECT_EQ(j["id"], "r1");
-  EXPECT_EQ(j["t"], 0.5);
-  EXPECT_EQ(j["pose"], json::parse("[1, 2, 3]"));
-  EXPECT_EQ(j["velocity"], json::parse("[4, 5, 6]"));
-  EXPECT_EQ(j["wheel_speed"], json::parse("[7, 8, 9]"));
-  EXPECT_EQ(j["current"], json::parse("[0.1, 0.2, 0.3]"));
-  EXPECT_EQ(j["slip"], json::parse("[-1, 0, 1]"));
-  EXPECT_EQ(j["energy"], json::parse(R"({"stored": 10, "supplied": 20, "dissipated": 12})"));
+// The errors say how to fix the mistake: the field that was meant, the valid names, the value.
+std::string message_of(const char* text) {
+  try {
+    parse_scenario(json::parse(text));
+  } catch (const InputError& e) {
+    return e.field() + ": " + e.what();
+  }
+  ADD_FAILURE() << "accepted: " << text;
+  return "";
 }
 
-// protocol's text writer emits the members in for_each_member's order and relies on it being
-// the order in which nlohmann dumps the object to_json builds (ascending keys).
-TEST(Json, RobotStateMembersAreListedInDumpOrder) {
-  const RobotState state;
-  std::vector<std::string> listed;
-  std::vector<std::string> energy_listed;
-  for_each_member(state, [&](const char* key, const auto& value) {
-    listed.emplace_back(key);
-    if constexpr (std::is_same_v<std::decay_t<decltype(value)>, EnergyState>) {
-      for_each_member(value, [&](const char* name, double) { energy_listed.emplace_back(name); });
-    }
-  });
-  const json j = to_json(state);
-  std::vector<std::string> dumped;
-  for (const auto& [key, value] : j.items()) dumped.push_back(key);
-  EXPECT_EQ(listed, dumped);
-  std::vector<std::string> energy_dumped;
-  for (const auto& [key, value] : j.at("energy").items()) energy_dumped.push_back(key);
-  EXPECT_EQ(energy_listed, energy_dumped);
-  EXPECT_TRUE(std::is_sorted(listed.begin(), listed.end()));
-  EXPECT_TRUE(std::is_sorted(energy_listed.begin(), energy_listed.end()));
+TEST(Json, ErrorsSayHowToFixTheMistake) {
+  // A spec command starts at "t"; "at" is sim.command's word.
+  EXPECT_EQ(message_of(R"({"duration": 1, "robots": [{"id": "a", "commands": [{"at": 0, "torque": [1, 2, 3]}]}]})"),
+            "robots[0].commands[0].t: robots[0].commands[0].t is required ('at' is not a field here: did you mean "
+            "'t'? a command in a robot spec starts at its time t (s))");
+  EXPECT_EQ(message_of(R"({"duration": 1, "robots": [{"id": "a", "comands": []}]})"),
+            "robots[0].comands: unknown field 'comands' (did you mean 'commands'? valid: commands, drive, id, "
+            "model, params, pose, preset)");
+  EXPECT_EQ(message_of(R"({"duration": 1, "robots": [{"id": "a", "params": {"mass": 3}}]})"),
+            "robots[0].params.mass: unknown robot parameter 'mass' (valid: Bm, Iz, Jm, Jw, L, La, N, Ra, beta_w, "
+            "beta_x, beta_y, g, k_slip, kt, m, mu_r, mu_w, rw)");
+  EXPECT_EQ(message_of(R"({"duration": 1, "robots": [{"id": "a", "params": {"Ra ": 3}}]})")
+                .rfind("robots[0].params.Ra : unknown robot parameter 'Ra ' (did you mean 'Ra'? valid: Bm,", 0),
+            0u);
+  EXPECT_EQ(message_of(R"({"duration": 1, "robots": [{"id": "a", "preset": "moon"}]})"),
+            "robots[0].preset: unknown preset 'moon' (valid: paper)");
+  EXPECT_EQ(message_of(R"({"duration": 1, "robots": [{"id": "a", "drive": "current"}]})"),
+            "robots[0].drive: robots[0].drive: unknown drive 'current' (valid: torque, voltage)");
+  EXPECT_EQ(message_of(R"({"duration": 1, "robots": [{"id": "a", "params": {"m": -3}}]})"),
+            "robots[0].params.m: parameter m must be positive (got -3)");
+  EXPECT_EQ(message_of(R"({"duration": 1, "sample_dt": -0.1, "robots": [{"id": "a"}]})"),
+            "sample_dt: sample_dt must be > 0 (got -0.1)");
+  EXPECT_EQ(message_of(R"({"duration": 1, "dt": 0.1, "robots": [{"id": "a"}]})"),
+            "dt: unknown field 'dt' ('dt' is not a field here: did you mean 'sample_dt'? samples are taken every "
+            "sample_dt seconds)");
+  EXPECT_EQ(message_of(R"({"duration": 1, "solver": {"rtol": 0}, "robots": [{"id": "a"}]})"),
+            "solver.rtol: solver.rtol must be finite and > 0 (got 0)");
+  EXPECT_EQ(message_of(R"({"duration": 1, "robots": [{"id": "a", "drive": "voltage",
+                                                     "commands": [{"t": 0, "torque": [1, 2, 3]}]}]})"),
+            "robots[0].commands[0].torque: this robot has voltage drive: its commands take \"voltage\", not "
+            "\"torque\" (or set \"drive\": \"torque\")");
 }
 
-TEST(Json, TrajectoryAndScenarioResultHaveProtocolShape) {
-  Trajectory tr;
-  tr.id = "r1";
-  tr.t_s = {0, 0.01};
-  tr.x_m = {0, 1};
-  tr.y_m = {0, 2};
-  tr.theta_rad = {0, 3};
-  tr.vx_m_s = {0, 4};
-  tr.vy_m_s = {0, 5};
-  tr.omega_rad_s = {0, 6};
-  tr.wheel_speed_rad_s = {std::vector<double>{0, 7}, {0, 8}, {0, 9}};
-  const json j = to_json(tr);
-  EXPECT_EQ(keys(j), (std::set<std::string>{"id", "t", "x", "y", "theta", "vx", "vy", "omega", "wheel_speed"}));
-  EXPECT_EQ(j["wheel_speed"], json::parse("[[0, 7], [0, 8], [0, 9]]"));
-  EXPECT_EQ(j["omega"], json::parse("[0, 6]"));
-
-  ScenarioResult result;
-  result.name = "demo";
-  result.t_s = 2;
-  result.final_states.push_back(RobotState{"r1", 2, {}});
-  result.trajectories.push_back(tr);
-  const json r = to_json(result);
-  EXPECT_EQ(keys(r), (std::set<std::string>{"name", "t", "robots", "trajectories"}));
-  EXPECT_EQ(r["robots"][0]["id"], "r1");
-  EXPECT_EQ(r["trajectories"][0], j);
-  EXPECT_EQ(keys(to_json(result, false)), (std::set<std::string>{"name", "t", "robots"}));
-}
-
-TEST(Json, ParamsAndNumbersRoundTrip) {
-  const json p = to_json(preset("paper"));
-  EXPECT_EQ(p.size(), RobotParams::names().size());
-  EXPECT_EQ(p["k_slip"], 1000.0);
-  // Doubles leave at full precision, so a dumped result reads back bit-identical.
-  RobotState state;
-  state.id = "r";
-  state.obs.pose = {0.1, 1.0 / 3.0, -2.0e-17};
-  const json back = json::parse(to_json(state).dump());
-  EXPECT_EQ(back["pose"][1].get<double>(), 1.0 / 3.0);
-  EXPECT_EQ(back["pose"][2].get<double>(), -2.0e-17);
+// Values are checked where the file is read, with their full path, by the rules of the layer they
+// belong to (RobotParams::validate, ValidSolverOptions::check): what a parsed config holds is valid.
+TEST(Json, ValuesAreValidatedAtTheBoundaryWithTheFullPath) {
+  try {
+    parse_simulation_config(json::parse(R"({"solver": {"max_step": -1}, "robots": [{"id": "a"}]})"), "params");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.field(), "params.solver.max_step");
+    EXPECT_EQ(std::string(e.what()), "params.solver.max_step must be finite and > 0, or 0 for unlimited (got -1)");
+  }
+  try {
+    parse_simulation_config(json::parse(R"({"robots": [{"id": "a"}, {"id": "b", "params": {"Jw": -1e-7}}]})"));
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.field(), "robots[1].params.Jw");
+    EXPECT_EQ(std::string(e.what()), "parameter Jw must be zero or positive (got -1e-07)");
+  }
+  const SimulationConfig config = parse_simulation_config(
+      json::parse(R"({"solver": {"rtol": 1e-8, "max_num_steps": 1000}, "robots": [{"id": "a", "params": {"m": 4}}]})"));
+  EXPECT_NO_THROW(ValidSolverOptions::check(config.solver));
+  EXPECT_EQ(resolve_params(config.robots[0]).m, 4.0);
 }
 
 }  // namespace

@@ -1,6 +1,6 @@
 #pragma once
-// Results and notification params of protocol.md "Methods", built from twomr_sim's types with its
-// to_json functions, so the server never spells a result shape itself.
+// Results and notification params of protocol.md "Methods", built from twomr_sim's types with the
+// to_json functions of shapes.hpp, so the server never spells a result shape itself.
 #include <cstddef>
 #include <optional>
 #include <string>
@@ -58,8 +58,9 @@ nlohmann::json trajectories_result(const std::vector<sim::Trajectory>& trajector
 nlohmann::json subscription_result(const std::string& subscription);                   // {subscription}
 nlohmann::json png_result(int width_px, int height_px, const std::string& png_bytes);   // base64 inside
 
-// scenario.run: {sim?, t, robots, trajectories?, png?}; png_bytes is raw PNG (encoded here).
-nlohmann::json scenario_result(const std::optional<std::string>& sim, double t_s,
+// scenario.run: {sim?, name, t, robots, trajectories?, png?}, to_json(ScenarioResult)'s shape
+// (shapes.hpp) with the kept simulation and the picture; png_bytes is raw PNG (encoded here).
+nlohmann::json scenario_result(const std::optional<std::string>& sim, const std::string& name, double t_s,
                                const std::vector<sim::RobotState>& states,
                                const std::vector<sim::Trajectory>* trajectories,
                                const std::string* png_bytes);
