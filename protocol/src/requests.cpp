@@ -6,14 +6,19 @@
 #include <set>
 #include <utility>
 
-#include "twomr/protocol/jsonrpc.hpp"
 #include "twomr/core/errors.hpp"
+#include "twomr/core/format.hpp"
+#include "twomr/core/json_reader.hpp"
+#include "twomr/protocol/jsonrpc.hpp"
 #include "twomr/scenario/json.hpp"
 
 namespace twomr::protocol {
 namespace {
 
 using nlohmann::json;
+using sim::InputError;
+using sim::JsonReader;
+using sim::JsonValue;
 
 constexpr std::array<std::pair<Method, std::string_view>, 17> kMethodNames{{
     {Method::auth, "auth"},
@@ -35,138 +40,35 @@ constexpr std::array<std::pair<Method, std::string_view>, 17> kMethodNames{{
     {Method::scenario_run, "scenario.run"},
 }};
 
-std::string format_number(double x) {
-  char text[32];
-  std::snprintf(text, sizeof text, "%.6g", x);
-  return text;
-}
-
-std::string join(const std::string& prefix, const std::string& key) {
-  return prefix.empty() ? key : prefix + "." + key;
-}
-
-std::string index_field(const std::string& field, std::size_t i) { return field + "[" + std::to_string(i) + "]"; }
-
-std::string type_name(const json& value) {
-  if (is_number_overflow(value)) return "a number beyond double range";
-  return std::string("a value of type ") + value.type_name();
-}
-
-double number_value(const json& value, const std::string& field) {
-  if (!value.is_number()) throw invalid_params(field, "must be a number, got " + type_name(value));
-  const double x = value.get<double>();
-  if (!std::isfinite(x)) throw invalid_params(field, "must be finite");
-  return x;
-}
-
-// A time, duration, dt, every or sample_dt: finite and > 0.
-double positive_time(const json& value, const std::string& field) {
-  const double x = number_value(value, field);
-  if (!(x > 0)) throw invalid_params(field, "must be > 0");
-  return x;
-}
-
-double non_negative(const json& value, const std::string& field) {
-  const double x = number_value(value, field);
-  if (!(x >= 0)) throw invalid_params(field, "must be >= 0");
-  return x;
-}
-
-std::string string_value(const json& value, const std::string& field, bool allow_empty = false) {
-  if (!value.is_string()) throw invalid_params(field, "must be a string, got " + type_name(value));
-  const auto& text = value.get_ref<const std::string&>();
-  if (!allow_empty && text.empty()) throw invalid_params(field, "must not be empty");
-  return text;
-}
-
-bool bool_value(const json& value, const std::string& field) {
-  if (!value.is_boolean()) throw invalid_params(field, "must be true or false, got " + type_name(value));
-  return value.get<bool>();
-}
-
-// Integers may be written 800 or 800.0; anything with a fraction or beyond range is rejected.
-long long integer_value(const json& value, const std::string& field) {
-  if (value.is_number_integer()) return value.get<long long>();
-  if (value.is_number_unsigned()) {
-    const auto u = value.get<unsigned long long>();
-    if (u > static_cast<unsigned long long>(std::numeric_limits<long long>::max())) {
-      throw invalid_params(field, "is too large");
-    }
-    return static_cast<long long>(u);
+// The params object of a request; anything else is -32602 naming "params".
+JsonReader params_reader(const json& params) {
+  if (!params.is_object()) {
+    throw invalid_params("params", "params must be an object (params are passed by name), not " +
+                                       sim::describe_json_type(params));
   }
-  if (value.is_number_float()) {
-    const double x = number_value(value, field);
-    if (std::floor(x) != x || std::fabs(x) > 9.0e15) throw invalid_params(field, "must be an integer");
-    return static_cast<long long>(x);
-  }
-  throw invalid_params(field, "must be an integer, got " + type_name(value));
+  return JsonReader(params, "", "params");
 }
 
-sim::Vec3 vec3_value(const json& value, const std::string& field) {
-  if (!value.is_array() || value.size() != 3) throw invalid_params(field, "must be an array of 3 numbers");
-  sim::Vec3 out{};
-  for (std::size_t i = 0; i < 3; ++i) out[i] = number_value(value[i], index_field(field, i));
-  return out;
+// Runs `read`, turning the InputError of a reader or of twomr_sim's parsers (and any nlohmann type
+// error) into -32602 naming the field; an error without a field names `fallback`.
+template <class F>
+auto reading(const std::string& fallback, F&& read) {
+  try {
+    return read();
+  } catch (const sim::InputError& e) {
+    throw RpcError(ErrorCode::invalid_params, e.what(), e.field().empty() ? fallback : e.field());
+  } catch (const nlohmann::json::exception& e) {
+    throw RpcError(ErrorCode::invalid_params, e.what(), fallback);
+  }
 }
 
-// Reads the members of one params object by name; finish() rejects the ones nobody asked for.
-class Fields {
- public:
-  Fields(const json& object, std::string prefix) : object_(object), prefix_(std::move(prefix)) {
-    if (!object_.is_object()) {
-      throw invalid_params(prefix_.empty() ? "params" : prefix_,
-                           "must be an object (params are passed by name), got " + type_name(object_));
-    }
-  }
-
-  const json* find(const std::string& key) {
-    seen_.insert(key);
-    auto it = object_.find(key);
-    return it == object_.end() ? nullptr : &*it;
-  }
-  const json& required(const std::string& key) {
-    const json* value = find(key);
-    if (!value) throw invalid_params(field(key), "is required");
-    return *value;
-  }
-  std::string field(const std::string& key) const { return join(prefix_, key); }
-
-  std::string required_string(const std::string& key) { return string_value(required(key), field(key)); }
-  std::optional<std::string> optional_string(const std::string& key) {
-    const json* value = find(key);
-    if (!value) return std::nullopt;
-    return string_value(*value, field(key));
-  }
-  double required_positive_time(const std::string& key) { return positive_time(required(key), field(key)); }
-  std::optional<double> optional_positive_time(const std::string& key) {
-    const json* value = find(key);
-    if (!value) return std::nullopt;
-    return positive_time(*value, field(key));
-  }
-  bool optional_bool(const std::string& key, bool fallback) {
-    const json* value = find(key);
-    return value ? bool_value(*value, field(key)) : fallback;
-  }
-
-  void finish() const {
-    for (auto it = object_.begin(); it != object_.end(); ++it) {
-      if (!seen_.count(it.key())) throw invalid_params(field(it.key()), "unknown field");
-    }
-  }
-
- private:
-  const json& object_;
-  std::string prefix_;
-  std::set<std::string> seen_;
-};
-
-ImageSize image_size(Fields& fields, const RequestLimits& limits, bool required) {
+ImageSize image_size(JsonReader& fields, const RequestLimits& limits) {
   ImageSize size;
   for (auto [key, target] : {std::pair{"width", &size.width_px}, std::pair{"height", &size.height_px}}) {
-    const json* value = required ? &fields.required(key) : fields.find(key);
+    const auto value = fields.find(key);
     if (!value) continue;
-    const long long px = integer_value(*value, fields.field(key));
-    if (px < 16) throw invalid_params(fields.field(key), "must be at least 16 px");
+    const long long px = value->integer();
+    if (px < 16) value->fail("must be at least 16 px (got " + std::to_string(px) + ")");
     if (px > limits.max_image_px) {
       throw limit_exceeded("max_image_px", fields.field(key) + " " + std::to_string(px) + " px is over the limit of " +
                                                std::to_string(limits.max_image_px) + " px");
@@ -176,26 +78,19 @@ ImageSize image_size(Fields& fields, const RequestLimits& limits, bool required)
   return size;
 }
 
-void check_robot_count(const json& robots, const std::string& field, const RequestLimits& limits) {
-  if (!robots.is_array()) throw invalid_params(field, "must be an array of robot specs, got " + type_name(robots));
-  if (robots.empty()) throw invalid_params(field, "at least one robot is required");
-  if (robots.size() > limits.max_robots) {
-    throw limit_exceeded("max_robots", std::to_string(robots.size()) + " robots is over the limit of " +
+void check_robot_count(const JsonValue& robots, const RequestLimits& limits) {
+  robots.elements("robot specs");
+  if (robots.json().empty()) robots.fail("must hold at least one robot");
+  if (robots.json().size() > limits.max_robots) {
+    throw limit_exceeded("max_robots", std::to_string(robots.json().size()) + " robots is over the limit of " +
                                            std::to_string(limits.max_robots) + " per simulation");
   }
 }
 
-// Runs one of twomr_sim's JSON parsers, translating its InputError (and any nlohmann type error)
-// into -32602 naming the field; `prefix` is prepended to the sim's field paths.
-template <class F>
-auto with_sim_errors(const std::string& prefix, const std::string& fallback_field, F&& parse) {
-  try {
-    return parse();
-  } catch (const sim::InputError& e) {
-    const std::string field = e.field().empty() ? fallback_field : join(prefix, e.field());
-    throw RpcError(ErrorCode::invalid_params, e.what(), field);
-  } catch (const nlohmann::json::exception& e) {
-    throw RpcError(ErrorCode::invalid_params, e.what(), fallback_field);
+void check_step(double dt_s, const std::string& field, const RequestLimits& limits) {
+  if (dt_s > limits.max_step_s) {
+    throw limit_exceeded("max_step_s", field + " " + sim::format_number(dt_s) + " s is over the limit of " +
+                                           sim::format_number(limits.max_step_s) + " s per request");
   }
 }
 
@@ -226,194 +121,202 @@ const std::vector<Method>& all_methods() {
 
 void parse_no_params(const json& params) {
   if (params.is_array() && params.empty()) return;
-  Fields(params, "").finish();
+  reading("params", [&] {
+    params_reader(params).finish();
+    return 0;
+  });
 }
 
 AuthParams parse_auth(const json& params) {
-  Fields fields(params, "");
-  AuthParams out;
-  out.token = string_value(fields.required("token"), "token", /*allow_empty=*/true);
-  fields.finish();
-  return out;
+  return reading("params", [&] {
+    JsonReader fields = params_reader(params);
+    AuthParams out{fields.required<std::string>("token")};
+    fields.finish();
+    return out;
+  });
 }
 
 ModelDescribeParams parse_model_describe(const json& params) {
-  Fields fields(params, "");
-  ModelDescribeParams out;
-  if (auto preset = fields.optional_string("preset")) out.preset = *preset;
-  if (auto drive = fields.optional_string("drive")) {
-    out.drive = with_sim_errors("", "drive", [&] { return sim::parse_drive(*drive); });
-  }
-  out.resolved = with_sim_errors("", "preset", [&] { return sim::preset(out.preset); });
-  if (const json* overrides = fields.find("params")) {
-    Fields names(*overrides, "params");
-    for (auto it = overrides->begin(); it != overrides->end(); ++it) {
-      const std::string field = "params." + it.key();
-      const double value = number_value(it.value(), field);
-      with_sim_errors("params", field, [&] {
-        out.resolved.set(it.key(), value);
-        return 0;
-      });
-      out.params[it.key()] = value;
+  return reading("params", [&] {
+    JsonReader fields = params_reader(params);
+    ModelDescribeParams out;
+    out.preset = fields.optional<std::string>("preset", out.preset);
+    if (auto drive = fields.find("drive")) out.drive = static_cast<sim::Drive>(drive->one_of(sim::drive_names(), "drive"));
+    if (auto overrides = fields.find("params")) {
+      JsonReader names(*overrides);
+      for (const auto& [name, value] : overrides->json().items()) {
+        out.params[name] = JsonValue(value, names.field(name)).number();
+      }
     }
-    with_sim_errors("params", "params", [&] {
-      out.resolved.validate();
-      return 0;
-    });
-  }
-  fields.finish();
-  return out;
+    fields.finish();
+    out.resolved = sim::resolve_robot_params(out.preset, out.params).get();
+    return out;
+  });
 }
 
 SimCreateParams parse_sim_create(const json& params, const RequestLimits& limits) {
-  Fields fields(params, "");
-  check_robot_count(fields.required("robots"), "robots", limits);
-  SimCreateParams out;
-  out.config = with_sim_errors("", "robots", [&] { return sim::parse_simulation_config(params, ""); });
-  if (out.config.robots.size() > limits.max_robots) throw limit_exceeded("max_robots", "too many robots");
-  return out;
+  return reading("robots", [&] {
+    JsonReader fields = params_reader(params);
+    check_robot_count(fields.required("robots"), limits);
+    return SimCreateParams{sim::parse_simulation_config(params, "")};
+  });
 }
 
 SimRefParams parse_sim_ref(const json& params) {
-  Fields fields(params, "");
-  SimRefParams out{fields.required_string("sim")};
-  fields.finish();
-  return out;
+  return reading("params", [&] {
+    JsonReader fields = params_reader(params);
+    SimRefParams out{fields.required("sim").nonempty_string()};
+    fields.finish();
+    return out;
+  });
 }
 
 SimCommandParams parse_sim_command(const json& params) {
-  Fields fields(params, "");
-  SimCommandParams out;
-  out.sim = fields.required_string("sim");
-  out.robot = fields.required_string("robot");
-  const json* torque = fields.find("torque");
-  const json* voltage = fields.find("voltage");
-  if (torque && voltage) throw invalid_params("voltage", "give torque or voltage, not both");
-  if (!torque && !voltage) throw invalid_params("torque", "one of torque or voltage is required");
-  out.input = torque ? sim::Drive::torque : sim::Drive::voltage;
-  out.value = vec3_value(torque ? *torque : *voltage, torque ? "torque" : "voltage");
-  if (const json* at = fields.find("at")) out.at_s = non_negative(*at, "at");
-  fields.finish();
-  return out;
+  return reading("params", [&] {
+    JsonReader fields = params_reader(params);
+    // A command in a robot spec starts at "t"; a live one at "at".
+    fields.alias("t", "at", "sim.command's time is 'at' (s); leave it out to apply the command now");
+    fields.alias("time", "at", "sim.command's time is 'at' (s); leave it out to apply the command now");
+    SimCommandParams out;
+    out.sim = fields.required("sim").nonempty_string();
+    out.robot = fields.required("robot").nonempty_string();
+    const auto torque = fields.find("torque");
+    const auto voltage = fields.find("voltage");
+    if (torque && voltage) throw invalid_params("voltage", "give torque or voltage, not both");
+    if (!torque && !voltage) {
+      throw invalid_params("torque", "one of torque or voltage is required (an array of 3 numbers, per the robot's drive)");
+    }
+    out.input = torque ? sim::Drive::torque : sim::Drive::voltage;
+    out.value = (torque ? *torque : *voltage).numbers<3>();
+    if (auto at = fields.find("at")) out.at_s = at->at_least(0);
+    fields.finish();
+    return out;
+  });
 }
 
 SimStepParams parse_sim_step(const json& params, const RequestLimits& limits) {
-  Fields fields(params, "");
-  SimStepParams out;
-  out.sim = fields.required_string("sim");
-  out.dt_s = fields.required_positive_time("dt");
-  fields.finish();
-  if (out.dt_s > limits.max_step_s) {
-    throw limit_exceeded("max_step_s", "dt " + format_number(out.dt_s) + " s is over the limit of " +
-                                           format_number(limits.max_step_s) + " s per request");
-  }
-  return out;
+  return reading("params", [&] {
+    JsonReader fields = params_reader(params);
+    fields.alias("duration", "dt", "sim.step advances by dt seconds (duration is sim.run's)");
+    SimStepParams out;
+    out.sim = fields.required("sim").nonempty_string();
+    out.dt_s = fields.required("dt").positive();
+    fields.finish();
+    check_step(out.dt_s, "dt", limits);
+    return out;
+  });
 }
 
 SimRunParams parse_sim_run(const json& params) {
-  Fields fields(params, "");
-  SimRunParams out;
-  out.sim = fields.required_string("sim");
-  out.duration_s = fields.optional_positive_time("duration");
-  out.until_s = fields.optional_positive_time("until");
-  if (out.duration_s && out.until_s) throw invalid_params("until", "give duration or until, not both");
-  if (const json* rate = fields.find("rate")) out.rate = non_negative(*rate, "rate");
-  fields.finish();
-  return out;
+  return reading("params", [&] {
+    JsonReader fields = params_reader(params);
+    fields.alias("dt", "duration", "sim.run runs for a duration or until a time (dt is sim.step's)");
+    SimRunParams out;
+    out.sim = fields.required("sim").nonempty_string();
+    if (auto duration = fields.find("duration")) out.duration_s = duration->positive();
+    if (auto until = fields.find("until")) out.until_s = until->positive();
+    if (out.duration_s && out.until_s) throw invalid_params("until", "give duration or until, not both");
+    if (auto rate = fields.find("rate")) out.rate = rate->at_least(0);
+    fields.finish();
+    return out;
+  });
 }
 
 SimStateParams parse_sim_state(const json& params) {
-  Fields fields(params, "");
-  SimStateParams out;
-  out.sim = fields.required_string("sim");
-  out.robot = fields.optional_string("robot");
-  fields.finish();
-  return out;
+  return reading("params", [&] {
+    JsonReader fields = params_reader(params);
+    SimStateParams out;
+    out.sim = fields.required("sim").nonempty_string();
+    if (auto robot = fields.find("robot")) out.robot = robot->nonempty_string();
+    fields.finish();
+    return out;
+  });
 }
 
 SimTrajectoryParams parse_sim_trajectory(const json& params) {
-  Fields fields(params, "");
-  SimTrajectoryParams out;
-  out.sim = fields.required_string("sim");
-  out.robot = fields.optional_string("robot");
-  if (const json* since = fields.find("since")) out.since_s = non_negative(*since, "since");
-  if (const json* stride = fields.find("stride")) {
-    const long long n = integer_value(*stride, "stride");
-    if (n < 1) throw invalid_params("stride", "must be an integer >= 1");
-    out.stride = static_cast<std::size_t>(n);
-  }
-  fields.finish();
-  return out;
+  return reading("params", [&] {
+    JsonReader fields = params_reader(params);
+    SimTrajectoryParams out;
+    out.sim = fields.required("sim").nonempty_string();
+    if (auto robot = fields.find("robot")) out.robot = robot->nonempty_string();
+    if (auto since = fields.find("since")) out.since_s = since->at_least(0);
+    if (auto stride = fields.find("stride")) out.stride = static_cast<std::size_t>(stride->integer_at_least(1));
+    fields.finish();
+    return out;
+  });
 }
 
 SimRenderParams parse_sim_render(const json& params, const RequestLimits& limits) {
-  Fields fields(params, "");
-  SimRenderParams out;
-  out.sim = fields.required_string("sim");
-  out.size = image_size(fields, limits, /*required=*/false);
-  if (const json* robots = fields.find("robots")) {
-    if (!robots->is_array()) throw invalid_params("robots", "must be an array of robot ids");
-    std::vector<std::string> ids;
-    for (std::size_t i = 0; i < robots->size(); ++i) ids.push_back(string_value((*robots)[i], index_field("robots", i)));
-    out.robots = std::move(ids);
-  }
-  if (const json* window = fields.find("window")) {
-    if (!window->is_array() || window->size() != 4) {
-      throw invalid_params("window", "must be an array [x0, y0, x1, y1] of 4 numbers");
+  return reading("params", [&] {
+    JsonReader fields = params_reader(params);
+    SimRenderParams out;
+    out.sim = fields.required("sim").nonempty_string();
+    out.size = image_size(fields, limits);
+    if (auto robots = fields.find("robots")) {
+      std::vector<std::string> ids;
+      for (const JsonValue& id : robots->elements("robot ids")) ids.push_back(id.nonempty_string());
+      out.robots = std::move(ids);
     }
-    std::array<double, 4> w{};
-    for (std::size_t i = 0; i < 4; ++i) w[i] = number_value((*window)[i], index_field("window", i));
-    if (!(w[2] > w[0])) throw invalid_params("window[2]", "x1 must be greater than x0");
-    if (!(w[3] > w[1])) throw invalid_params("window[3]", "y1 must be greater than y0");
-    out.window_m = w;
-  }
-  fields.finish();
-  return out;
+    if (auto window = fields.find("window")) {
+      const std::array<double, 4> w = window->numbers<4>();
+      if (!(w[2] > w[0])) {
+        throw invalid_params("window[2]", "x1 must be greater than x0 (window is [x0, y0, x1, y1], got x0 = " +
+                                              sim::format_number(w[0]) + ", x1 = " + sim::format_number(w[2]) + ")");
+      }
+      if (!(w[3] > w[1])) {
+        throw invalid_params("window[3]", "y1 must be greater than y0 (window is [x0, y0, x1, y1], got y0 = " +
+                                              sim::format_number(w[1]) + ", y1 = " + sim::format_number(w[3]) + ")");
+      }
+      out.window_m = w;
+    }
+    fields.finish();
+    return out;
+  });
 }
 
 SimSubscribeParams parse_sim_subscribe(const json& params) {
-  Fields fields(params, "");
-  SimSubscribeParams out;
-  out.sim = fields.required_string("sim");
-  out.every_s = fields.required_positive_time("every");
-  fields.finish();
-  return out;
+  return reading("params", [&] {
+    JsonReader fields = params_reader(params);
+    SimSubscribeParams out;
+    out.sim = fields.required("sim").nonempty_string();
+    out.every_s = fields.required("every").positive();
+    fields.finish();
+    return out;
+  });
 }
 
 SimUnsubscribeParams parse_sim_unsubscribe(const json& params) {
-  Fields fields(params, "");
-  SimUnsubscribeParams out{fields.required_string("subscription")};
-  fields.finish();
-  return out;
+  return reading("params", [&] {
+    JsonReader fields = params_reader(params);
+    SimUnsubscribeParams out{fields.required("subscription").nonempty_string()};
+    fields.finish();
+    return out;
+  });
 }
 
 ScenarioRunParams parse_scenario_run(const json& params, const RequestLimits& limits) {
-  Fields fields(params, "");
-  ScenarioRunParams out;
-  const json& scenario = fields.required("scenario");
-  if (!scenario.is_object()) throw invalid_params("scenario", "must be an object, got " + type_name(scenario));
-  if (auto robots = scenario.find("robots"); robots != scenario.end()) {
-    check_robot_count(*robots, "scenario.robots", limits);
-  }
-  out.scenario = with_sim_errors("scenario", "scenario", [&] { return sim::parse_scenario(scenario); });
-  if (out.scenario.config.robots.size() > limits.max_robots) throw limit_exceeded("max_robots", "too many robots");
-  if (!(out.scenario.duration_s > 0) || !std::isfinite(out.scenario.duration_s)) {
-    throw invalid_params("scenario.duration", "must be finite and > 0");
-  }
-  if (out.scenario.duration_s > limits.max_step_s) {
-    throw limit_exceeded("max_step_s", "scenario.duration " + format_number(out.scenario.duration_s) +
-                                           " s is over the limit of " + format_number(limits.max_step_s) +
-                                           " s per request");
-  }
-  if (const json* render = fields.find("render")) {
-    Fields size(*render, "render");
-    out.render = image_size(size, limits, /*required=*/false);
-    size.finish();
-  }
-  out.trajectory = fields.optional_bool("trajectory", true);
-  out.keep = fields.optional_bool("keep", false);
-  fields.finish();
-  return out;
+  return reading("scenario", [&] {
+    JsonReader fields = params_reader(params);
+    ScenarioRunParams out;
+    const JsonValue scenario = fields.required("scenario");
+    JsonReader scenario_fields(scenario);
+    if (auto robots = scenario_fields.find("robots")) check_robot_count(*robots, limits);
+    try {
+      out.scenario = sim::parse_scenario(scenario.json());
+    } catch (const sim::InputError& e) {
+      throw e.within("scenario");
+    }
+    check_step(out.scenario.duration_s, "scenario.duration", limits);
+    if (auto render = fields.find("render")) {
+      JsonReader size(*render);
+      out.render = image_size(size, limits);
+      size.finish();
+    }
+    out.trajectory = fields.optional<bool>("trajectory", true);
+    out.keep = fields.optional<bool>("keep", false);
+    fields.finish();
+    return out;
+  });
 }
 
 }  // namespace twomr::protocol

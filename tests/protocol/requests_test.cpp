@@ -85,6 +85,82 @@ TEST(SimCommand, ExactlyOneInputOfThreeFiniteNumbers) {
                  error_of([] { parse_sim_command(params_of(R"({"sim":"s","robot":"r","torque":[0,0,0],"at":-1})")); }));
 }
 
+// The issue's two examples: the message names the field that was meant.
+TEST(Hints, UnknownFieldsNameTheFieldThatWasMeant) {
+  const RequestLimits limits;
+  const auto t = error_of([] { parse_sim_command(params_of(R"({"sim":"s","robot":"r","torque":[0,0,0],"t":1})")); });
+  expect_invalid("t", t);
+  EXPECT_EQ(std::string(t.what()),
+            "unknown field 't' ('t' is not a field here: did you mean 'at'? sim.command's time is 'at' (s); leave it "
+            "out to apply the command now)");
+
+  const auto duration = error_of([&] { parse_sim_step(params_of(R"({"sim":"s","duration":1})"), limits); });
+  expect_invalid("dt", duration);
+  EXPECT_EQ(std::string(duration.what()),
+            "dt is required ('duration' is not a field here: did you mean 'dt'? sim.step advances by dt seconds "
+            "(duration is sim.run's))");
+  const auto both = error_of([&] { parse_sim_step(params_of(R"({"sim":"s","dt":1,"duration":1})"), limits); });
+  expect_invalid("duration", both);
+
+  // Without an alias the nearest known field is named, and the valid ones listed.
+  const auto typo = error_of([] { parse_sim_run(params_of(R"({"sim":"s","untill":2})")); });
+  expect_invalid("untill", typo);
+  EXPECT_EQ(std::string(typo.what()), "unknown field 'untill' (did you mean 'until'? valid: duration, rate, sim, until)");
+  const auto far = error_of([] { parse_sim_state(params_of(R"({"sim":"s","colour":"red"})")); });
+  EXPECT_EQ(std::string(far.what()), "unknown field 'colour' (valid: robot, sim)");
+}
+
+TEST(Hints, NumbersPrintInTheirShortestForm) {
+  RequestLimits limits;
+  limits.max_step_s = 0.1;
+  const auto over = error_of([&] { parse_sim_step(params_of(R"({"sim":"s","dt":4000060})"), limits); });
+  EXPECT_EQ(std::string(over.what()), "dt 4000060 s is over the limit of 0.1 s per request");
+  const auto negative = error_of([&] { parse_sim_step(params_of(R"({"sim":"s","dt":-1e-7})"), limits); });
+  EXPECT_EQ(std::string(negative.what()), "dt must be > 0 (got -1e-07)");
+}
+
+TEST(Hints, UnknownPresetDriveAndParameterListTheValidOnes) {
+  const auto preset = error_of([] { parse_model_describe(params_of(R"({"preset":"moon"})")); });
+  EXPECT_EQ(std::string(preset.what()), "unknown preset 'moon' (valid: paper)");
+  const auto drive = error_of([] { parse_model_describe(params_of(R"({"drive":"torq"})")); });
+  EXPECT_EQ(std::string(drive.what()), "drive: unknown drive 'torq' (did you mean 'torque'? valid: torque, voltage)");
+  const auto param = error_of([] { parse_model_describe(params_of(R"({"params":{"mass":1}})")); });
+  expect_invalid("params.mass", param);
+  EXPECT_EQ(std::string(param.what()),
+            "unknown robot parameter 'mass' (valid: Bm, Iz, Jm, Jw, L, La, N, Ra, beta_w, beta_x, beta_y, g, k_slip, "
+            "kt, m, mu_r, mu_w, rw)");
+  RequestLimits limits;
+  const auto in_robot = error_of([&] {
+    parse_sim_create(params_of(R"({"robots":[{"id":"a","params":{"k_slp":1}}]})"), limits);
+  });
+  expect_invalid("robots[0].params.k_slp", in_robot);
+  EXPECT_EQ(std::string(in_robot.what()).rfind("unknown robot parameter 'k_slp' (did you mean 'k_slip'?", 0), 0u)
+      << in_robot.what();
+}
+
+// Values are checked once, where the request is read, and the error has the full path of the
+// field in the request (here inside scenario.run's scenario).
+TEST(Hints, ScenarioValuesAreCheckedAtTheBoundaryWithTheFullPath) {
+  const RequestLimits limits;
+  const auto solver = error_of([&] {
+    parse_scenario_run(params_of(R"({"scenario":{"duration":1,"solver":{"rtol":0},"robots":[{"id":"r"}]}})"), limits);
+  });
+  expect_invalid("scenario.solver.rtol", solver);
+  EXPECT_EQ(std::string(solver.what()), "scenario.solver.rtol must be finite and > 0 (got 0)");
+  const auto param = error_of([&] {
+    parse_scenario_run(params_of(R"({"scenario":{"duration":1,"robots":[{"id":"r"},{"id":"q","params":{"L":-0.05}}]}})"),
+                       limits);
+  });
+  expect_invalid("scenario.robots[1].params.L", param);
+  EXPECT_EQ(std::string(param.what()), "parameter L must be positive (got -0.05)");
+  const auto command = error_of([&] {
+    parse_scenario_run(params_of(R"({"scenario":{"duration":1,"robots":[{"id":"r","commands":[{"t":-0.5,"torque":[0,0,0]}]}]}})"),
+                       limits);
+  });
+  expect_invalid("scenario.robots[0].commands[0].t", command);
+  EXPECT_EQ(std::string(command.what()), "scenario.robots[0].commands[0].t must be >= 0 (got -0.5)");
+}
+
 TEST(SimRun, DurationOrUntilAndANonNegativeRate) {
   const auto run = parse_sim_run(params_of(R"({"sim":"s","duration":2,"rate":1})"));
   EXPECT_EQ(run.duration_s, 2.0);
