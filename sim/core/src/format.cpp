@@ -1,9 +1,11 @@
 #include "twomr/core/format.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <numeric>
+#include <utility>
 
 namespace twomr::sim {
 
@@ -47,12 +49,19 @@ std::size_t edit_distance(std::string_view a, std::string_view b) {
 }
 
 std::optional<std::string> nearest_name(std::string_view word, const std::vector<std::string>& known) {
+  // Letter case is the likeliest typo of all ("jw" for "Jw"): distances count it only to break ties.
+  auto folded = [](std::string_view text) {
+    std::string out(text);
+    for (char& c : out) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    return out;
+  };
+  const std::string word_folded = folded(word);
   std::optional<std::string> best;
-  std::size_t best_distance = 0;
+  std::pair<std::size_t, std::size_t> best_distance{0, 0};
   for (const std::string& name : known) {
-    const std::size_t distance = edit_distance(word, name);
+    const std::pair<std::size_t, std::size_t> distance{edit_distance(word_folded, folded(name)), edit_distance(word, name)};
     const std::size_t allowed = std::max<std::size_t>(1, std::max(word.size(), name.size()) / 3);
-    if (distance <= allowed && (!best || distance < best_distance)) {
+    if (distance.first <= allowed && (!best || distance < best_distance)) {
       best = name;
       best_distance = distance;
     }

@@ -96,6 +96,9 @@ TEST(Names, NearestIsOnlyAPlausibleTypo) {
   EXPECT_EQ(nearest_name("robots", command_fields), "robot");
   EXPECT_FALSE(nearest_name("colour", command_fields).has_value());
   EXPECT_FALSE(nearest_name("mass", {"m", "Iz", "L"}).has_value());
+  // Letter case counts least: "jw" is "Jw", not "rw".
+  EXPECT_EQ(nearest_name("jw", {"rw", "Jw"}), "Jw");
+  EXPECT_EQ(nearest_name("A", {"v", "a"}), "a");
 }
 
 TEST(Names, UnknownNameMessagesSayHowToFixIt) {

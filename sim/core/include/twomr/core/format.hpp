@@ -20,7 +20,8 @@ std::string list_names(std::vector<std::string> names);
 std::size_t edit_distance(std::string_view a, std::string_view b);
 
 // The name in `known` nearest to `word`, if it is near enough to be what was meant (a third of the
-// longer word's letters, at least one); ties go to the first in `known`.
+// longer word's letters, at least one, not counting letter case); ties go to the one that differs
+// less in case, then to the first in `known`.
 std::optional<std::string> nearest_name(std::string_view word, const std::vector<std::string>& known);
 
 // "unknown <what> 'word' (did you mean 'x'? valid: a, b, x)", without the question when no name is
