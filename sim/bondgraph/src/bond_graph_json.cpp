@@ -1,95 +1,60 @@
 // The bond-graph exchange format (docs/bondgraph-format.md).
-#include <cmath>
-#include <set>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "bond_graph_internal.hpp"
 #include "twomr/bondgraph/bond_graph.hpp"
+#include "twomr/core/json_reader.hpp"
 
 namespace twomr::sim {
 namespace {
 
 using nlohmann::json;
 
-// path "" is the top level of the file, whose fields are named bare ("bonds", not ".bonds").
-const json& require(const json& j, const std::string& key, const std::string& path) {
-  const std::string field = path.empty() ? key : path + "." + key;
-  if (!j.is_object()) throw InputError(path.empty() ? "graph" : path, (path.empty() ? "graph" : path) + " must be an object");
-  auto it = j.find(key);
-  if (it == j.end()) throw InputError(field, "missing field " + field);
-  return *it;
-}
+// Signal sources and functions, resistor laws and element kinds by the names the format uses, in
+// enum order.
+const std::vector<std::string> kSignalSources = {"time", "input", "state", "effort", "flow"};
+const std::vector<std::string> kSignalFunctions = {"linear", "sin", "cos"};
+const std::vector<std::string> kElementKinds = {"Se", "Sf", "MSe", "MSf", "R", "C", "I", "TF", "GY", "MTF", "MGY",
+                                                "0", "1", "FI"};
 
-double number(const json& j, const std::string& path) {
-  if (!j.is_number()) throw InputError(path, path + " must be a number");
-  const double v = j.get<double>();
-  if (!std::isfinite(v)) throw InputError(path, path + " must be finite");
-  return v;
-}
-
-std::string text(const json& j, const std::string& path) {
-  if (!j.is_string()) throw InputError(path, path + " must be a string");
-  return j.get<std::string>();
-}
-
-void only_keys(const json& j, const std::set<std::string>& allowed, const std::string& path) {
-  for (auto it = j.begin(); it != j.end(); ++it) {
-    if (!allowed.count(it.key())) throw InputError(path + "." + it.key(), "unknown field " + path + "." + it.key());
-  }
-}
-
-Signal parse_signal(const json& j, const std::string& path) {
-  if (!j.is_object()) throw InputError(path, path + " must be a signal object");
-  only_keys(j, {"source", "name", "function", "gain", "offset"}, path);
+Signal parse_signal(const JsonValue& value) {
+  JsonReader reader(value);
   Signal s;
-  const std::string source = text(require(j, "source", path), path + ".source");
-  if (source == "time") s.source = Signal::Source::time;
-  else if (source == "input") s.source = Signal::Source::input;
-  else if (source == "state") s.source = Signal::Source::state;
-  else if (source == "effort") s.source = Signal::Source::effort;
-  else if (source == "flow") s.source = Signal::Source::flow;
-  else throw InputError(path + ".source", "unknown signal source '" + source + "' (time, input, state, effort, flow)");
-  if (s.source != Signal::Source::time) s.name = text(require(j, "name", path), path + ".name");
-  if (j.contains("function")) {
-    const std::string f = text(j.at("function"), path + ".function");
-    if (f == "linear") s.function = Signal::Function::linear;
-    else if (f == "sin") s.function = Signal::Function::sin;
-    else if (f == "cos") s.function = Signal::Function::cos;
-    else throw InputError(path + ".function", "unknown signal function '" + f + "' (linear, sin, cos)");
-  }
-  if (j.contains("gain")) s.gain = number(j.at("gain"), path + ".gain");
-  if (j.contains("offset")) s.offset = number(j.at("offset"), path + ".offset");
+  s.source = static_cast<Signal::Source>(reader.required("source").one_of(kSignalSources, "signal source"));
+  if (s.source != Signal::Source::time) s.name = reader.required<std::string>("name");
+  if (auto f = reader.find("function")) s.function = static_cast<Signal::Function>(f->one_of(kSignalFunctions, "signal function"));
+  s.gain = reader.optional<double>("gain", s.gain);
+  s.offset = reader.optional<double>("offset", s.offset);
+  reader.finish();
   return s;
 }
 
 json signal_json(const Signal& s) {
-  static const char* sources[] = {"time", "input", "state", "effort", "flow"};
-  static const char* functions[] = {"linear", "sin", "cos"};
-  json j = {{"source", sources[static_cast<int>(s.source)]}};
+  json j = {{"source", kSignalSources[static_cast<std::size_t>(s.source)]}};
   if (s.source != Signal::Source::time) j["name"] = s.name;
-  j["function"] = functions[static_cast<int>(s.function)];
+  j["function"] = kSignalFunctions[static_cast<std::size_t>(s.function)];
   j["gain"] = s.gain;
   j["offset"] = s.offset;
   return j;
 }
 
-ResistorLaw parse_law(const json& j, const std::string& path) {
-  if (!j.is_object()) throw InputError(path, path + " must be a law object");
-  const std::string kind = text(require(j, "kind", path), path + ".kind");
-  if (kind == "linear") {
-    only_keys(j, {"kind", "resistance"}, path);
-    return ResistorLaw::linear(number(require(j, "resistance", path), path + ".resistance"));
+ResistorLaw parse_law(const JsonValue& value) {
+  JsonReader reader(value);
+  const std::size_t kind = reader.required("kind").one_of({"linear", "atan", "tanh", "custom"}, "resistor law");
+  ResistorLaw law;
+  if (kind == 0) {
+    law = ResistorLaw::linear(reader.required<double>("resistance"));
+  } else if (kind == 1 || kind == 2) {
+    const double F = reader.required<double>("saturation");
+    const double k = reader.required<double>("sharpness");
+    law = kind == 1 ? ResistorLaw::atan(F, k) : ResistorLaw::tanh(F, k);
+  } else {
+    law = ResistorLaw::custom(reader.required<std::string>("name"));
   }
-  if (kind == "atan" || kind == "tanh") {
-    only_keys(j, {"kind", "saturation", "sharpness"}, path);
-    const double F = number(require(j, "saturation", path), path + ".saturation");
-    const double k = number(require(j, "sharpness", path), path + ".sharpness");
-    return kind == "atan" ? ResistorLaw::atan(F, k) : ResistorLaw::tanh(F, k);
-  }
-  if (kind == "custom") {
-    only_keys(j, {"kind", "name"}, path);
-    return ResistorLaw::custom(text(require(j, "name", path), path + ".name"));
-  }
-  throw InputError(path + ".kind", "unknown resistor law '" + kind + "' (linear, atan, tanh, custom)");
+  reader.finish();
+  return law;
 }
 
 json law_json(const ResistorLaw& l) {
@@ -121,80 +86,66 @@ bool has_initial(ElementKind kind) {
 }  // namespace
 
 BondGraph bond_graph_from_json(const json& j) {
-  if (!j.is_object()) throw InputError("", "a bond graph must be a JSON object");
-  for (auto it = j.begin(); it != j.end(); ++it) {
-    static const std::set<std::string> top = {"format", "version", "name", "inputs", "elements", "bonds", "states",
-                                              "comment", "drive", "operations"};
-    if (!top.count(it.key())) throw InputError(it.key(), "unknown field " + it.key());
+  JsonReader top(j, "", "bond graph");
+  top.known("comment");
+  top.known("states");  // written by to_json(CompiledBondGraph); the states follow from the graph
+  top.known("drive");
+  top.known("operations");
+  if (auto format = top.find("format"); format && format->string() != "twomr-bond-graph") {
+    format->fail("must be \"twomr-bond-graph\" (got \"" + format->string() + "\")");
   }
-  if (j.contains("format") && j.at("format") != "twomr-bond-graph") {
-    throw InputError("format", "format must be \"twomr-bond-graph\"");
+  if (auto version = top.find("version"); version && version->integer() != 1) {
+    version->fail("must be 1, the only version understood (got " + std::to_string(version->integer()) + ")");
   }
-  if (j.contains("version") && j.at("version") != 1) throw InputError("version", "only version 1 is understood");
-  BondGraph g(j.contains("name") ? text(j.at("name"), "name") : "");
-  if (j.contains("inputs")) {
-    const json& inputs = j.at("inputs");
-    if (!inputs.is_array()) throw InputError("inputs", "inputs must be an array of names");
-    for (std::size_t n = 0; n < inputs.size(); ++n) g.add_input(text(inputs[n], "inputs[" + std::to_string(n) + "]"));
+  BondGraph g(top.optional<std::string>("name", ""));
+  if (auto inputs = top.find("inputs")) {
+    for (const JsonValue& input : inputs->elements("input names")) g.add_input(input.string());
   }
-  const json& elements = require(j, "elements", "");
-  if (!elements.is_array()) throw InputError("elements", "elements must be an array");
-  for (std::size_t n = 0; n < elements.size(); ++n) {
-    const std::string path = "elements[" + std::to_string(n) + "]";
-    const json& je = elements[n];
+  for (const JsonValue& item : top.required("elements").elements("elements")) {
+    // Elements are named by their name once they have one: "elements.coil.inertance".
+    JsonReader first(item);
     Element e;
-    e.name = text(require(je, "name", path), path + ".name");
-    const std::string kind_text = text(require(je, "kind", "elements." + e.name), "elements." + e.name + ".kind");
-    const auto kind = parse_element_kind(kind_text);
-    if (!kind) {
-      throw InputError("elements." + e.name + ".kind", "element '" + e.name + "' has unknown kind '" + kind_text +
-                                           "' (Se, Sf, MSe, MSf, R, C, I, TF, GY, MTF, MGY, 0, 1, FI)");
-    }
-    e.kind = *kind;
-    const std::string epath = "elements." + e.name;
-    std::set<std::string> allowed = {"name", "kind", "comment"};
+    e.name = first.required<std::string>("name");
+    JsonReader reader(item.json(), "elements." + e.name);
+    reader.known("name");
+    reader.known("comment");
+    const JsonValue kind = reader.required("kind");
+    e.kind = *parse_element_kind(kElementKinds[kind.one_of(kElementKinds, "element kind")]);
     if (const char* field = value_field(e.kind)) {
-      allowed.insert(field);
-      e.value = number(require(je, field, epath), epath + "." + field);
+      e.value = reader.required<double>(field);
     }
-    if (has_initial(e.kind)) {
-      allowed.insert("initial");
-      if (je.contains("initial")) e.initial = number(je.at("initial"), epath + ".initial");
-    }
-    if (e.kind == ElementKind::MSe || e.kind == ElementKind::MSf) {
-      allowed.insert("signal");
-      e.signal = parse_signal(require(je, "signal", epath), epath + ".signal");
-    }
-    if (e.kind == ElementKind::MTF || e.kind == ElementKind::MGY) {
-      allowed.insert("modulus");
-      e.signal = parse_signal(require(je, "modulus", epath), epath + ".modulus");
-    }
-    if (e.kind == ElementKind::R) {
-      allowed.insert("law");
-      e.law = parse_law(require(je, "law", epath), epath + ".law");
-    }
-    only_keys(je, allowed, epath);
+    if (has_initial(e.kind)) e.initial = reader.optional<double>("initial", e.initial);
+    if (e.kind == ElementKind::MSe || e.kind == ElementKind::MSf) e.signal = parse_signal(reader.required("signal"));
+    if (e.kind == ElementKind::MTF || e.kind == ElementKind::MGY) e.signal = parse_signal(reader.required("modulus"));
+    if (e.kind == ElementKind::R) e.law = parse_law(reader.required("law"));
+    reader.finish();
     g.add(std::move(e));
   }
-  const json& bonds = require(j, "bonds", "");
-  if (!bonds.is_array()) throw InputError("bonds", "bonds must be an array");
-  std::vector<std::pair<std::size_t, json>> declared_causality;
+  std::vector<std::pair<std::size_t, JsonValue>> declared_causality;
+  const std::vector<JsonValue> bonds = top.required("bonds").elements("bonds");
   for (std::size_t n = 0; n < bonds.size(); ++n) {
-    const std::string path = "bonds[" + std::to_string(n) + "]";
-    const json& jb = bonds[n];
-    const std::string name = text(require(jb, "name", path), path + ".name");
-    const std::string bpath = "bonds." + name;
-    only_keys(jb, {"name", "from", "to", "causality", "comment"}, bpath);
-    g.bond(name, text(require(jb, "from", bpath), bpath + ".from"), text(require(jb, "to", bpath), bpath + ".to"));
-    if (jb.contains("causality")) declared_causality.emplace_back(n, jb.at("causality"));
+    JsonReader first(bonds[n]);
+    const std::string name = first.required<std::string>("name");
+    JsonReader reader(bonds[n].json(), "bonds." + name);
+    reader.known("name");
+    reader.known("comment");
+    const std::string from = reader.required<std::string>("from");
+    const std::string to = reader.required<std::string>("to");
+    if (auto causality = reader.find("causality")) declared_causality.emplace_back(n, *causality);
+    reader.finish();
+    g.bond(name, from, to);
   }
+  top.finish();
   g.validate();
   if (!declared_causality.empty()) {
     const auto causality = assign_causality(g);
-    for (const auto& [n, jc] : declared_causality) {
+    for (const auto& [n, declared] : declared_causality) {
       const Bond& b = g.bonds()[n];
       const std::string path = "bonds." + b.name + ".causality";
-      const std::string effort_by = text(require(jc, "effort_by", path), path + ".effort_by");
+      JsonReader reader(declared.json(), path);
+      reader.known("flow_by");  // the other end, written by to_json; effort_by decides
+      const std::string effort_by = reader.required<std::string>("effort_by");
+      reader.finish();
       const std::string& assigned = causality[n] == EffortSetter::from ? b.from : b.to;
       if (effort_by != assigned) {
         throw InputError(path, "bond '" + b.name + "': the file says its effort is set by '" + effort_by +

@@ -316,6 +316,39 @@ TEST(BondGraphJson, UnknownTopLevelKeyIsRejected) {
   }
 }
 
+// Typos get the name that was meant, and unknown kinds the list of valid ones.
+TEST(BondGraphJson, ErrorsSayHowToFixTheMistake) {
+  struct Case {
+    const char* what;
+    std::function<void(json&)> mutate;
+    std::string field, message;
+  };
+  const std::vector<Case> cases = {
+      {"element key", [](json& j) { ElementNamed(j, "coil")["inertence"] = 0.5; }, "elements.coil.inertence",
+       "unknown field 'inertence' (did you mean 'inertance'? valid: comment, inertance, initial, kind, name)"},
+      {"element kind", [](json& j) { ElementNamed(j, "coil")["kind"] = "i"; }, "elements.coil.kind",
+       "elements.coil.kind: unknown element kind 'i' (did you mean 'I'? valid: 0, 1, C, FI, GY, I, MGY, MSe, MSf, "
+       "MTF, R, Se, Sf, TF)"},
+      {"signal source", [](json& j) { ElementNamed(j, "src")["signal"]["source"] = "voltage"; },
+       "elements.src.signal.source",
+       "elements.src.signal.source: unknown signal source 'voltage' (valid: effort, flow, input, state, time)"},
+      {"top-level key", [](json& j) { j["nmae"] = "x"; }, "nmae", "unknown field 'nmae' (did you mean 'name'? valid:"},
+      {"version", [](json& j) { j["version"] = 2; }, "version", "version must be 1, the only version understood (got 2)"},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.what);
+    json j = ValidModel();
+    c.mutate(j);
+    try {
+      bond_graph_from_json(j);
+      ADD_FAILURE() << "accepted";
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.field(), c.field);
+      EXPECT_EQ(std::string(e.what()).rfind(c.message, 0), 0u) << e.what();
+    }
+  }
+}
+
 TEST(BondGraphJson, BuilderRejectsDuplicateNamesAtOnce) {
   BondGraph g("dup");
   g.i("mass", 1.0);
