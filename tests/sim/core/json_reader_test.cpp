@@ -149,5 +149,17 @@ TEST(JsonReader, AliasesHintTheFieldThatWasMeant) {
   }
 }
 
+TEST(InputError, WithinPrefixesTheFieldAndTheNameThatStartsTheMessage) {
+  const InputError rtol = InputError("rtol", "rtol must be finite and > 0 (got 0)").within("scenario.solver");
+  EXPECT_EQ(rtol.field(), "scenario.solver.rtol");
+  EXPECT_EQ(std::string(rtol.what()), "scenario.solver.rtol must be finite and > 0 (got 0)");
+  const InputError t = InputError("t", "this robot has torque drive").within("commands[0]");
+  EXPECT_EQ(t.field(), "commands[0].t");
+  EXPECT_EQ(std::string(t.what()), "this robot has torque drive");
+  const InputError top = InputError("", "scenario must be an object, not a string").within("scenario");
+  EXPECT_EQ(top.field(), "scenario");
+  EXPECT_EQ(InputError("m", "m").within("").field(), "m");
+}
+
 }  // namespace
 }  // namespace twomr::sim

@@ -3,8 +3,9 @@
 // the request's params (an object) and either returns the typed request or throws RpcError:
 // -32602 with data naming the field ("dt", "torque[2]", "robots[1].params.m", "render.width"),
 // or -32006 with data naming the limit ("max_robots", "max_step_s", "max_image_px").
-// Unknown fields are rejected too (-32602 naming them), so that a misspelt "until" cannot turn a
-// bounded run into an endless one. Robot specs and scenarios are parsed by twomr_sim's json.hpp.
+// Unknown fields are rejected too (-32602 naming them, with the nearest known field), so that a
+// misspelt "until" cannot turn a bounded run into an endless one. Every field is read by core's
+// JsonReader; robot specs and scenarios by twomr_sim's json.hpp, which checks their values once.
 #include <array>
 #include <cstddef>
 #include <map>

@@ -20,9 +20,11 @@ class InputError : public std::invalid_argument {
     if (prefix.empty()) return *this;
     const std::string field = field_.empty() ? prefix : prefix + "." + field_;
     std::string message = what();
-    if (!field_.empty() && message.compare(0, field_.size(), field_) == 0) {
-      message = field + message.substr(field_.size());
-    }
+    // Only a whole name: the field "t" does not start the message "this robot has ...".
+    const bool named = !field_.empty() && message.compare(0, field_.size(), field_) == 0 &&
+                       (message.size() == field_.size() || message[field_.size()] == ' ' ||
+                        message[field_.size()] == ':');
+    if (named) message = field + message.substr(field_.size());
     return InputError(field, message);
   }
 
