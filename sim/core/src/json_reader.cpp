@@ -119,6 +119,7 @@ std::vector<JsonValue> JsonValue::elements(std::string_view of, std::optional<st
 JsonReader::JsonReader(const nlohmann::json& object, std::string path, std::string name)
     : value_(object, std::move(path), std::move(name)) {
   if (!object.is_object()) value_.fail("must be an object, not " + describe_json_type(object));
+  known_.reserve(std::max<std::size_t>(8, object.size()));
 }
 
 JsonReader::JsonReader(const JsonValue& value) : JsonReader(value.json(), value.path(), value.name()) {}
@@ -127,8 +128,8 @@ std::string JsonReader::field(std::string_view key) const {
   return path().empty() ? std::string(key) : path() + "." + std::string(key);
 }
 
-JsonReader& JsonReader::alias(std::string key, std::string field, std::string why) {
-  aliases_.push_back({std::move(key), std::move(field), std::move(why)});
+JsonReader& JsonReader::alias(std::string_view key, std::string_view field, std::string_view why) {
+  aliases_.push_back({key, field, why});
   return *this;
 }
 
@@ -152,22 +153,24 @@ JsonValue JsonReader::required(std::string_view key) {
 }
 
 void JsonReader::known(std::string_view key) {
-  if (std::find(known_.begin(), known_.end(), key) == known_.end()) known_.emplace_back(key);
+  if (std::find(known_.begin(), known_.end(), key) == known_.end()) known_.push_back(key);
 }
 
 std::string JsonReader::hint_for(const Alias& alias) const {
-  std::string hint = "'" + alias.key + "' is not a field here: did you mean '" + alias.field + "'?";
-  if (!alias.why.empty()) hint += " " + alias.why;
+  std::string hint = "'";
+  hint.append(alias.key).append("' is not a field here: did you mean '").append(alias.field).append("'?");
+  if (!alias.why.empty()) hint.append(" ").append(alias.why);
   return hint;
 }
 
 void JsonReader::finish() const {
-  for (const auto& [key, value] : value_.json().items()) {
+  for (auto it = value_.json().begin(); it != value_.json().end(); ++it) {
+    const std::string& key = it.key();
     if (std::find(known_.begin(), known_.end(), key) != known_.end()) continue;
     for (const Alias& alias : aliases_) {
       if (alias.key == key) throw InputError(field(key), "unknown field '" + key + "' (" + hint_for(alias) + ")");
     }
-    throw InputError(field(key), unknown_name_message("field", key, known_));
+    throw InputError(field(key), unknown_name_message("field", key, std::vector<std::string>(known_.begin(), known_.end())));
   }
 }
 

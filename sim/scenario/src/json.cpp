@@ -3,6 +3,7 @@
 #include "twomr/scenario/json.hpp"
 
 #include <set>
+#include <string_view>
 
 #include "twomr/core/json_reader.hpp"
 
@@ -17,11 +18,13 @@ Command parse_command(const JsonValue& value, Drive drive) {
   reader.alias("at", "t", "a command in a robot spec starts at its time t (s)");
   Command command;
   command.t_s = reader.required("t").at_least(0);
-  const std::string wanted = to_string(drive);
-  const std::string other = drive == Drive::torque ? "voltage" : "torque";
+  // Literals: the reader keeps its keys as views.
+  const std::string_view wanted = drive == Drive::torque ? "torque" : "voltage";
+  const std::string_view other = drive == Drive::torque ? "voltage" : "torque";
   if (reader.contains(other)) {
-    throw InputError(reader.field(other), "this robot has " + wanted + " drive: its commands take \"" + wanted +
-                                              "\", not \"" + other + "\" (or set \"drive\": \"" + other + "\")");
+    const std::string w(wanted), o(other);
+    throw InputError(reader.field(other), "this robot has " + w + " drive: its commands take \"" + w + "\", not \"" +
+                                              o + "\" (or set \"drive\": \"" + o + "\")");
   }
   reader.known(other);
   command.value = reader.required(wanted).numbers<3>();

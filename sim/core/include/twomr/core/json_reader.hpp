@@ -88,9 +88,12 @@ class JsonReader {
 
   // A key users write for `field` although it is not one here (sim.step's "duration" for "dt"):
   // finish() and a missing `field` name it as what was meant. `why` may add a reason.
-  JsonReader& alias(std::string key, std::string field, std::string why = {});
+  // The texts are kept as views, like the keys below: pass string literals.
+  JsonReader& alias(std::string_view key, std::string_view field, std::string_view why = {});
 
-  // Fields by name; asking for one makes it known, present or not.
+  // Fields by name; asking for one makes it known, present or not. The reader keeps the key as a
+  // view (requests are read thousands of times a second, and copies cost more than the reading):
+  // keys must outlive the reader, as string literals do.
   std::optional<JsonValue> find(std::string_view key);
   JsonValue required(std::string_view key);
   template <class T>
@@ -118,12 +121,12 @@ class JsonReader {
 
  private:
   struct Alias {
-    std::string key, field, why;
+    std::string_view key, field, why;
   };
   std::string hint_for(const Alias& alias) const;
 
   JsonValue value_;
-  std::vector<std::string> known_;
+  std::vector<std::string_view> known_;
   std::vector<Alias> aliases_;
 };
 
