@@ -107,7 +107,7 @@ void run_scenario(ServerCore& core, protocol::ScenarioRunParams params, const Re
             if (picture) png = core.pictures.png(*picture, Pictures::tracks(simulation));
             std::optional<std::string> kept_id;
             if (kept_slot) kept_id = kept_slot->id();
-            result = protocol::scenario_result(kept_id, simulation.t(), simulation.states(),
+            result = protocol::scenario_result(kept_id, simulation.name(), simulation.t(), simulation.states(),
                                                trajectory ? &trajectories : nullptr, picture ? &png : nullptr);
             if (kept_slot) kept_slot->commit(owned);
           } catch (...) {
