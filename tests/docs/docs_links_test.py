@@ -125,12 +125,12 @@ class CheckerFindsWhatItMust(unittest.TestCase):
 
     def test_a_missing_document_is_reported(self):
         self.assertTrue(self.problems('// docs/no-such-page.md "Errors"'))
-        self.assertTrue(self.problems("// the spec, docs/model.md section 4"))
+        self.assertTrue(self.problems("// the spec, model.md section 4"))
         self.assertTrue(self.problems("[the notes](no-such-notes.md)", name="docs/x.md"))
 
     def test_existing_documents_pass(self):
         self.assertEqual(self.problems('// docs/model.md "Geometry", docs/protocol.md "Errors"'), [])
-        self.assertEqual(self.problems("see docs/model.md and [the format](bondgraph-format.md#states)",
+        self.assertEqual(self.problems("see model.md and [the format](bondgraph-format.md#states)",
                                        name="docs/x.md"), [])
         self.assertEqual(self.problems("https://example.org/README.md"), [])
 
