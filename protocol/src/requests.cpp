@@ -1,9 +1,6 @@
 #include "twomr/protocol/requests.hpp"
 
-#include <cmath>
-#include <cstdio>
-#include <limits>
-#include <set>
+#include <array>
 #include <utility>
 
 #include "twomr/core/errors.hpp"
