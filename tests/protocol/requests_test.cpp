@@ -123,7 +123,7 @@ TEST(Hints, UnknownPresetDriveAndParameterListTheValidOnes) {
   const auto preset = error_of([] { parse_model_describe(params_of(R"({"preset":"moon"})")); });
   EXPECT_EQ(std::string(preset.what()), "unknown preset 'moon' (valid: paper)");
   const auto drive = error_of([] { parse_model_describe(params_of(R"({"drive":"torq"})")); });
-  EXPECT_EQ(std::string(drive.what()), "drive: unknown drive 'torq' (did you mean 'torque'? valid: torque, voltage)");
+  EXPECT_EQ(std::string(drive.what()), "unknown drive 'torq' (did you mean 'torque'? valid: torque, voltage)");
   const auto param = error_of([] { parse_model_describe(params_of(R"({"params":{"mass":1}})")); });
   expect_invalid("params.mass", param);
   EXPECT_EQ(std::string(param.what()),

@@ -99,7 +99,7 @@ std::string JsonValue::nonempty_string() const {
 std::size_t JsonValue::one_of(const std::vector<std::string>& names, std::string_view what) const {
   const std::string text = string();
   const auto it = std::find(names.begin(), names.end(), text);
-  if (it == names.end()) throw InputError(path_, name() + ": " + unknown_name_message(what, text, names));
+  if (it == names.end()) throw InputError(path_, unknown_name_message(what, text, names));
   return static_cast<std::size_t>(it - names.begin());
 }
 

@@ -327,11 +327,11 @@ TEST(BondGraphJson, ErrorsSayHowToFixTheMistake) {
       {"element key", [](json& j) { ElementNamed(j, "coil")["inertence"] = 0.5; }, "elements.coil.inertence",
        "unknown field 'inertence' (did you mean 'inertance'? valid: comment, inertance, initial, kind, name)"},
       {"element kind", [](json& j) { ElementNamed(j, "coil")["kind"] = "i"; }, "elements.coil.kind",
-       "elements.coil.kind: unknown element kind 'i' (did you mean 'I'? valid: 0, 1, C, FI, GY, I, MGY, MSe, MSf, "
+       "unknown element kind 'i' (did you mean 'I'? valid: 0, 1, C, FI, GY, I, MGY, MSe, MSf, "
        "MTF, R, Se, Sf, TF)"},
       {"signal source", [](json& j) { ElementNamed(j, "src")["signal"]["source"] = "voltage"; },
        "elements.src.signal.source",
-       "elements.src.signal.source: unknown signal source 'voltage' (valid: effort, flow, input, state, time)"},
+       "unknown signal source 'voltage' (valid: effort, flow, input, state, time)"},
       {"top-level key", [](json& j) { j["nmae"] = "x"; }, "nmae", "unknown field 'nmae' (did you mean 'name'? valid:"},
       {"version", [](json& j) { j["version"] = 2; }, "version", "version must be 1, the only version understood (got 2)"},
   };

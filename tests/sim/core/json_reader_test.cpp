@@ -82,9 +82,9 @@ TEST(JsonReader, EnumsListTheValidNames) {
   EXPECT_EQ(reader.required("drive").one_of(drives, "drive"), 1u);
   const InputError e = error_of([&] { reader.required("model").one_of({"bond-graph", "newton-euler"}, "model"); });
   EXPECT_EQ(e.field(), "robots[0].model");
-  EXPECT_EQ(std::string(e.what()), "robots[0].model: unknown model 'lagrange' (valid: bond-graph, newton-euler)");
+  EXPECT_EQ(std::string(e.what()), "unknown model 'lagrange' (valid: bond-graph, newton-euler)");
   EXPECT_EQ(std::string(error_of([&] { reader.required("kind").one_of({"bond-graph", "newton-euler"}, "model"); }).what()),
-            "robots[0].kind: unknown model 'newton-eular' (did you mean 'newton-euler'? valid: bond-graph, newton-euler)");
+            "unknown model 'newton-eular' (did you mean 'newton-euler'? valid: bond-graph, newton-euler)");
 }
 
 TEST(JsonReader, RequiredFieldsAreNamedByPath) {

@@ -150,7 +150,7 @@ TEST(Json, ErrorsSayHowToFixTheMistake) {
   EXPECT_EQ(message_of(R"({"duration": 1, "robots": [{"id": "a", "preset": "moon"}]})"),
             "robots[0].preset: unknown preset 'moon' (valid: paper)");
   EXPECT_EQ(message_of(R"({"duration": 1, "robots": [{"id": "a", "drive": "current"}]})"),
-            "robots[0].drive: robots[0].drive: unknown drive 'current' (valid: torque, voltage)");
+            "robots[0].drive: unknown drive 'current' (valid: torque, voltage)");
   EXPECT_EQ(message_of(R"({"duration": 1, "robots": [{"id": "a", "params": {"m": -3}}]})"),
             "robots[0].params.m: parameter m must be positive (got -3)");
   EXPECT_EQ(message_of(R"({"duration": 1, "sample_dt": -0.1, "robots": [{"id": "a"}]})"),
