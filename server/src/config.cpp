@@ -101,7 +101,7 @@ std::string usage() {
          "  --insecure               allow a non-loopback --bind without --token-file\n"
          "  --max-message-bytes N    largest request line (default " + std::to_string(d.limits.max_message_bytes) + ")\n"
          "  --max-simulations N      simulations alive at once (default " + std::to_string(d.limits.max_simulations) + ")\n"
-         "  --max-robots N           robots per simulation (default " + std::to_string(d.limits.max_robots) + ")\n"
+         "  --max-robots N           robots per simulation or scenario (default " + std::to_string(d.limits.max_robots) + ")\n"
          "  --max-step-s S           sim seconds one sim.step or scenario.run may advance (default 3600)\n"
          "  --max-image-px N         largest picture width or height (default " + std::to_string(d.limits.max_image_px) + ")\n"
          "  --max-connections N      connections open at once (default " + std::to_string(d.limits.max_connections) + ")\n"

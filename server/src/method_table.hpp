@@ -1,7 +1,7 @@
 #pragma once
 // The method table: one entry per JSON-RPC method, binding its name to the parsing of its params
 // (twomr_protocol) and its handler. dispatch() is the one place a request meets its method: the
-// token check, the lookup, and the answer to whatever the handler throws (protocol/errors.hpp).
+// token check, the lookup, and the answer to whatever the handler throws (rpc_errors.hpp).
 // Handlers do cheap bookkeeping on the I/O thread and hand everything else to the worker pool or
 // to a simulation's strand. No socket I/O here: answers go through the Reply.
 #include <string>

@@ -1,6 +1,6 @@
 #pragma once
 // Work that runs on the worker pool but on no simulation's strand (building a model, drawing):
-// whatever it throws is answered through the one exception mapping (protocol/errors.hpp).
+// whatever it throws is answered through the one exception mapping (rpc_errors.hpp).
 #include <utility>
 
 #include <boost/asio/post.hpp>
