@@ -9,7 +9,8 @@ add_library(twomr_bondgraph
   src/plan_fold.cpp
   src/plan_lower.cpp
   src/plan_interpret.cpp
-  src/plan_instance.cpp)
+  src/plan_instance.cpp
+  src/plan_eliminate.cpp)
 target_include_directories(twomr_bondgraph PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                            PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(twomr_bondgraph PUBLIC twomr_core twomr_ode nlohmann_json::nlohmann_json Threads::Threads)

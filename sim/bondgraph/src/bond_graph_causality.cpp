@@ -11,6 +11,9 @@
 namespace twomr::sim {
 namespace {
 
+const char* const kConflictRemedy =
+    "To make the graph solvable: remove one of them, or put a storage element or a resistor between them.";
+
 class CausalityAssigner {
  public:
   explicit CausalityAssigner(const BondGraph& g)
@@ -82,7 +85,7 @@ class CausalityAssigner {
         const std::size_t j = other_end(b, k);
         throw CausalityError(CausalityError::Kind::conflict, {name(k), name(origin_[b])}, name(j),
                              "causal conflict at '" + name(j) + "': source '" + name(k) +
-                                 "' and '" + name(origin_[b]) + "' both fix the same variable");
+                                 "' and '" + name(origin_[b]) + "' both fix the same variable. " + kConflictRemedy);
       }
       return;
     }
@@ -123,7 +126,7 @@ class CausalityAssigner {
                                {name(origin_[deciders[0]]), name(origin_[deciders[1]])}, e.name,
                                std::string("causal conflict at junction '") + e.name + "': its " + what +
                                    " is fixed both by '" + name(origin_[deciders[0]]) + "' and by '" +
-                                   name(origin_[deciders[1]]) + "'");
+                                   name(origin_[deciders[1]]) + "'. " + kConflictRemedy);
         }
         if (deciders.size() == 1) {
           for (std::size_t b : open) assign(b, k, zero, origin_[deciders[0]]);
@@ -135,7 +138,9 @@ class CausalityAssigner {
           for (std::size_t b : bonds) involved.push_back(name(origin_[b]));
           throw CausalityError(CausalityError::Kind::conflict, unique(involved), e.name,
                                std::string("causal conflict at junction '") + e.name + "': every bond imposes its " +
-                                   (zero ? "flow" : "effort") + ", so nothing fixes its " + what);
+                                   (zero ? "flow" : "effort") + ", so nothing fixes its " + what +
+                                   ". To make the graph solvable: change one of those sources into the other kind, "
+                                   "or add a storage element or a resistor on the junction.");
         }
         break;
       }
@@ -152,7 +157,8 @@ class CausalityAssigner {
             throw CausalityError(CausalityError::Kind::conflict,
                                  {name(origin_[bonds[0]]), name(origin_[bonds[1]])}, e.name,
                                  "causal conflict at " + to_string(e.kind) + " '" + e.name + "' between '" +
-                                     name(origin_[bonds[0]]) + "' and '" + name(origin_[bonds[1]]) + "'");
+                                     name(origin_[bonds[0]]) + "' and '" + name(origin_[bonds[1]]) + "'. " +
+                                     kConflictRemedy);
           }
         } else if (s0) {
           assign(bonds[1], k, same ? *s0 : !*s0, origin_[bonds[0]]);
@@ -186,13 +192,22 @@ class CausalityAssigner {
   [[noreturn]] void report_derivative(std::size_t k, std::size_t b) const {
     const std::size_t j = other_end(b, k);
     const std::string& cause = name(origin_[b]);
+    const Element& c = g_.elements()[origin_[b]];
     const bool inertia = g_.elements()[k].kind == ElementKind::I;
-    throw CausalityError(
-        CausalityError::Kind::derivative, {name(k), cause}, name(j),
-        to_string(g_.elements()[k].kind) + " '" + name(k) + "' is in derivative causality: its " +
-            (inertia ? "flow" : "effort") + " is already fixed at '" + name(j) + "' by '" + cause +
-            "', so it is not an independent state (merge the two storage elements, e.g. reflect one "
-            "inertia through the transformer onto the other)");
+    const bool by_source = c.kind == ElementKind::Se || c.kind == ElementKind::Sf || c.kind == ElementKind::MSe ||
+                           c.kind == ElementKind::MSf;
+    const std::string remedy =
+        by_source ? std::string(" To make the graph solvable: change ") + to_string(c.kind) + " '" + cause +
+                        "' into " + (inertia ? "an effort" : "a flow") + " source, or add " +
+                        (inertia ? "a compliance (C)" : "an inertia (I)") + " between it and '" + name(k) + "'."
+                  : std::string(" To make the graph solvable: add ") +
+                        (inertia ? "a compliance (C) between the two inertias (an elastic coupling)"
+                                 : "an inertia (I) or a resistor between the two capacitors") +
+                        ", or merge the two " + (inertia ? "inertias" : "capacitances") + " into one.";
+    throw CausalityError(CausalityError::Kind::derivative, {name(k), cause}, name(j),
+                         to_string(g_.elements()[k].kind) + " '" + name(k) + "' is in derivative causality: its " +
+                             (inertia ? "flow" : "effort") + " is already fixed at '" + name(j) + "' by " +
+                             to_string(c.kind) + " '" + cause + "', so it is not an independent state." + remedy);
   }
 
   void report_unassigned() const {
@@ -227,7 +242,9 @@ class CausalityAssigner {
         const std::size_t j = other_end(b, k);
         throw CausalityError(CausalityError::Kind::conflict, {e.name, name(origin_[b])}, name(j),
                              "resistor '" + e.name + "' has a nonlinear law, which needs flow-in causality, "
-                             "but '" + name(origin_[b]) + "' fixes its effort at '" + name(j) + "'");
+                             "but '" + name(origin_[b]) + "' fixes its effort at '" + name(j) + "'. To make "
+                             "the graph solvable: give it its flow (an inertia in series with it), or use a linear "
+                             "law, which takes either causality.");
       }
     }
   }

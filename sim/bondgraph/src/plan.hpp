@@ -86,6 +86,17 @@ T signal_value(const HoistedSignal& s, T input) {
   return s.gain * apply_function(s.function, input) + T{s.offset};
 }
 
+// An element eliminated from derivative causality (plan_eliminate.cpp): the null source that
+// stands for it writes `slot` (0 for the dynamics); evaluate() runs the plan a second time with
+// its true effort (I) or flow (C) there, gain * xdot[state], which reaches every variable of the
+// rigid chain, and leaves that value in report_slot, where the bond's accessor reads it.
+struct Eliminated {
+  std::uint32_t slot;
+  std::uint32_t report_slot;
+  std::uint32_t state;
+  double gain;
+};
+
 // An operation before scheduling, with the element that owns it and the slots it reads.
 struct PendingOp {
   Operation op;
@@ -103,6 +114,10 @@ struct CompiledBondGraph::Plan {
   BondGraph graph;
   std::vector<EffortSetter> causality;
   CompileOptions options;
+  CompileReport report;
+  // Per element of graph: the stand-in of an eliminated storage element (it supplies no power).
+  std::vector<bool> null_source;
+  std::vector<plan::Eliminated> eliminated;
 
   // Compilation: every effort and flow, scheduled (ops), and the same with scalings folded into
   // the junction sums that read them (folded_ops, fold_scalings), which leaves the folded slots
@@ -130,6 +145,9 @@ struct CompiledBondGraph::Plan {
   std::size_t input_count = 0;
   std::size_t slot_count = 0;
 
+  // plan_eliminate.cpp: causality for `given`, eliminating linear storage in derivative
+  // causality where a rigid chain ties it to other storage, then compile(); fills report.
+  void build(BondGraph given);
   // plan_compile.cpp: everything above from graph, causality and options.
   void compile();
   // plan_schedule.cpp: `pending` in an order where each operation reads only slots written before

@@ -168,7 +168,9 @@ class PlanBuilder {
     } else {
       emit_signal(k, e.signal, out);
     }
-    // The power a source delivers is the power into it, negated.
+    // The power a source delivers is the power into it, negated. An eliminated element's
+    // stand-in delivers none: its true effort (flow) is inertial (stored), never supplied.
+    if (!p_.null_source.empty() && p_.null_source[k]) return;
     p_.supplied.push_back({p_.effort_slot[b], p_.flow_slot[b], -sign(b, k)});
   }
 

@@ -18,10 +18,8 @@ std::shared_ptr<const CompiledBondGraph::Plan> CompiledBondGraph::compile(BondGr
     throw InputError("energy_atol_scale", "energy_atol_scale must be finite and > 0");
   }
   auto compiled = std::make_shared<Plan>();
-  compiled->causality = assign_causality(graph);
-  compiled->graph = std::move(graph);
   compiled->options = options;
-  compiled->compile();
+  compiled->build(std::move(graph));
   return compiled;
 }
 
@@ -42,6 +40,7 @@ CompiledBondGraph::~CompiledBondGraph() = default;
 const std::shared_ptr<const CompiledBondGraph::Plan>& CompiledBondGraph::plan() const { return impl_->plan; }
 const BondGraph& CompiledBondGraph::graph() const { return impl_->plan->graph; }
 const std::vector<EffortSetter>& CompiledBondGraph::causality() const { return impl_->plan->causality; }
+const CompileReport& CompiledBondGraph::report() const { return impl_->plan->report; }
 std::size_t CompiledBondGraph::operation_count() const { return impl_->plan->operation_count; }
 std::size_t CompiledBondGraph::rhs_operation_count() const { return impl_->plan->folded_operation_count; }
 std::size_t CompiledBondGraph::state_size() const { return impl_->plan->state_names.size(); }
@@ -91,7 +90,17 @@ std::shared_ptr<const CompiledBondGraph::FlowProbe> CompiledBondGraph::flow_prob
   using plan::Operation;
   const Plan& p = *impl_->plan;
   std::vector<bool> needed(p.slot_count, false);
-  for (std::size_t bond : bonds) needed[p.flow_slot.at(bond)] = true;
+  for (std::size_t bond : bonds) {
+    // An eliminated capacitor's flow is the second pass of evaluate(), which a slice cannot run.
+    for (const plan::Eliminated& e : p.eliminated) {
+      if (e.report_slot == p.flow_slot.at(bond)) {
+        throw InputError("bonds." + p.graph.bonds()[bond].name,
+                         "the flow of bond '" + p.graph.bonds()[bond].name +
+                             "' belongs to an eliminated capacitor: read it after evaluate()");
+      }
+    }
+    needed[p.flow_slot.at(bond)] = true;
+  }
   std::vector<bool> keep(p.ops.size(), false);
   for (std::size_t n = p.ops.size(); n-- > 0;) {
     const Operation& op = p.ops[n];

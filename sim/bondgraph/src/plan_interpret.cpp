@@ -264,6 +264,16 @@ void CompiledBondGraph::evaluate(double t, std::span<const double> x) {
   thread_local std::vector<double> scratch;
   scratch.resize(p.state_names.size());
   p.run<double>(p.full, t, x.data(), w.values.data(), scratch.data(), w.last_supplied, w.last_dissipated);
+  if (p.eliminated.empty()) return;
+  // The eliminated elements' true efforts (flows) follow from the derivatives of the states they
+  // were reflected onto; a second pass carries them through the chains, so that every effort and
+  // flow is that of the graph as given. The stand-ins' slots go back to 0 for rhs().
+  for (const plan::Eliminated& e : p.eliminated) w.values[e.slot] = e.gain * scratch[e.state];
+  p.run<double>(p.full, t, x.data(), w.values.data(), scratch.data(), w.last_supplied, w.last_dissipated);
+  for (const plan::Eliminated& e : p.eliminated) {
+    w.values[e.report_slot] = w.values[e.slot];
+    w.values[e.slot] = 0.0;
+  }
 }
 
 void CompiledBondGraph::evaluate_flows(const FlowProbe& probe, double t, std::span<const double> x) {

@@ -151,6 +151,13 @@ plan::Program CompiledBondGraph::Plan::lower(const std::vector<plan::Operation>&
   using namespace twomr::sim::plan;
   std::vector<bool> zero_constant(slot_count, false);
   for (const HoistedConstant& c : hoisted_constants) zero_constant[c.slot] = c.value == 0.0;
+  // An eliminated element's stand-in is zero only for the dynamics: evaluate() writes its true
+  // value there for a second pass, which must reach every sum that reads it.
+  for (std::size_t k = 0; k < null_source.size(); ++k) {
+    if (!null_source[k]) continue;
+    const std::size_t b = graph.bonds_of(k).front();
+    zero_constant[graph.elements()[k].kind == ElementKind::Se ? effort_slot[b] : flow_slot[b]] = false;
+  }
   const std::vector<Node> nodes = program_nodes(plan, plan_terms, zero_constant);
 
   std::vector<std::int64_t> writer(slot_count, -1);

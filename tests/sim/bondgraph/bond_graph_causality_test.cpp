@@ -20,12 +20,17 @@ std::string EffortSetterName(const BondGraph& g, const std::vector<EffortSetter>
   return causality.at(b) == EffortSetter::from ? g.bonds()[b].from : g.bonds()[b].to;
 }
 
-// Runs the assignment expecting a CausalityError; the compiled graph must refuse the same way.
-CausalityError ExpectCausalityError(const BondGraph& g) {
+// Runs the assignment expecting a CausalityError; the compiled graph must refuse the same way
+// unless `compiles` (storage the compiler eliminates, bond_graph_elimination_test.cpp).
+CausalityError ExpectCausalityError(const BondGraph& g, bool compiles = false) {
   try {
     assign_causality(g);
   } catch (const CausalityError& e) {
-    EXPECT_THROW(CompiledBondGraph{g}, CausalityError);
+    if (compiles) {
+      EXPECT_EQ(CompiledBondGraph{g}.report().path, CompileReport::Path::eliminated);
+    } else {
+      EXPECT_THROW(CompiledBondGraph{g}, CausalityError);
+    }
     return e;
   }
   ADD_FAILURE() << "no CausalityError for " << g.name();
@@ -87,12 +92,13 @@ TEST(BondGraphCausality, GyratorBetweenInertiasAndTransformerOnEffortSide) {
 }
 
 TEST(BondGraphCausality, TwoInertiasJoinedByTransformerAreDerivative) {
-  // Once I1 sets the flow of 1a, the TF fixes the flow of 1b, leaving I2 no integral causality.
+  // Once I1 sets the flow of 1a, the TF fixes the flow of 1b, leaving I2 no integral causality
+  // (the compiler then eliminates it).
   BondGraph g("rigid_gear");
   g.se("motor", 1).one("shaft_a").i("inertia_a", 1).tf("gear", 3).one("shaft_b").i("inertia_b", 2);
   g.bond("b_motor", "motor", "shaft_a").bond("b_a", "shaft_a", "inertia_a").bond("b_gin", "shaft_a", "gear")
       .bond("b_gout", "gear", "shaft_b").bond("b_b", "shaft_b", "inertia_b");
-  const CausalityError e = ExpectCausalityError(g);
+  const CausalityError e = ExpectCausalityError(g, /*compiles=*/true);
   EXPECT_EQ(e.kind(), CausalityError::Kind::derivative) << Describe(e);
   EXPECT_TRUE(Names(e, "inertia_a")) << Describe(e);
   EXPECT_TRUE(Names(e, "inertia_b")) << Describe(e);
@@ -103,7 +109,7 @@ TEST(BondGraphCausality, TwoCapacitorsOnOneZeroJunctionAreDerivative) {
   BondGraph g("parallel_caps");
   g.sf("pump", 1).zero("node").c("cap_a", 1).c("cap_b", 2);
   g.bond("b_pump", "pump", "node").bond("b_a", "node", "cap_a").bond("b_b", "node", "cap_b");
-  const CausalityError e = ExpectCausalityError(g);
+  const CausalityError e = ExpectCausalityError(g, /*compiles=*/true);
   EXPECT_EQ(e.kind(), CausalityError::Kind::derivative) << Describe(e);
   EXPECT_TRUE(Names(e, "cap_a")) << Describe(e);
   EXPECT_TRUE(Names(e, "cap_b")) << Describe(e);
@@ -181,6 +187,56 @@ TEST(BondGraphCausality, NonlinearResistorForcedToEffortInConflicts) {
   linear.se("src", 1).zero("node").r("res", 2);
   linear.bond("b_src", "src", "node").bond("b_res", "node", "res");
   EXPECT_EQ(EffortSetterName(linear, assign_causality(linear), "b_res"), "node");
+}
+
+TEST(BondGraphCausality, EveryRefusalNamesTheElementsAndWhatWouldMakeItSolvable) {
+  struct Case {
+    const char* what;
+    BondGraph graph;
+    std::vector<std::string> named;
+    std::string remedy;
+  };
+  std::vector<Case> cases;
+  {
+    BondGraph g("two_batteries");
+    g.se("battery_a", 1).se("battery_b", 2).zero("rail").r("load", 1);
+    g.bond("b_a", "battery_a", "rail").bond("b_b", "battery_b", "rail").bond("b_load", "rail", "load");
+    cases.push_back({"two effort sources on a 0-junction", g, {"battery_a", "battery_b"}, "remove one of them"});
+  }
+  {
+    BondGraph g("pumps_on_node");
+    g.sf("pump_a", 1).sf("pump_b", 2).zero("node");
+    g.bond("b_a", "pump_a", "node").bond("b_b", "pump_b", "node");
+    cases.push_back({"two flow sources on a 0-junction with nothing else", g, {"pump_a", "pump_b"},
+                     "remove one of them"});
+  }
+  {
+    BondGraph g("gear_between_sources");
+    g.se("left", 1).tf("gear", 2).se("right", 1);
+    g.bond("b_l", "left", "gear").bond("b_r", "gear", "right");
+    cases.push_back({"a transformer between two effort sources", g, {"left", "right"}, "remove one of them"});
+  }
+  {
+    BondGraph g("forced_friction");
+    g.se("src", 1).zero("node").r("friction", ResistorLaw::atan(2, 10));
+    g.bond("b_src", "src", "node").bond("b_friction", "node", "friction");
+    cases.push_back({"a nonlinear resistor in effort-in causality", g, {"friction", "src"}, "give it its flow"});
+  }
+  {
+    BondGraph g("forced_mass");
+    g.sf("conveyor", 1).one("velocity").i("mass", 1);
+    g.bond("b_conveyor", "conveyor", "velocity").bond("b_mass", "velocity", "mass");
+    cases.push_back({"an inertia driven by a flow source", g, {"mass", "conveyor"},
+                     "change Sf 'conveyor' into an effort source, or add a compliance (C)"});
+  }
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.what);
+    const CausalityError e = ExpectCausalityError(c.graph);
+    for (const std::string& n : c.named) EXPECT_TRUE(Names(e, n)) << n << ": " << Describe(e);
+    EXPECT_EQ(e.field(), "elements." + e.elements().front());
+    EXPECT_NE(std::string(e.what()).find("To make the graph solvable: " + c.remedy), std::string::npos)
+        << Describe(e);
+  }
 }
 
 TEST(BondGraphCausality, CausalityErrorIsAnInputError) {

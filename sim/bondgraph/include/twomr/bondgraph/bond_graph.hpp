@@ -163,6 +163,31 @@ class CausalityError : public InputError {
 // CausalityError naming the elements and the junction. Indexed like g.bonds().
 std::vector<EffortSetter> assign_causality(const BondGraph& g);
 
+// What the compiler made of a graph: which path it took and why, and what it eliminated.
+struct CompileReport {
+  enum class Path {
+    explicit_ode,  // every storage element in integral causality: the graph as given, x' = f(t, x)
+    eliminated,    // storage in derivative causality eliminated exactly, then x' = f(t, x)
+  };
+  // A linear storage element whose variable a rigid chain of junctions and constant two-ports
+  // ties to another storage element's: it is no state of its own, its inertance (capacitance) is
+  // reflected onto the other one, and its effort (flow) is computed from the other's derivative.
+  struct Elimination {
+    std::string element;               // the I or C in derivative causality
+    std::string onto;                  // the I or C whose state stands for both
+    std::vector<std::string> through;  // the junctions and two-ports between them, from element
+    // element's flow (I) or effort (C) = ratio * onto's flow (I) or effort (C).
+    double ratio = 0;
+    double reflected = 0;  // ratio^2 * element's inertance or capacitance
+    double total = 0;      // onto's inertance or capacitance once every reflection is added
+  };
+  Path path = Path::explicit_ode;
+  std::string reason;
+  std::vector<Elimination> eliminations;
+};
+std::string to_string(CompileReport::Path path);  // "explicit", "eliminated"
+nlohmann::json to_json(const CompileReport& report);
+
 struct CompileOptions {
   bool track_energy = true;  // append the states "energy.supplied" and "energy.dissipated" (J)
   // The energy integrals grow with the run and feed nothing back: a looser absolute floor for
@@ -180,6 +205,8 @@ class CompiledBondGraph : public OdeSystem {
   struct Plan;  // defined in src/plan.hpp
 
   // Compiles the graph (assign_causality, then the plans); throws InputError / CausalityError.
+  // A graph whose only causal fault is linear storage in derivative causality tied rigidly to
+  // other storage is compiled with those elements eliminated (CompileReport::Path::eliminated).
   static std::shared_ptr<const Plan> compile(BondGraph graph, CompileOptions options = {});
   explicit CompiledBondGraph(BondGraph graph, CompileOptions options = {});
   // A new instance on an existing plan, with its own inputs (all zero) and workspace.
@@ -192,6 +219,12 @@ class CompiledBondGraph : public OdeSystem {
 
   const BondGraph& graph() const;
   const std::vector<EffortSetter>& causality() const;
+  // The path taken and why. On the eliminated path graph() is the graph as compiled: each
+  // eliminated element a null source (Se 0 for an I, Sf 0 for a C) on its own bond, the element it
+  // was reflected onto with the total inertance or capacitance and the combined initial momentum
+  // (displacement); evaluate() still gives the eliminated bond's effort (flow) and every other
+  // variable of the graph as given.
+  const CompileReport& report() const;
   std::size_t operation_count() const;      // operations evaluate() runs (every effort and flow)
   std::size_t rhs_operation_count() const;  // operations rhs() runs (scalings folded into sums)
 
