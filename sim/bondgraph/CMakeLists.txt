@@ -10,7 +10,8 @@ add_library(twomr_bondgraph
   src/plan_lower.cpp
   src/plan_interpret.cpp
   src/plan_instance.cpp
-  src/plan_eliminate.cpp)
+  src/plan_eliminate.cpp
+  src/plan_dae.cpp)
 target_include_directories(twomr_bondgraph PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                            PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(twomr_bondgraph PUBLIC twomr_core twomr_ode nlohmann_json::nlohmann_json Threads::Threads)

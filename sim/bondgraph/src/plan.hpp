@@ -97,6 +97,22 @@ struct Eliminated {
   double gain;
 };
 
+// An algebraic variable of the DAE path (plan_dae.cpp), y[index] with y = [states, algebraic]:
+//   derivative storage  its effort (I) or flow (C), written into read_slot for the plan; residual
+//                       y[index] - gain * d/dt v[residual_slot] (gain = s * inertance or capacitance,
+//                       residual_slot its flow (I) or effort (C), a linear function of the states)
+//   torn resistor       its flow, which its law reads from read_slot; residual y[index] -
+//                       v[residual_slot], the flow the rest of the graph gives its bond
+struct Algebraic {
+  std::size_t element;
+  bool derivative;
+  std::uint32_t index;
+  std::uint32_t read_slot;
+  std::uint32_t residual_slot;
+  double gain;
+};
+enum class DaeRole : std::uint8_t { none, derivative_storage, torn_resistor };
+
 // An operation before scheduling, with the element that owns it and the slots it reads.
 struct PendingOp {
   Operation op;
@@ -118,6 +134,9 @@ struct CompiledBondGraph::Plan {
   // Per element of graph: the stand-in of an eliminated storage element (it supplies no power).
   std::vector<bool> null_source;
   std::vector<plan::Eliminated> eliminated;
+  // The DAE path: per element its role (empty on the other paths), and the algebraic variables.
+  std::vector<plan::DaeRole> dae_role;
+  std::vector<plan::Algebraic> algebraic;
 
   // Compilation: every effort and flow, scheduled (ops), and the same with scalings folded into
   // the junction sums that read them (folded_ops, fold_scalings), which leaves the folded slots
@@ -148,6 +167,11 @@ struct CompiledBondGraph::Plan {
   // plan_eliminate.cpp: causality for `given`, eliminating linear storage in derivative
   // causality where a rigid chain ties it to other storage, then compile(); fills report.
   void build(BondGraph given);
+  // plan_eliminate.cpp: the eliminated path for `given`, whose assignment threw `original`.
+  void eliminate(const BondGraph& given, const CausalityError& original);
+  // plan_dae.cpp: the DAE path for `given` (storage in derivative causality kept as algebraic
+  // efforts or flows, resistive loops torn); throws CausalityError for what it cannot formulate.
+  void formulate_dae(const BondGraph& given, const CausalityError& original);
   // plan_compile.cpp: everything above from graph, causality and options.
   void compile();
   // plan_schedule.cpp: `pending` in an order where each operation reads only slots written before

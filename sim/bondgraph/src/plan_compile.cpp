@@ -76,6 +76,7 @@ class PlanBuilder {
     state_of_element_.assign(elements_.size(), -1);
     for (std::size_t k = 0; k < elements_.size(); ++k) {
       const ElementKind kind = elements_[k].kind;
+      if (role(k) == DaeRole::derivative_storage) continue;
       if (kind == ElementKind::I || kind == ElementKind::C || kind == ElementKind::FI) {
         state_of_element_[k] = static_cast<std::int64_t>(p_.state_names.size());
         p_.state_names.push_back(elements_[k].name);
@@ -91,6 +92,17 @@ class PlanBuilder {
       p_.state_names.push_back("energy.dissipated");
     }
     p_.input_count = p_.graph.inputs().size();
+    // The DAE path's algebraic variables follow the states, in element order.
+    algebraic_of_element_.assign(elements_.size(), -1);
+    for (std::size_t k = 0; k < elements_.size(); ++k) {
+      if (role(k) == DaeRole::none) continue;
+      algebraic_of_element_[k] = static_cast<std::int64_t>(p_.algebraic.size());
+      Algebraic a{};
+      a.element = k;
+      a.derivative = role(k) == DaeRole::derivative_storage;
+      a.index = static_cast<std::uint32_t>(p_.state_names.size() + p_.algebraic.size());
+      p_.algebraic.push_back(a);
+    }
   }
 
   // The operations of every element's law, in element order, with the derivatives, power terms
@@ -122,6 +134,7 @@ class PlanBuilder {
     pending_.push_back(PendingOp{op, std::move(t), std::move(reads), element});
   }
   bool is_to(std::size_t b, std::size_t k) const { return bonds_[b].to == elements_[k].name; }
+  DaeRole role(std::size_t k) const { return p_.dae_role.empty() ? DaeRole::none : p_.dae_role[k]; }
   // k computes the effort of bond b under the assigned causality.
   bool sets_effort(std::size_t b, std::size_t k) const { return (p_.causality[b] == EffortSetter::to) == is_to(b, k); }
   double sign(std::size_t b, std::size_t k) const { return is_to(b, k) ? 1.0 : -1.0; }
@@ -177,6 +190,16 @@ class PlanBuilder {
   void emit_storage(std::size_t k) {
     const Element& e = elements_[k];
     const std::size_t b = p_.graph.bonds_of(k)[0];
+    if (role(k) == DaeRole::derivative_storage) {
+      // Its effort (I) or flow (C) is an algebraic variable; the plan computes the other one.
+      Algebraic& a = p_.algebraic[static_cast<std::size_t>(algebraic_of_element_[k])];
+      const bool inertia = e.kind == ElementKind::I;
+      a.read_slot = inertia ? p_.effort_slot[b] : p_.flow_slot[b];
+      a.residual_slot = inertia ? p_.flow_slot[b] : p_.effort_slot[b];
+      a.gain = sign(b, k) * e.value;
+      emit(k, simple(Code::state, a.read_slot, a.index, 1.0), {});
+      return;
+    }
     const auto state = static_cast<std::uint32_t>(state_of_element_[k]);
     const double s = sign(b, k);
     if (e.kind == ElementKind::I) {
@@ -197,6 +220,26 @@ class PlanBuilder {
     const double s = sign(b, k);
     const std::uint32_t effort = p_.effort_slot[b], flow = p_.flow_slot[b];
     p_.dissipated.push_back({effort, flow, s});
+    if (role(k) == DaeRole::torn_resistor) {
+      // A resistor that tears a loop: its law reads its flow from an algebraic variable, and the
+      // residual compares that with the flow the rest of the graph gives its bond.
+      Algebraic& a = p_.algebraic[static_cast<std::size_t>(algebraic_of_element_[k])];
+      a.read_slot = static_cast<std::uint32_t>(p_.slot_count++);
+      a.residual_slot = flow;
+      a.gain = 1.0;
+      emit(k, simple(Code::state, a.read_slot, a.index, 1.0), {});
+      if (e.law.kind == ResistorLaw::Kind::linear) {
+        emit(k, simple(Code::scale, effort, a.read_slot, s * e.law.resistance), {a.read_slot});
+      } else {
+        Law law{e.law.kind, e.law.saturation, e.law.sharpness, nullptr};
+        if (e.law.kind == ResistorLaw::Kind::custom) law.custom = detail::find_resistor_law(e.law.custom_name);
+        Operation op = simple(Code::law, effort, a.read_slot, s);
+        op.m = static_cast<std::uint32_t>(p_.laws.size());
+        p_.laws.push_back(law);
+        emit(k, op, {a.read_slot});
+      }
+      return;
+    }
     if (sets_effort(b, k)) {
       if (e.law.kind == ResistorLaw::Kind::linear) {
         emit(k, simple(Code::scale, effort, flow, s * e.law.resistance), {flow});
@@ -319,6 +362,7 @@ class PlanBuilder {
   const std::vector<Element>& elements_;
   const std::vector<Bond>& bonds_;
   std::vector<std::int64_t> state_of_element_;
+  std::vector<std::int64_t> algebraic_of_element_;
   std::vector<PendingOp> pending_;
   // Moduli by (source, name, function, gain, offset): one slot per distinct signal.
   std::map<std::tuple<int, std::string, int, double, double>, std::uint32_t> modulus_slots_;

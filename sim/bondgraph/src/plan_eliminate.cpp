@@ -152,6 +152,7 @@ std::string to_string(CompileReport::Path path) {
   switch (path) {
     case CompileReport::Path::explicit_ode: return "explicit";
     case CompileReport::Path::eliminated: return "eliminated";
+    case CompileReport::Path::dae: return "dae";
   }
   return "?";
 }
@@ -170,6 +171,15 @@ nlohmann::json to_json(const CompileReport& report) {
                             {"total", e.total}});
   }
   j["eliminations"] = std::move(eliminations);
+  nlohmann::json algebraic = nlohmann::json::array();
+  for (const auto& a : report.algebraic) {
+    algebraic.push_back({{"element", a.element},
+                         {"variable", a.variable},
+                         {"cause", a.cause},
+                         {"loop", a.loop},
+                         {"junction", a.junction}});
+  }
+  j["algebraic"] = std::move(algebraic);
   return j;
 }
 
@@ -178,7 +188,7 @@ void CompiledBondGraph::Plan::build(BondGraph given) {
   try {
     causality = assign_causality(given);
   } catch (const CausalityError& e) {
-    if (e.kind() != CausalityError::Kind::derivative) throw;
+    if (e.kind() == CausalityError::Kind::conflict) throw;
     original = e;
   }
   if (!original) {
@@ -188,6 +198,39 @@ void CompiledBondGraph::Plan::build(BondGraph given) {
     compile();
     return;
   }
+  // Elimination keeps the explicit integrator and one state per independent storage element: it
+  // comes first where it applies, the DAE where it does not. Each is tried on a plan of its own.
+  if (original->kind() == CausalityError::Kind::derivative && options.eliminate_dependent_storage) {
+    Plan eliminated_plan;
+    eliminated_plan.options = options;
+    try {
+      eliminated_plan.eliminate(given, *original);
+      *this = std::move(eliminated_plan);
+      return;
+    } catch (const CausalityError& refusal) {
+      Plan dae;
+      dae.options = options;
+      try {
+        dae.formulate_dae(given, *original);
+      } catch (const CausalityError&) {
+        throw refusal;
+      }
+      std::string why = refusal.what();
+      const std::size_t at = why.find(" It cannot be eliminated: ");
+      const std::size_t end = why.find(" To make the graph solvable:");
+      const std::size_t from = at + std::string(" It cannot be eliminated: ").size();
+      if (at != std::string::npos) why = why.substr(from, end == std::string::npos ? std::string::npos : end - from);
+      if (!why.empty() && why.back() == '.') why.pop_back();
+      dae.report.reason += "; not eliminated: " + why;
+      *this = std::move(dae);
+      return;
+    }
+  }
+  formulate_dae(given, *original);
+}
+
+void CompiledBondGraph::Plan::eliminate(const BondGraph& given, const CausalityError& original_error) {
+  const std::optional<CausalityError> original = original_error;
 
   // Replace the elements in derivative causality one at a time, as the assignment finds them.
   const auto& elements = given.elements();

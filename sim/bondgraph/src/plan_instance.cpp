@@ -28,6 +28,10 @@ CompiledBondGraph::CompiledBondGraph(BondGraph graph, CompileOptions options)
 
 CompiledBondGraph::CompiledBondGraph(std::shared_ptr<const Plan> plan) : impl_(std::make_unique<Impl>()) {
   if (!plan) throw std::invalid_argument("CompiledBondGraph: null plan");
+  if (plan->report.path == CompileReport::Path::dae) {
+    throw InputError("graph", "bond graph '" + plan->graph.name() + "' compiles to a DAE (" + plan->report.reason +
+                                  "): run it as a BondGraphDae with an IdaIntegrator");
+  }
   impl_->inputs.assign(plan->input_count, 0.0);
   impl_->values.assign(plan->slot_count, 0.0);
   for (const plan::HoistedConstant& c : plan->hoisted_constants) impl_->values[c.slot] = c.value;

@@ -3,6 +3,7 @@
 // two-ports; what remains is reported as derivative causality, an algebraic loop or a conflict,
 // naming the elements and a junction.
 #include <algorithm>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -21,13 +22,17 @@ std::string EffortSetterName(const BondGraph& g, const std::vector<EffortSetter>
 }
 
 // Runs the assignment expecting a CausalityError; the compiled graph must refuse the same way
-// unless `compiles` (storage the compiler eliminates, bond_graph_elimination_test.cpp).
-CausalityError ExpectCausalityError(const BondGraph& g, bool compiles = false) {
+// unless the compiler takes the path `compiles` (storage it eliminates,
+// bond_graph_elimination_test.cpp; a DAE, bond_graph_dae_test.cpp).
+CausalityError ExpectCausalityError(const BondGraph& g, std::optional<CompileReport::Path> compiles = std::nullopt) {
   try {
     assign_causality(g);
   } catch (const CausalityError& e) {
-    if (compiles) {
+    if (compiles == CompileReport::Path::eliminated) {
       EXPECT_EQ(CompiledBondGraph{g}.report().path, CompileReport::Path::eliminated);
+    } else if (compiles == CompileReport::Path::dae) {
+      EXPECT_EQ(BondGraphDae{g}.report().path, CompileReport::Path::dae);
+      EXPECT_THROW(CompiledBondGraph{g}, InputError);
     } else {
       EXPECT_THROW(CompiledBondGraph{g}, CausalityError);
     }
@@ -98,7 +103,7 @@ TEST(BondGraphCausality, TwoInertiasJoinedByTransformerAreDerivative) {
   g.se("motor", 1).one("shaft_a").i("inertia_a", 1).tf("gear", 3).one("shaft_b").i("inertia_b", 2);
   g.bond("b_motor", "motor", "shaft_a").bond("b_a", "shaft_a", "inertia_a").bond("b_gin", "shaft_a", "gear")
       .bond("b_gout", "gear", "shaft_b").bond("b_b", "shaft_b", "inertia_b");
-  const CausalityError e = ExpectCausalityError(g, /*compiles=*/true);
+  const CausalityError e = ExpectCausalityError(g, CompileReport::Path::eliminated);
   EXPECT_EQ(e.kind(), CausalityError::Kind::derivative) << Describe(e);
   EXPECT_TRUE(Names(e, "inertia_a")) << Describe(e);
   EXPECT_TRUE(Names(e, "inertia_b")) << Describe(e);
@@ -109,7 +114,7 @@ TEST(BondGraphCausality, TwoCapacitorsOnOneZeroJunctionAreDerivative) {
   BondGraph g("parallel_caps");
   g.sf("pump", 1).zero("node").c("cap_a", 1).c("cap_b", 2);
   g.bond("b_pump", "pump", "node").bond("b_a", "node", "cap_a").bond("b_b", "node", "cap_b");
-  const CausalityError e = ExpectCausalityError(g, /*compiles=*/true);
+  const CausalityError e = ExpectCausalityError(g, CompileReport::Path::eliminated);
   EXPECT_EQ(e.kind(), CausalityError::Kind::derivative) << Describe(e);
   EXPECT_TRUE(Names(e, "cap_a")) << Describe(e);
   EXPECT_TRUE(Names(e, "cap_b")) << Describe(e);
@@ -132,7 +137,7 @@ TEST(BondGraphCausality, ResistorsWithoutStorageAreAnAlgebraicLoop) {
   BondGraph g("divider");
   g.se("src", 1).one("series").r("R1", 1).r("R2", 2);
   g.bond("b_src", "src", "series").bond("b_R1", "series", "R1").bond("b_R2", "series", "R2");
-  const CausalityError e = ExpectCausalityError(g);
+  const CausalityError e = ExpectCausalityError(g, CompileReport::Path::dae);
   EXPECT_EQ(e.kind(), CausalityError::Kind::algebraic_loop) << Describe(e);
   EXPECT_TRUE(Names(e, "R1")) << Describe(e);
   EXPECT_TRUE(Names(e, "R2")) << Describe(e);
@@ -145,7 +150,7 @@ TEST(BondGraphCausality, ResistorLadderThroughZeroAndOneJunctionsIsAnAlgebraicLo
   g.se("src", 1).one("j1a").r("R1", 1).zero("j0b").r("R2", 2).r("R3", 3);
   g.bond("b_src", "src", "j1a").bond("b_R1", "j1a", "R1").bond("b_ab", "j1a", "j0b")
       .bond("b_R2", "j0b", "R2").bond("b_R3", "j0b", "R3");
-  const CausalityError e = ExpectCausalityError(g);
+  const CausalityError e = ExpectCausalityError(g, CompileReport::Path::dae);
   EXPECT_EQ(e.kind(), CausalityError::Kind::algebraic_loop) << Describe(e);
   for (const char* r : {"R1", "R2", "R3"}) EXPECT_TRUE(Names(e, r)) << r << ": " << Describe(e);
   for (const std::string& n : e.elements()) {

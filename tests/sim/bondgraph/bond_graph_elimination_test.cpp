@@ -221,10 +221,12 @@ TEST(BondGraphElimination, InertiaFixedByAFlowSourceStaysRefusedWithTheRemedy) {
   EXPECT_TRUE(Mentions(e.what(), "change Sf 'conveyor' into an effort source")) << e.what();
 }
 
-TEST(BondGraphElimination, InertiaTiedThroughAModulatedTransformerStaysRefused) {
+TEST(BondGraphElimination, InertiaTiedThroughATimeModulatedTransformerStaysRefused) {
+  // The second shaft's flow is n(t) f_a: its derivative needs dn/dt, which the plan does not have,
+  // so neither elimination nor the DAE path applies (with an input's modulus, piecewise constant,
+  // the DAE path does: bond_graph_dae_test.cpp).
   BondGraph g("modulated_gear");
-  g.add_input("ratio");
-  g.se("motor", 1).one("shaft_a").i("J1", 1).mtf("gear", Signal::input("ratio")).one("shaft_b").i("J2", 2);
+  g.se("motor", 1).one("shaft_a").i("J1", 1).mtf("gear", Signal::time(0.5)).one("shaft_b").i("J2", 2);
   g.bond("b_motor", "motor", "shaft_a").bond("b_a", "shaft_a", "J1").bond("b_gin", "shaft_a", "gear")
       .bond("b_gout", "gear", "shaft_b").bond("b_b", "shaft_b", "J2");
   const CausalityError e = CompileError(g);
@@ -234,20 +236,6 @@ TEST(BondGraphElimination, InertiaTiedThroughAModulatedTransformerStaysRefused) 
   EXPECT_TRUE(Mentions(e.what(), "It cannot be eliminated")) << e.what();
   EXPECT_TRUE(Mentions(e.what(), "add a compliance (C) between the two inertias")) << e.what();
   EXPECT_TRUE(Mentions(e.what(), "merge the two inertias into one")) << e.what();
-}
-
-TEST(BondGraphElimination, InertiaOnASumOfFlowsStaysRefused) {
-  // Two shafts driven apart, a third inertia on their relative velocity (a 0-junction): its flow is
-  // f1 - f2, a sum of two states, which no single reflection represents.
-  BondGraph g("differential");
-  g.se("m1", 1).se("m2", -1).one("s1").one("s2").i("J1", 1).i("J2", 2).zero("diff").one("rel").i("Jr", 3);
-  g.bond("b_m1", "m1", "s1").bond("b_J1", "s1", "J1").bond("b_s1d", "s1", "diff")
-      .bond("b_m2", "m2", "s2").bond("b_J2", "s2", "J2").bond("b_ds2", "diff", "s2")
-      .bond("b_drel", "diff", "rel").bond("b_Jr", "rel", "Jr");
-  const CausalityError e = CompileError(g);
-  EXPECT_EQ(e.kind(), CausalityError::Kind::derivative) << e.what();
-  EXPECT_TRUE(Mentions(e.what(), "'diff'")) << e.what();
-  EXPECT_TRUE(Mentions(e.what(), "To make the graph solvable")) << e.what();
 }
 
 TEST(BondGraphElimination, SignalReadingTheEliminatedStateStaysRefused) {

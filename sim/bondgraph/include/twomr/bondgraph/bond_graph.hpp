@@ -27,6 +27,7 @@
 #include <nlohmann/json.hpp>
 
 #include "twomr/core/errors.hpp"
+#include "twomr/ode/dae_system.hpp"
 #include "twomr/ode/ode_system.hpp"
 
 namespace twomr::sim {
@@ -168,6 +169,7 @@ struct CompileReport {
   enum class Path {
     explicit_ode,  // every storage element in integral causality: the graph as given, x' = f(t, x)
     eliminated,    // storage in derivative causality eliminated exactly, then x' = f(t, x)
+    dae,           // F(t, y, y') = 0 with algebraic variables, for IDA: run it as a BondGraphDae
   };
   // A linear storage element whose variable a rigid chain of junctions and constant two-ports
   // ties to another storage element's: it is no state of its own, its inertance (capacitance) is
@@ -181,11 +183,22 @@ struct CompileReport {
     double reflected = 0;  // ratio^2 * element's inertance or capacitance
     double total = 0;      // onto's inertance or capacitance once every reflection is added
   };
+  // An algebraic variable of the DAE path: the effort (I) or flow (C) of storage kept in derivative
+  // causality, or the flow of a resistor that tears a resistive loop (a loop of resistors whose
+  // causality no source or storage fixes), named with the loop's elements and junction.
+  struct Algebraic {
+    std::string element;
+    std::string variable;           // "effort" or "flow"
+    std::string cause;              // "derivative causality" or "algebraic loop"
+    std::vector<std::string> loop;  // algebraic loop: the resistors in it
+    std::string junction;           // where the loop closes, or where the storage's variable is fixed
+  };
   Path path = Path::explicit_ode;
   std::string reason;
   std::vector<Elimination> eliminations;
+  std::vector<Algebraic> algebraic;
 };
-std::string to_string(CompileReport::Path path);  // "explicit", "eliminated"
+std::string to_string(CompileReport::Path path);  // "explicit", "eliminated", "dae"
 nlohmann::json to_json(const CompileReport& report);
 
 struct CompileOptions {
@@ -193,6 +206,9 @@ struct CompileOptions {
   // The energy integrals grow with the run and feed nothing back: a looser absolute floor for
   // them (atol * this) keeps the step sizes set by the dynamics.
   double energy_atol_scale = 1e3;
+  // Storage in derivative causality that a rigid chain ties to other storage: eliminated exactly
+  // (true), or kept with its own effort (flow) as an algebraic variable of the DAE path (false).
+  bool eliminate_dependent_storage = true;
 };
 
 // The compiled plan. Evaluating rhs() allocates nothing and looks nothing up by name.
@@ -206,7 +222,10 @@ class CompiledBondGraph : public OdeSystem {
 
   // Compiles the graph (assign_causality, then the plans); throws InputError / CausalityError.
   // A graph whose only causal fault is linear storage in derivative causality tied rigidly to
-  // other storage is compiled with those elements eliminated (CompileReport::Path::eliminated).
+  // other storage is compiled with those elements eliminated (CompileReport::Path::eliminated);
+  // one with other storage in derivative causality, or with resistive loops, as a DAE
+  // (CompileReport::Path::dae, run by BondGraphDae). The constructors below take the explicit and
+  // eliminated paths only (InputError otherwise).
   static std::shared_ptr<const Plan> compile(BondGraph graph, CompileOptions options = {});
   explicit CompiledBondGraph(BondGraph graph, CompileOptions options = {});
   // A new instance on an existing plan, with its own inputs (all zero) and workspace.
@@ -264,6 +283,64 @@ class CompiledBondGraph : public OdeSystem {
   std::shared_ptr<const FlowProbe> flow_probe(std::span<const std::size_t> bonds) const;
   static std::size_t operation_count(const FlowProbe& probe);
   void evaluate_flows(const FlowProbe& probe, double t, std::span<const double> x);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// A graph on the DAE path (CompileReport::Path::dae), or any graph without eliminations, as
+// F(t, y, y') = 0 for an IdaIntegrator: y = [states of CompiledBondGraph (energy states included),
+// algebraic variables], with F = y' - f(t, y) on the states and, on the algebraic variables, each
+// one's residual:
+//   derivative storage  z - s * I * d/dt f (an I's effort from its flow; a C's flow from its effort,
+//                       with its capacitance), d/dt f = (df/dx) x' along the states
+//   torn resistor       z - the flow the rest of the graph gives its bond
+// The Jacobian dF/dy + cj dF/dy' comes from the plan on dual numbers; the storage's variable is
+// a linear function of the states (compile checks), so it is exact. Not thread-safe (one per
+// integrator); instances on one plan may run on different threads.
+class BondGraphDae : public DaeSystem {
+ public:
+  explicit BondGraphDae(BondGraph graph, CompileOptions options = {});
+  // Throws InputError for a plan on the eliminated path (run it as a CompiledBondGraph).
+  explicit BondGraphDae(std::shared_ptr<const CompiledBondGraph::Plan> plan);
+  ~BondGraphDae() override;
+  BondGraphDae(const BondGraphDae&) = delete;
+  BondGraphDae& operator=(const BondGraphDae&) = delete;
+
+  const CompileReport& report() const;
+  const BondGraph& graph() const;
+
+  std::size_t state_size() const override;
+  std::vector<bool> differential() const override;
+  // The states' names, then "<element>.effort" or "<element>.flow" for each algebraic variable.
+  std::vector<std::string> state_names() const override;
+  double atol_scale(std::size_t index) const override;
+  std::size_t state_index(const std::string& name) const;  // throws InputError
+  // The initial states and zero algebraic variables and derivatives: IdaIntegrator makes them
+  // consistent (IDACalcIC).
+  std::vector<double> initial_state() const;
+  std::vector<double> initial_derivative_guess() const;
+  std::optional<std::size_t> supplied_energy_index() const;
+  std::optional<std::size_t> dissipated_energy_index() const;
+
+  std::size_t input_index(const std::string& name) const;  // throws InputError
+  void set_input(std::size_t index, double value);
+
+  void residual(double t, std::span<const double> y, std::span<const double> yp, std::span<double> r) override;
+  bool has_jacobian() const override { return true; }
+  void jacobian(double t, double cj, std::span<const double> y, std::span<const double> yp,
+                std::span<double> jac) override;
+
+  // Every effort and flow at (t, y), y consistent; the accessors below then read them.
+  void evaluate(double t, std::span<const double> y);
+  std::size_t bond_index(const std::string& name) const;  // throws InputError
+  double effort(std::size_t bond) const;
+  double flow(std::size_t bond) const;
+  double supplied_power() const;    // W (after evaluate)
+  double dissipated_power() const;  // W (after evaluate)
+  // J: every storage element's energy, those in derivative causality included (after evaluate).
+  double stored_energy(std::span<const double> y) const;
 
  private:
   struct Impl;
