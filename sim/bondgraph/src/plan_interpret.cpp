@@ -282,4 +282,10 @@ void CompiledBondGraph::evaluate_flows(const FlowProbe& probe, double t, std::sp
   p.run_batches<double>(probe.program, t, x.data(), impl_->values.data());
 }
 
+// The elimination's check (plan_eliminate.cpp) and the DAE path (plan_dae.cpp) run plans too.
+template void CompiledBondGraph::Plan::run<double>(const plan::Program&, double, const double*, double*, double*,
+                                                   double&, double&) const;
+template void CompiledBondGraph::Plan::run<plan::Dual>(const plan::Program&, double, const plan::Dual*, plan::Dual*,
+                                                       plan::Dual*, plan::Dual&, plan::Dual&) const;
+
 }  // namespace twomr::sim
