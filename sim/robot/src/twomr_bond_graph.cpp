@@ -27,10 +27,11 @@ std::string n(const std::string& base, int wheel) { return base + std::to_string
 // Armature circuit and motor shaft. In voltage drive: Se:V -> 1(i) with I:La, R:Ra, and GY:kt onto
 // the shaft. The shaft carries the rotor and the wheel reflected through the gear (J_m + J_w/N^2),
 // so that the wheel shaft needs no storage element of its own (which would be dependent).
-void add_motor(BondGraph& g, int w, Drive drive, const RobotParams& p) {
+void add_motor(BondGraph& g, int w, Drive drive, const RobotParams& p, WheelInertia wheel_inertia) {
   const std::string shaft = n("1_wm", w);
   g.one(shaft);
-  g.i(n("Jm", w), p.Jm + p.Jw / (p.N * p.N)).bond(n("b_Jm", w), shaft, n("Jm", w));
+  g.i(n("Jm", w), wheel_inertia == WheelInertia::folded ? p.Jm + p.Jw / (p.N * p.N) : p.Jm)
+      .bond(n("b_Jm", w), shaft, n("Jm", w));
   g.r(n("Bm", w), p.Bm).bond(n("b_Bm", w), shaft, n("Bm", w));
   if (drive == Drive::voltage) {
     const std::string circuit = n("1_i", w);
@@ -45,10 +46,11 @@ void add_motor(BondGraph& g, int w, Drive drive, const RobotParams& p) {
 
 // Gear TF from the motor shaft to the wheel shaft: f_wheel = f_motor / N. In torque drive the
 // commanded wheel-shaft torque acts here.
-void add_gear(BondGraph& g, int w, Drive drive, const RobotParams& p) {
+void add_gear(BondGraph& g, int w, Drive drive, const RobotParams& p, WheelInertia wheel_inertia) {
   const std::string wheel = n("1_phi", w);
   g.one(wheel);
   g.tf(n("N", w), 1.0 / p.N).bond(n("b_N_in", w), n("1_wm", w), n("N", w)).bond(n("b_N_out", w), n("N", w), wheel);
+  if (wheel_inertia == WheelInertia::separate) g.i(n("Jw", w), p.Jw).bond(n("b_Jw", w), wheel, n("Jw", w));
   if (drive == Drive::torque) {
     g.add_input(n("tau", w));
     g.mse(n("tau", w), Signal::input(n("tau", w))).bond(n("b_tau", w), n("tau", w), wheel);
@@ -112,15 +114,16 @@ void add_pose(BondGraph& g, const Pose& pose) {
   g.fi("theta", pose[2]).bond("b_theta", "1_w", "theta");
 }
 
-BondGraph assemble(Drive drive, const RobotParams& p, const Pose& pose) {
+BondGraph assemble(Drive drive, const RobotParams& p, const Pose& pose,
+                   WheelInertia wheel_inertia = WheelInertia::folded) {
   p.validate("params.");
   BondGraph g(std::string("twomr-") + (drive == Drive::torque ? "torque" : "voltage"));
   // Body and yaw first: the wheel subsystems attach to their junctions.
   add_body(g, p);
   add_yaw(g, p);
   for (int w = 1; w <= 3; ++w) {
-    add_motor(g, w, drive, p);
-    add_gear(g, w, drive, p);
+    add_motor(g, w, drive, p, wheel_inertia);
+    add_gear(g, w, drive, p, wheel_inertia);
     add_wheel_contact(g, w, p);
   }
   add_pose(g, pose);
@@ -231,8 +234,8 @@ class BondGraphRobot final : public RobotModel {
 
 }  // namespace
 
-BondGraph build_twomr_bond_graph(Drive drive, const RobotParams& params) {
-  return assemble(drive, params, Pose{0, 0, 0});
+BondGraph build_twomr_bond_graph(Drive drive, const RobotParams& params, WheelInertia wheel_inertia) {
+  return assemble(drive, params, Pose{0, 0, 0}, wheel_inertia);
 }
 
 std::shared_ptr<const BondGraphRobotPlan> compile_bond_graph_robot(Drive drive, const RobotParams& params) {

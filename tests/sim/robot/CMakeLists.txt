@@ -11,7 +11,8 @@ add_executable(twomr_robot_tests
   twomr_experiments_test.cpp
   twomr_params_test.cpp
   twomr_rolling_test.cpp
-  twomr_structure_test.cpp)
+  twomr_structure_test.cpp
+  twomr_wheel_inertia_test.cpp)
 target_link_libraries(twomr_robot_tests PRIVATE twomr_robot twomr_scenario GTest::gtest_main)
 target_compile_definitions(twomr_robot_tests PRIVATE TWOMR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(twomr_robot_tests DISCOVERY_TIMEOUT 60)

@@ -11,8 +11,14 @@ namespace twomr::sim {
 
 class BondGraph;
 
+// How a wheel's inertia enters the graph: folded by hand into its motor shaft's inertia
+// (J_m + J_w/N^2, the graph robots run), or as an I of its own on the wheel shaft, in derivative
+// causality, which the compiler eliminates by reflecting it through the gear
+// (docs/bondgraph-format.md, "Derivative causality and algebraic loops").
+enum class WheelInertia { folded, separate };
 // The robot's bond graph, assembled from motor, gear, wheel/ground, body, yaw and pose builders.
-BondGraph build_twomr_bond_graph(Drive drive, const RobotParams& params);
+BondGraph build_twomr_bond_graph(Drive drive, const RobotParams& params,
+                                 WheelInertia wheel_inertia = WheelInertia::folded);
 // The immutable part of a bond-graph robot: its compiled plan (graph, names, evaluation plans),
 // where the observed bonds and states are, its drive and parameters. Robots made from one share
 // it and each own only their inputs and workspace. Throws InputError for bad params.
