@@ -258,6 +258,33 @@ TEST(BondGraphDae, LoopWithStorageBalancesEnergyAndSettles) {
   EXPECT_NEAR(flow, f_star, f_star * std::exp(-R1 * t_end / L) + Bound(options, dae, 0, L * f_star, ida.stats().steps) / L);
 }
 
+TEST(BondGraphDae, AnExplicitGraphRunsAsADaeToo) {
+  // Series RLC (Se -> 1: I, R, C), under-damped, from rest: F = y' - f(y) with no algebraic
+  // variable; q(t) = C V (1 - e^{-at} (cos wd t + a/wd sin wd t)), a = R/2L, wd^2 = 1/LC - a^2.
+  const double V = 2, L = 0.5, R = 0.4, C = 0.1;
+  BondGraph g("rlc");
+  g.se("src", V).one("loop").i("coil", L).r("res", R).c("cap", C);
+  g.bond("b_src", "src", "loop").bond("b_coil", "loop", "coil").bond("b_res", "loop", "res").bond("b_cap", "loop", "cap");
+  BondGraphDae dae(g);
+  EXPECT_EQ(dae.report().path, CompileReport::Path::explicit_ode);
+  EXPECT_EQ(dae.differential(), std::vector<bool>(4, true));
+  const double a = R / (2 * L), wd = std::sqrt(1 / (L * C) - a * a), q_scale = 2 * C * V;
+  const SolverOptions options = TightSolver();
+  IdaIntegrator ida = Start(dae, options, 0.01);
+  for (int s = 1; s <= 20; ++s) {
+    const double t = 0.25 * s;
+    ida.advance_to(t);
+    const double q = C * V * (1 - std::exp(-a * t) * (std::cos(wd * t) + a / wd * std::sin(wd * t)));
+    EXPECT_NEAR(ida.y()[dae.state_index("cap")], q, Bound(options, dae, 1, q_scale, ida.stats().steps)) << "t = " << t;
+  }
+  // An eliminated plan is CompiledBondGraph's alone.
+  BondGraph geared("geared");
+  geared.se("motor", 1).one("a").i("J1", 1).tf("gear", 2).one("b").i("J2", 1);
+  geared.bond("b_m", "motor", "a").bond("b_1", "a", "J1").bond("b_gi", "a", "gear").bond("b_go", "gear", "b")
+      .bond("b_2", "b", "J2");
+  EXPECT_THROW(BondGraphDae{geared}, InputError);
+}
+
 TEST(BondGraphDae, JacobianIsTheResidualsDerivative) {
   // dF/dy + cj dF/dy' against central differences of the residual, on a graph with both kinds of
   // algebraic variable and a nonlinear law. Central differences with step h err by O(h^2 F^(3))
