@@ -86,6 +86,33 @@ T signal_value(const HoistedSignal& s, T input) {
   return s.gain * apply_function(s.function, input) + T{s.offset};
 }
 
+// An element eliminated from derivative causality (plan_eliminate.cpp): the null source that
+// stands for it writes `slot` (0 for the dynamics); evaluate() runs the plan a second time with
+// its true effort (I) or flow (C) there, gain * xdot[state], which reaches every variable of the
+// rigid chain, and leaves that value in report_slot, where the bond's accessor reads it.
+struct Eliminated {
+  std::uint32_t slot;
+  std::uint32_t report_slot;
+  std::uint32_t state;
+  double gain;
+};
+
+// An algebraic variable of the DAE path (plan_dae.cpp), y[index] with y = [states, algebraic]:
+//   derivative storage  its effort (I) or flow (C), written into read_slot for the plan; residual
+//                       y[index] - gain * d/dt v[residual_slot] (gain = s * inertance or capacitance,
+//                       residual_slot its flow (I) or effort (C), a linear function of the states)
+//   torn resistor       its flow, which its law reads from read_slot; residual y[index] -
+//                       v[residual_slot], the flow the rest of the graph gives its bond
+struct Algebraic {
+  std::size_t element;
+  bool derivative;
+  std::uint32_t index;
+  std::uint32_t read_slot;
+  std::uint32_t residual_slot;
+  double gain;
+};
+enum class DaeRole : std::uint8_t { none, derivative_storage, torn_resistor };
+
 // An operation before scheduling, with the element that owns it and the slots it reads.
 struct PendingOp {
   Operation op;
@@ -103,6 +130,13 @@ struct CompiledBondGraph::Plan {
   BondGraph graph;
   std::vector<EffortSetter> causality;
   CompileOptions options;
+  CompileReport report;
+  // Per element of graph: the stand-in of an eliminated storage element (it supplies no power).
+  std::vector<bool> null_source;
+  std::vector<plan::Eliminated> eliminated;
+  // The DAE path: per element its role (empty on the other paths), and the algebraic variables.
+  std::vector<plan::DaeRole> dae_role;
+  std::vector<plan::Algebraic> algebraic;
 
   // Compilation: every effort and flow, scheduled (ops), and the same with scalings folded into
   // the junction sums that read them (folded_ops, fold_scalings), which leaves the folded slots
@@ -130,6 +164,14 @@ struct CompiledBondGraph::Plan {
   std::size_t input_count = 0;
   std::size_t slot_count = 0;
 
+  // plan_eliminate.cpp: causality for `given`, eliminating linear storage in derivative
+  // causality where a rigid chain ties it to other storage, then compile(); fills report.
+  void build(BondGraph given);
+  // plan_eliminate.cpp: the eliminated path for `given`, whose assignment threw `original`.
+  void eliminate(const BondGraph& given, const CausalityError& original);
+  // plan_dae.cpp: the DAE path for `given` (storage in derivative causality kept as algebraic
+  // efforts or flows, resistive loops torn); throws CausalityError for what it cannot formulate.
+  void formulate_dae(const BondGraph& given, const CausalityError& original);
   // plan_compile.cpp: everything above from graph, causality and options.
   void compile();
   // plan_schedule.cpp: `pending` in an order where each operation reads only slots written before

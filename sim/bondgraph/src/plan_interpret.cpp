@@ -266,6 +266,16 @@ void CompiledBondGraph::evaluate(double t, std::span<const double> x) {
   thread_local std::vector<double> scratch;
   scratch.resize(p.state_names.size());
   p.run<double>(p.full, t, x.data(), w.values.data(), scratch.data(), w.last_supplied, w.last_dissipated);
+  if (p.eliminated.empty()) return;
+  // The eliminated elements' true efforts (flows) follow from the derivatives of the states they
+  // were reflected onto; a second pass carries them through the chains, so that every effort and
+  // flow is that of the graph as given. The stand-ins' slots go back to 0 for rhs().
+  for (const plan::Eliminated& e : p.eliminated) w.values[e.slot] = e.gain * scratch[e.state];
+  p.run<double>(p.full, t, x.data(), w.values.data(), scratch.data(), w.last_supplied, w.last_dissipated);
+  for (const plan::Eliminated& e : p.eliminated) {
+    w.values[e.report_slot] = w.values[e.slot];
+    w.values[e.slot] = 0.0;
+  }
 }
 
 void CompiledBondGraph::evaluate_flows(const FlowProbe& probe, double t, std::span<const double> x) {
@@ -273,5 +283,11 @@ void CompiledBondGraph::evaluate_flows(const FlowProbe& probe, double t, std::sp
   if (probe.plan != &p) throw std::invalid_argument("evaluate_flows: the probe belongs to another plan");
   p.run_batches<double>(probe.program, t, x.data(), impl_->values.data());
 }
+
+// The elimination's check (plan_eliminate.cpp) and the DAE path (plan_dae.cpp) run plans too.
+template void CompiledBondGraph::Plan::run<double>(const plan::Program&, double, const double*, double*, double*,
+                                                   double&, double&) const;
+template void CompiledBondGraph::Plan::run<plan::Dual>(const plan::Program&, double, const plan::Dual*, plan::Dual*,
+                                                       plan::Dual*, plan::Dual&, plan::Dual&) const;
 
 }  // namespace twomr::sim
