@@ -13,6 +13,7 @@ option(TWOMR_SANITIZE "Build everything with AddressSanitizer + UndefinedBehavio
 option(TWOMR_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
 option(TWOMR_BUILD_BENCH "Build the Google Benchmark programs in bench/" ON)
 option(TWOMR_BUILD_TESTS "Build the GoogleTest suites in tests/" ON)
+option(TWOMR_BUILD_PYTHON "Build the in-process Python module twomr in python/ (pybind11)" ON)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 if(TWOMR_SANITIZE)
@@ -35,6 +36,9 @@ add_subdirectory(protocol)
 add_subdirectory(render)
 add_subdirectory(server)
 add_subdirectory(clients)
+if(TWOMR_BUILD_PYTHON)
+  add_subdirectory(python)
+endif()
 
 if(TWOMR_BUILD_TESTS)
   find_package(GTest REQUIRED)

@@ -4,7 +4,7 @@
 # most of an instrumented build's compile time.
 set(TWOMR_TEST_COMPILE_OPTIONS "" CACHE STRING "Extra compile options for the test executables' own sources")
 add_compile_options(${TWOMR_TEST_COMPILE_OPTIONS})
-foreach(part sim protocol render server clients docs layout)
+foreach(part sim protocol render server clients python docs layout)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
     add_subdirectory(${part})
   endif()

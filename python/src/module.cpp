@@ -1,0 +1,556 @@
+// twomr._twomr: the compiled half of the Python package `twomr` (docs/python.md). It wraps the
+// scenario library (Simulation, run_scenario) and the renderer; twomr/__init__.py re-exports it
+// with the exception classes of twomr/_errors.py, which the C++ errors are translated into here.
+//
+// The GIL is released around everything that takes long (integration, scenario runs, pictures),
+// so Python threads that step different simulations run on different cores. A Simulation may be
+// shared between threads: a mutex per simulation puts its calls one after the other, and it is
+// always taken with the GIL released, so a thread waiting for it never blocks the interpreter.
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <set>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "convert.hpp"
+#include "sim_tracks.hpp"
+#include "twomr/core/errors.hpp"
+#include "twomr/ode/integrator.hpp"
+#include "twomr/render/errors.hpp"
+#include "twomr/render/renderer.hpp"
+#include "twomr/scenario/json.hpp"
+#include "twomr/scenario/simulation.hpp"
+#include "twomr/scenario/thread_pool.hpp"
+
+namespace twomr::python {
+namespace {
+
+// ---- errors ---------------------------------------------------------------------------------
+
+// Sets the Python error to twomr._errors.<name>(*args).
+void set_python_error(const char* name, const py::tuple& args) {
+  const py::object type = py::module_::import("twomr._errors").attr(name);
+  const py::object error = type(*args);
+  PyErr_SetObject(type.ptr(), error.ptr());
+}
+
+// The message always names the field; most of the library's messages start with it already.
+std::string with_field(const std::string& field, const std::string& message) {
+  if (field.empty() || message.rfind(field, 0) == 0) return message;
+  return field + ": " + message;
+}
+
+void translate_exception(std::exception_ptr pointer) {
+  try {
+    if (pointer) std::rethrow_exception(pointer);
+  } catch (const sim::UnknownRobot& e) {
+    set_python_error("UnknownRobotError", py::make_tuple(with_field("robot", e.what()), "robot", e.id()));
+  } catch (const sim::InputError& e) {
+    set_python_error("InputError", py::make_tuple(with_field(e.field(), e.what()), e.field()));
+  } catch (const sim::SolverError& e) {
+    set_python_error("SolverError", py::make_tuple(e.what(), e.t_reached_s(), e.cvode_flag()));
+  } catch (const render::RenderError& e) {
+    switch (e.kind()) {
+      case render::RenderErrorKind::invalid_request:
+      case render::RenderErrorKind::limit_exceeded:
+        set_python_error("InputError", py::make_tuple(with_field(e.field(), e.what()), e.field()));
+        return;
+      case render::RenderErrorKind::unknown_robot:
+        set_python_error("UnknownRobotError", py::make_tuple(with_field(e.field(), e.what()), e.field(), ""));
+        return;
+      case render::RenderErrorKind::backend:
+        break;
+    }
+    set_python_error("RenderError", py::make_tuple(std::string("rendering failed: ") + e.what(), e.field()));
+  }
+}
+
+// ---- values -----------------------------------------------------------------------------------
+
+std::size_t read_threads(py::handle value) {
+  const nlohmann::json j = to_json(value, "threads");
+  if (!j.is_number_integer() || j.get<long long>() < 1 || j.get<long long>() > 1024) {
+    throw sim::InputError("threads", "threads must be an integer from 1 to 1024");
+  }
+  return static_cast<std::size_t>(j.get<long long>());
+}
+
+// The calling thread takes part in the work, so N threads need N - 1 workers.
+std::unique_ptr<sim::ThreadPool> make_pool(std::size_t threads) {
+  if (threads <= 1) return nullptr;
+  return std::make_unique<sim::ThreadPool>(threads - 1);
+}
+
+// n rows of three columns, interleaved into one (n, 3) array.
+py::array_t<double> rows_of_three(const std::vector<double>& a, const std::vector<double>& b,
+                                  const std::vector<double>& c) {
+  const std::size_t n = a.size();
+  py::array_t<double> array({static_cast<py::ssize_t>(n), static_cast<py::ssize_t>(3)});
+  double* out = array.mutable_data();
+  for (std::size_t i = 0; i < n; ++i) {
+    out[3 * i] = a[i];
+    out[3 * i + 1] = b[i];
+    out[3 * i + 2] = c[i];
+  }
+  return array;
+}
+
+struct PyTrajectory {
+  std::string id;
+  py::array_t<double> t, pose, velocity, wheel_speed;
+
+  explicit PyTrajectory(const sim::Trajectory& trajectory)
+      : id(trajectory.id),
+        t(column(trajectory.t_s)),
+        pose(rows_of_three(trajectory.x_m, trajectory.y_m, trajectory.theta_rad)),
+        velocity(rows_of_three(trajectory.vx_m_s, trajectory.vy_m_s, trajectory.omega_rad_s)),
+        wheel_speed(rows_of_three(trajectory.wheel_speed_rad_s[0], trajectory.wheel_speed_rad_s[1],
+                                  trajectory.wheel_speed_rad_s[2])) {}
+
+  py::ssize_t size() const { return t.shape(0); }
+};
+
+// Column k of an (n, 3) array, as a view.
+py::object column_of(const py::array_t<double>& array, int k) {
+  return array[py::make_tuple(py::slice(py::none(), py::none(), py::none()), k)];
+}
+
+py::dict trajectories_dict(const std::vector<sim::Trajectory>& trajectories) {
+  py::dict out;
+  for (const sim::Trajectory& trajectory : trajectories) out[py::str(trajectory.id)] = PyTrajectory(trajectory);
+  return out;
+}
+
+py::dict states_dict(const std::vector<sim::RobotState>& states) {
+  py::dict out;
+  for (const sim::RobotState& state : states) out[py::str(state.id)] = state_dict(state);
+  return out;
+}
+
+py::dict stats_dict(const sim::IntegratorStats& stats) {
+  py::dict out;
+  out["steps"] = stats.steps;
+  out["rhs_evals"] = stats.rhs_evals;
+  out["jacobian_evals"] = stats.jacobian_evals;
+  out["nonlinear_iters"] = stats.nonlinear_iters;
+  out["error_test_fails"] = stats.error_test_fails;
+  out["reinits"] = stats.reinits;
+  return out;
+}
+
+// ---- pictures ---------------------------------------------------------------------------------
+
+// Immutable and safe to share between threads; each thread keeps its own off-screen context.
+const render::Renderer& renderer() {
+  static const render::Renderer instance{render::RenderOptions{}};
+  return instance;
+}
+
+// render()'s title: the given string, or the default caption.
+std::string caption(py::handle title, const std::string& fallback) {
+  if (title.is_none()) return fallback;
+  if (!PyUnicode_Check(title.ptr())) throw sim::InputError("title", "title must be a string");
+  return title.cast<std::string>();
+}
+
+// The keyword arguments of render(), checked like sim.render's params (same field names).
+render::RenderRequest render_request(int width, int height, py::handle robots, py::handle window,
+                                     const std::string& title, const std::vector<std::string>& ids) {
+  render::RenderRequest request;
+  request.width_px = width;
+  request.height_px = height;
+  request.title = title;
+  if (!robots.is_none()) {
+    const nlohmann::json list = to_json(robots, "robots");
+    if (!list.is_array()) throw sim::InputError("robots", "robots must be a list of robot ids");
+    std::vector<std::string> selected;
+    std::set<std::string> seen;
+    for (std::size_t i = 0; i < list.size(); ++i) {
+      const std::string field = "robots[" + std::to_string(i) + "]";
+      if (!list[i].is_string()) throw sim::InputError(field, field + " must be a robot id (a string)");
+      const std::string id = list[i].get<std::string>();
+      if (std::find(ids.begin(), ids.end(), id) == ids.end()) {
+        set_python_error("UnknownRobotError",
+                         py::make_tuple(field + ": unknown robot '" + id + "'", field, id));
+        throw py::error_already_set();
+      }
+      if (!seen.insert(id).second) throw sim::InputError(field, field + ": robot '" + id + "' is listed twice");
+      selected.push_back(id);
+    }
+    request.robots = std::move(selected);
+  }
+  if (!window.is_none()) {
+    const nlohmann::json corners = to_json(window, "window");
+    if (!corners.is_array() || corners.size() != 4) {
+      throw sim::InputError("window", "window must be [x0, y0, x1, y1] (4 numbers, metres)");
+    }
+    std::array<double, 4> box{};
+    for (std::size_t k = 0; k < 4; ++k) {
+      const std::string field = "window[" + std::to_string(k) + "]";
+      if (!corners[k].is_number()) throw sim::InputError(field, field + " must be a number");
+      box[k] = corners[k].get<double>();
+    }
+    request.window_m = box;
+  }
+  return request;
+}
+
+py::bytes render_tracks(const render::RenderRequest& request, const std::vector<render::RobotTrack>& tracks) {
+  std::vector<std::uint8_t> png;
+  {
+    py::gil_scoped_release nogil;
+    png = renderer().render_png(request, tracks);
+  }
+  return py::bytes(reinterpret_cast<const char*>(png.data()), png.size());
+}
+
+// ---- run_scenario -------------------------------------------------------------------------------
+
+struct PyResult {
+  std::string name;
+  double t = 0;
+  py::dict trajectories;
+  py::dict final;
+  std::vector<render::RobotTrack> tracks;  // for render(), in the scenario's robot order
+  std::vector<std::string> ids;
+};
+
+PyResult run_scenario_py(py::handle scenario_value, py::handle threads_value) {
+  const nlohmann::json document = to_json(scenario_value, "");
+  const sim::Scenario scenario = sim::parse_scenario(document);
+  const std::size_t threads = read_threads(threads_value);
+  sim::ScenarioResult result;
+  std::vector<render::RobotTrack> tracks;
+  {
+    py::gil_scoped_release nogil;
+    const std::unique_ptr<sim::ThreadPool> pool = make_pool(threads);
+    result = sim::run_scenario(scenario, pool.get());
+    tracks = render::tracks_from(result.trajectories, scenario.config.robots);
+  }
+  PyResult out;
+  out.name = result.name;
+  out.t = result.t_s;
+  out.trajectories = trajectories_dict(result.trajectories);
+  out.final = states_dict(result.final_states);
+  out.tracks = std::move(tracks);
+  for (const sim::RobotSpec& spec : scenario.config.robots) out.ids.push_back(spec.id);
+  return out;
+}
+
+// ---- Simulation ----------------------------------------------------------------------------------
+
+class PySimulation {
+ public:
+  PySimulation(py::handle robots, py::handle sample_dt, py::handle solver, py::handle name, py::handle threads) {
+    py::dict config;
+    config["robots"] = robots;
+    if (!sample_dt.is_none()) config["sample_dt"] = sample_dt;
+    if (!solver.is_none()) config["solver"] = solver;
+    if (!name.is_none()) config["name"] = name;
+    sim::SimulationConfig parsed = sim::parse_simulation_config(to_json(config, ""), "");
+    const std::size_t thread_count = read_threads(threads);
+    py::gil_scoped_release nogil;
+    simulation_ = std::make_unique<sim::Simulation>(std::move(parsed));
+    pool_ = make_pool(thread_count);
+  }
+
+  // Runs f(simulation) with the GIL released and the simulation's mutex held; f must not touch
+  // Python objects.
+  template <class F>
+  auto locked(F&& f) const {
+    py::gil_scoped_release nogil;
+    const std::lock_guard<std::mutex> lock(mutex_);
+    return f(*simulation_);
+  }
+
+  double command(const std::string& robot, py::handle torque, py::handle voltage, py::handle at) {
+    if (!torque.is_none() && !voltage.is_none()) {
+      throw sim::InputError("voltage", "give torque or voltage, not both");
+    }
+    if (torque.is_none() && voltage.is_none()) {
+      throw sim::InputError("torque", "one of torque or voltage is required");
+    }
+    const sim::Drive given = torque.is_none() ? sim::Drive::voltage : sim::Drive::torque;
+    const std::string key = sim::to_string(given);
+    const sim::Vec3 value = to_vec3(torque.is_none() ? voltage : torque, key);
+    std::optional<double> at_s;
+    if (!at.is_none()) {
+      at_s = to_number(at, "at");
+      if (*at_s < 0) throw sim::InputError("at", "at must be >= 0");
+    }
+    return locked([&](sim::Simulation& s) {
+      const sim::Drive drive = s.drive(robot);  // UnknownRobot first, as the server answers
+      if (drive != given) {
+        throw sim::InputError(key, "robot '" + robot + "' is in " + sim::to_string(drive) + " drive: send " +
+                                       sim::to_string(drive));
+      }
+      const double from = at_s.value_or(s.t());
+      try {
+        s.command(robot, from, value);
+      } catch (const sim::InputError& e) {
+        throw sim::InputError("at", e.what());
+      }
+      return std::max(from, s.t());
+    });
+  }
+
+  double step(py::handle dt_value) {
+    const double dt = to_number(dt_value, "dt");
+    if (!(dt > 0)) throw sim::InputError("dt", "dt must be > 0");
+    return locked([&](sim::Simulation& s) {
+      const double end = s.t() + dt;
+      if (!std::isfinite(end) || !(end > s.t())) {
+        throw sim::InputError("dt", "dt is too small to advance the simulation time");
+      }
+      try {
+        s.advance_to(end, pool_.get());
+      } catch (const sim::InputError& e) {
+        throw sim::InputError("dt", e.what());
+      }
+      return s.t();
+    });
+  }
+
+  py::object state(py::handle robot) const {
+    if (robot.is_none()) return states_dict(locked([](sim::Simulation& s) { return s.states(); }));
+    const std::string id = robot_id(robot);
+    return state_dict(locked([&](sim::Simulation& s) { return s.state(id); }));
+  }
+
+  PyTrajectory trajectory(py::handle robot, py::handle since, py::handle stride) const {
+    const std::string id = robot_id(robot);
+    const double since_s = read_since(since);
+    const std::size_t every = read_stride(stride);
+    return PyTrajectory(locked([&](sim::Simulation& s) { return s.trajectory(id, since_s, every); }));
+  }
+
+  py::dict trajectories(py::handle since, py::handle stride) const {
+    const double since_s = read_since(since);
+    const std::size_t every = read_stride(stride);
+    return trajectories_dict(locked([&](sim::Simulation& s) { return s.trajectories(since_s, every); }));
+  }
+
+  py::bytes render(int width, int height, py::handle robots, py::handle window, py::handle title) const {
+    const render::RenderRequest request =
+        render_request(width, height, robots, window, caption(title, name()), robot_ids());
+    // The samples are copied under the mutex; the drawing happens off the simulation.
+    const std::vector<render::RobotTrack> tracks =
+        locked([](sim::Simulation& s) { return render::tracks_from(s); });
+    return render_tracks(request, tracks);
+  }
+
+  py::dict stats(py::handle robot) const {
+    const std::string id = robot_id(robot);
+    return stats_dict(locked([&](sim::Simulation& s) { return s.stats(id); }));
+  }
+
+  std::string drive(py::handle robot) const {
+    const std::string id = robot_id(robot);
+    return sim::to_string(locked([&](sim::Simulation& s) { return s.drive(id); }));
+  }
+
+  double t() const {
+    return locked([](sim::Simulation& s) { return s.t(); });
+  }
+  // Fixed at creation: read without the mutex.
+  const std::string& name() const { return simulation_->name(); }
+  double sample_dt() const { return simulation_->sample_dt(); }
+  const std::vector<std::string>& robot_ids() const { return simulation_->robot_ids(); }
+
+ private:
+  static std::string robot_id(py::handle robot) {
+    if (!PyUnicode_Check(robot.ptr())) throw sim::InputError("robot", "robot must be a robot id (a string)");
+    return robot.cast<std::string>();
+  }
+  static double read_since(py::handle since) {
+    const double value = to_number(since, "since");
+    if (value < 0) throw sim::InputError("since", "since must be >= 0");
+    return value;
+  }
+  static std::size_t read_stride(py::handle stride) {
+    const nlohmann::json j = to_json(stride, "stride");
+    if (!j.is_number_integer() || j.get<long long>() < 1) {
+      throw sim::InputError("stride", "stride must be an integer >= 1");
+    }
+    return static_cast<std::size_t>(j.get<long long>());
+  }
+
+  std::unique_ptr<sim::Simulation> simulation_;
+  std::unique_ptr<sim::ThreadPool> pool_;
+  mutable std::mutex mutex_;
+};
+
+}  // namespace
+}  // namespace twomr::python
+
+namespace {
+
+using namespace twomr::python;
+using namespace pybind11::literals;
+
+constexpr const char* kRunScenarioDoc = R"doc(run_scenario(scenario, threads=1) -> Result
+
+Run a scenario to its end and return its Result.
+
+scenario is a dict of the scenario file's shape (docs/protocol.md "Scenario"): {"name"?,
+"description"?, "duration", "robots", "sample_dt"?, "solver"?}, e.g. json.load() of one of
+scenarios/*.json. It is checked by the same code as twomr-sim's and the server's, and the numbers
+are bit for bit those of `twomr-sim run`. threads: robots advance on that many threads; the
+result does not depend on it. The GIL is released while the scenario runs.
+
+Raises InputError (a ValueError) naming the field at fault, e.g. "robots[0].params.m", and
+SolverError if the integrator fails.)doc";
+
+constexpr const char* kSimulationDoc = R"doc(Simulation(robots, *, sample_dt=0.01, solver=None, name="", threads=1)
+
+A simulation of several robots on one clock, as sim.create makes on the server: every robot starts
+at rest at its pose at t = 0, and a sample of each is recorded at every multiple of sample_dt.
+
+robots: a list of robot specs (dicts, docs/protocol.md "Robot spec"): {"id", "preset"?, "params"?,
+"pose"?, "drive"?, "model"?, "commands"?}. solver: {"rtol"?, "atol"?, "max_step"?,
+"max_num_steps"?, "analytic_jacobian"?}. threads: the robots of one step advance on that many
+threads (the results do not depend on it).
+
+Methods release the GIL while they integrate or draw, so several Python threads can step several
+simulations at once. One simulation may be shared by threads: its calls then run one at a time.)doc";
+
+}  // namespace
+
+PYBIND11_MODULE(_twomr, m) {
+  m.doc() = "The compiled part of the twomr package; use `import twomr`.";
+  m.attr("__version__") = TWOMR_VERSION;
+  py::register_exception_translator(&translate_exception);
+
+  py::class_<PyTrajectory>(m, "Trajectory", R"doc(One robot's samples, one row per sample time.
+
+Attributes are NumPy arrays: t (n,) in s; pose (n, 3) as [X m, Y m, theta rad] in the world frame;
+velocity (n, 3) as [vx m/s, vy m/s, omega rad/s] in the body frame; wheel_speed (n, 3) in rad/s,
+one column per wheel. x, y, theta, vx, vy and omega are views of single columns.)doc")
+      .def_readonly("id", &PyTrajectory::id, "The robot's id.")
+      .def_readonly("t", &PyTrajectory::t, "Sample times (s), shape (n,).")
+      .def_readonly("pose", &PyTrajectory::pose, "[X m, Y m, theta rad] per sample, shape (n, 3).")
+      .def_readonly("velocity", &PyTrajectory::velocity,
+                    "[vx m/s, vy m/s, omega rad/s] per sample, body frame, shape (n, 3).")
+      .def_readonly("wheel_speed", &PyTrajectory::wheel_speed,
+                    "Wheel shaft speeds (rad/s) per sample, shape (n, 3).")
+      .def_property_readonly("x", [](const PyTrajectory& t) { return column_of(t.pose, 0); }, "pose[:, 0] (m).")
+      .def_property_readonly("y", [](const PyTrajectory& t) { return column_of(t.pose, 1); }, "pose[:, 1] (m).")
+      .def_property_readonly("theta", [](const PyTrajectory& t) { return column_of(t.pose, 2); },
+                             "pose[:, 2] (rad).")
+      .def_property_readonly("vx", [](const PyTrajectory& t) { return column_of(t.velocity, 0); },
+                             "velocity[:, 0] (m/s).")
+      .def_property_readonly("vy", [](const PyTrajectory& t) { return column_of(t.velocity, 1); },
+                             "velocity[:, 1] (m/s).")
+      .def_property_readonly("omega", [](const PyTrajectory& t) { return column_of(t.velocity, 2); },
+                             "velocity[:, 2] (rad/s).")
+      .def("__len__", &PyTrajectory::size, "The number of samples.")
+      .def(
+          "to_dataframe",
+          [](const PyTrajectory& t) {
+            py::dict columns;
+            columns["t"] = t.t;
+            const char* names[] = {"x", "y", "theta", "vx", "vy", "omega"};
+            for (int k = 0; k < 3; ++k) columns[names[k]] = column_of(t.pose, k);
+            for (int k = 0; k < 3; ++k) columns[names[3 + k]] = column_of(t.velocity, k);
+            for (int k = 0; k < 3; ++k) columns[py::str("wheel_speed_" + std::to_string(k + 1))] = column_of(t.wheel_speed, k);
+            return py::module_::import("pandas").attr("DataFrame")(columns);
+          },
+          "The samples as a pandas DataFrame: columns t, x, y, theta, vx, vy, omega, wheel_speed_1..3.")
+      .def("__repr__", [](const PyTrajectory& t) {
+        return "<twomr.Trajectory '" + t.id + "' with " + std::to_string(t.size()) + " samples>";
+      });
+
+  py::class_<PyResult>(m, "Result", R"doc(What run_scenario returns.
+
+name: the scenario's name; t: the time reached (s); trajectories: {robot id: Trajectory};
+final: {robot id: state dict}, with the members of the protocol's robot state: "id", "t",
+"pose", "velocity", "wheel_speed", "current", "slip" (NumPy arrays of 3) and "energy"
+({"dissipated", "stored", "supplied"} in J). Robots are in the scenario's order.)doc")
+      .def_readonly("name", &PyResult::name, "The scenario's name.")
+      .def_readonly("t", &PyResult::t, "The time the run reached (s): the scenario's duration.")
+      .def_readonly("trajectories", &PyResult::trajectories, "{robot id: Trajectory}, in the scenario's order.")
+      .def_readonly("final", &PyResult::final, "{robot id: final state dict}, in the scenario's order.")
+      .def(
+          "render",
+          [](const PyResult& r, int width, int height, py::handle robots, py::handle window, py::handle title) {
+            return render_tracks(render_request(width, height, robots, window, caption(title, r.name), r.ids),
+                                 r.tracks);
+          },
+          "width"_a = 800, "height"_a = 800, py::kw_only(), "robots"_a = py::none(), "window"_a = py::none(),
+          "title"_a = py::none(),
+          R"doc(render(width=800, height=800, *, robots=None, window=None, title=None) -> bytes
+
+The trajectories drawn from above as a PNG (docs/rendering.md), the picture `twomr-sim run --png`
+draws. robots: the ids to draw (default all); window: [x0, y0, x1, y1] in metres (default: fit
+every sample); title: the caption (default the scenario's name). The GIL is released while drawing.)doc")
+      .def("__repr__", [](const PyResult& r) {
+        return "<twomr.Result '" + r.name + "' t=" + py::repr(py::float_(r.t)).cast<std::string>() + " with " +
+               std::to_string(r.ids.size()) + " robots>";
+      });
+
+  m.def("run_scenario", &run_scenario_py, "scenario"_a, "threads"_a = 1, kRunScenarioDoc);
+
+  py::class_<PySimulation>(m, "Simulation", kSimulationDoc)
+      .def(py::init<py::handle, py::handle, py::handle, py::handle, py::handle>(), "robots"_a, py::kw_only(),
+           "sample_dt"_a = py::none(), "solver"_a = py::none(), "name"_a = py::none(), "threads"_a = 1)
+      .def_property_readonly("t", &PySimulation::t, "The current sim time (s).")
+      .def_property_readonly("name", &PySimulation::name, "The simulation's name.")
+      .def_property_readonly("sample_dt", &PySimulation::sample_dt, "The sample interval (s).")
+      .def_property_readonly("robots", &PySimulation::robot_ids, "The robot ids, in the order given.")
+      .def("command", &PySimulation::command, "robot"_a, py::kw_only(), "torque"_a = py::none(),
+           "voltage"_a = py::none(), "at"_a = py::none(),
+           R"doc(command(robot, *, torque=None | voltage=None, at=None) -> float
+
+Hold the robot's input at three numbers from time `at` (s, default now) until its next command:
+wheel-shaft torques (N m) for a torque-drive robot, armature voltages (V) for a voltage-drive one;
+give the one that matches the robot's drive. A command at the current time applies at once, a
+later one is scheduled. Returns the time it holds from. (velocity= comes with the velocity
+controller, not built yet.)
+
+Raises UnknownRobotError for an unknown robot, InputError naming "torque", "voltage" or "at".)doc")
+      .def("step", &PySimulation::step, "dt"_a,
+           R"doc(step(dt) -> float
+
+Advance every robot by dt seconds of sim time (recording samples on the way) and return the new
+time, which is exactly t + dt (within round-off of a sample boundary: that boundary). The GIL is
+released meanwhile.
+
+Raises InputError("dt") for a dt that is not > 0 or too small to move the clock, and SolverError
+if the integrator fails: the simulation is then back at error.t, the last sample time every
+robot reached, and stays usable.)doc")
+      .def("state", &PySimulation::state, "robot"_a = py::none(),
+           R"doc(state(robot=None) -> dict
+
+The robot's current state as a dict ("id", "t", "pose", "velocity", "wheel_speed", "current",
+"slip" as NumPy arrays of 3, "energy" as {"dissipated", "stored", "supplied"}); without a robot,
+{robot id: state dict} of every robot.)doc")
+      .def("trajectory", &PySimulation::trajectory, "robot"_a, py::kw_only(), "since"_a = 0.0, "stride"_a = 1,
+           R"doc(trajectory(robot, *, since=0.0, stride=1) -> Trajectory
+
+The robot's samples with t >= since, every stride-th one.)doc")
+      .def("trajectories", &PySimulation::trajectories, py::kw_only(), "since"_a = 0.0, "stride"_a = 1,
+           "trajectories(*, since=0.0, stride=1) -> {robot id: Trajectory}")
+      .def("render", &PySimulation::render, "width"_a = 800, "height"_a = 800, py::kw_only(),
+           "robots"_a = py::none(), "window"_a = py::none(), "title"_a = py::none(),
+           R"doc(render(width=800, height=800, *, robots=None, window=None, title=None) -> bytes
+
+The trajectories so far drawn from above as a PNG (docs/rendering.md), as sim.render draws them.
+robots: the ids to draw (default all); window: [x0, y0, x1, y1] in metres (default: fit every
+sample); title: the caption (default the simulation's name). The GIL is released while drawing.)doc")
+      .def("stats", &PySimulation::stats, "robot"_a,
+           "stats(robot) -> dict: the robot's integrator counters (steps, rhs_evals, jacobian_evals, ...).")
+      .def("drive", &PySimulation::drive, "robot"_a, "drive(robot) -> 'torque' or 'voltage'.")
+      .def("__repr__", [](const PySimulation& s) {
+        std::string ids;
+        for (const std::string& id : s.robot_ids()) ids += (ids.empty() ? "'" : ", '") + id + "'";
+        return "<twomr.Simulation '" + s.name() + "' t=" + py::repr(py::float_(s.t())).cast<std::string>() +
+               " robots=[" + ids + "]>";
+      });
+}
