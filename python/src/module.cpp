@@ -10,6 +10,9 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <algorithm>
+#include <array>
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <mutex>
@@ -196,7 +199,11 @@ render::RenderRequest render_request(int width, int height, py::handle robots, p
       const std::string field = "window[" + std::to_string(k) + "]";
       if (!corners[k].is_number()) throw sim::InputError(field, field + " must be a number");
       box[k] = corners[k].get<double>();
+      if (!std::isfinite(box[k])) throw sim::InputError(field, field + " must be finite");
     }
+    // As sim.render checks it: the corner that is not beyond the other one is at fault.
+    if (!(box[2] > box[0])) throw sim::InputError("window[2]", "window[2] (x1) must be greater than window[0] (x0)");
+    if (!(box[3] > box[1])) throw sim::InputError("window[3]", "window[3] (y1) must be greater than window[1] (y0)");
     request.window_m = box;
   }
   return request;
