@@ -19,6 +19,7 @@ set(twomr_python_test_env
   "TWOMR_SIM=$<TARGET_FILE:twomr-sim>"
   "TWOMR_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
   "TWOMR_BUILD_DIR=${PROJECT_BINARY_DIR}"
+  "TWOMR_CMAKE=${CMAKE_COMMAND}"
   "MPLBACKEND=Agg"
   "PYTHONDONTWRITEBYTECODE=1")
 foreach(suite module threads errors install example)
