@@ -277,7 +277,8 @@ class PySimulation {
     return f(*simulation_);
   }
 
-  double command(const std::string& robot, py::handle torque, py::handle voltage, py::handle at) {
+  double command(py::handle robot_value, py::handle torque, py::handle voltage, py::handle at) {
+    const std::string robot = robot_id(robot_value);
     if (!torque.is_none() && !voltage.is_none()) {
       throw sim::InputError("voltage", "give torque or voltage, not both");
     }
@@ -432,6 +433,10 @@ simulations at once. One simulation may be shared by threads: its calls then run
 
 PYBIND11_MODULE(_twomr, m) {
   m.doc() = "The compiled part of the twomr package; use `import twomr`.";
+  // The docstrings start with hand-written signatures in Python terms; pybind11's own would name
+  // the C++ types (handle) and repeat them.
+  py::options options;
+  options.disable_function_signatures();
   m.attr("__version__") = TWOMR_VERSION;
   py::register_exception_translator(&translate_exception);
 
@@ -469,7 +474,7 @@ one column per wheel. x, y, theta, vx, vy and omega are views of single columns.
             for (int k = 0; k < 3; ++k) columns[py::str("wheel_speed_" + std::to_string(k + 1))] = column_of(t.wheel_speed, k);
             return py::module_::import("pandas").attr("DataFrame")(columns);
           },
-          "The samples as a pandas DataFrame: columns t, x, y, theta, vx, vy, omega, wheel_speed_1..3.")
+          "to_dataframe() -> pandas.DataFrame\n\nThe samples as a pandas DataFrame: columns t, x, y, theta, vx, vy, omega, wheel_speed_1..3.")
       .def("__repr__", [](const PyTrajectory& t) {
         return "<twomr.Trajectory '" + t.id + "' with " + std::to_string(t.size()) + " samples>";
       });

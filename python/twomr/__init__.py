@@ -42,6 +42,7 @@ __all__ = [
 ]
 
 # The compiled classes show up as twomr.X (help(), repr(), pickling names), not twomr._twomr.X.
-for _name in ("Result", "Simulation", "Trajectory", "run_scenario"):
+for _name in ("Result", "Simulation", "Trajectory", "run_scenario",
+              "InputError", "UnknownRobotError", "SolverError", "RenderError"):
     globals()[_name].__module__ = __name__
 del _name
