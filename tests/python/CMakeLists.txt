@@ -22,6 +22,17 @@ set(twomr_python_test_env
   "TWOMR_CMAKE=${CMAKE_COMMAND}"
   "MPLBACKEND=Agg"
   "PYTHONDONTWRITEBYTECODE=1")
+if(TWOMR_SANITIZE)
+  # The interpreter is not instrumented, so the ASan runtime has to be loaded before everything
+  # else for the instrumented module to load at all. Leak checking stays off for these tests
+  # only: the interpreter keeps its own objects alive at exit by design, which LeakSanitizer
+  # would report as leaks that are not the module's.
+  execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libasan.so
+                  OUTPUT_VARIABLE twomr_asan_runtime OUTPUT_STRIP_TRAILING_WHITESPACE)
+  list(APPEND twomr_python_test_env
+    "LD_PRELOAD=${twomr_asan_runtime}"
+    "ASAN_OPTIONS=detect_leaks=0:abort_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1:check_initialization_order=1")
+endif()
 foreach(suite module threads errors install example)
   add_test(NAME python.${suite}
     COMMAND ${TWOMR_PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider
