@@ -24,13 +24,16 @@ set(twomr_python_test_env
   "PYTHONDONTWRITEBYTECODE=1")
 if(TWOMR_SANITIZE)
   # The interpreter is not instrumented, so the ASan runtime has to be loaded before everything
-  # else for the instrumented module to load at all. Leak checking stays off for these tests
-  # only: the interpreter keeps its own objects alive at exit by design, which LeakSanitizer
-  # would report as leaks that are not the module's.
+  # else for the instrumented module to load at all, and libstdc++ with it: ASan looks up the
+  # __cxa_throw it intercepts when it starts, and Python itself does not link libstdc++. Leak
+  # checking stays off for these tests only: the interpreter keeps its own objects alive at exit
+  # by design, which LeakSanitizer would report as leaks that are not the module's.
   execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libasan.so
                   OUTPUT_VARIABLE twomr_asan_runtime OUTPUT_STRIP_TRAILING_WHITESPACE)
+  execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libstdc++.so
+                  OUTPUT_VARIABLE twomr_cxx_runtime OUTPUT_STRIP_TRAILING_WHITESPACE)
   list(APPEND twomr_python_test_env
-    "LD_PRELOAD=${twomr_asan_runtime}"
+    "LD_PRELOAD=${twomr_asan_runtime}:${twomr_cxx_runtime}"
     "ASAN_OPTIONS=detect_leaks=0:abort_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1:check_initialization_order=1")
 endif()
 foreach(suite module threads errors install example)
