@@ -17,9 +17,32 @@ set(TWOMR_PYTHON_EXECUTABLE ${Python3_EXECUTABLE} CACHE INTERNAL "")
 # A Python extension is a shared object, so the static libraries it links must be
 # position-independent. This only changes how addresses are formed, never the arithmetic: the
 # simulated numbers stay bit for bit those of the non-PIC build (tests/python checks the module
-# against twomr-sim).
-set_target_properties(twomr_ode twomr_bondgraph twomr_robot twomr_scenario twomr_render
-  PROPERTIES POSITION_INDEPENDENT_CODE ON)
+# against twomr-sim). The libraries are found by walking the link dependencies, so a library
+# added to a layer later is covered without a change here.
+function(twomr_python_position_independent target)
+  if(NOT TARGET ${target})
+    return()
+  endif()
+  get_target_property(imported ${target} IMPORTED)
+  get_property(done GLOBAL PROPERTY TWOMR_PYTHON_PIC_DONE)
+  if(imported OR ${target} IN_LIST done)
+    return()
+  endif()
+  set_property(GLOBAL APPEND PROPERTY TWOMR_PYTHON_PIC_DONE ${target})
+  get_target_property(type ${target} TYPE)
+  get_target_property(dependencies ${target} INTERFACE_LINK_LIBRARIES)
+  if(NOT type STREQUAL "INTERFACE_LIBRARY")
+    get_target_property(own_dependencies ${target} LINK_LIBRARIES)
+    list(APPEND dependencies ${own_dependencies})
+  endif()
+  if(type STREQUAL "STATIC_LIBRARY" OR type STREQUAL "OBJECT_LIBRARY")
+    set_target_properties(${target} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  endif()
+  foreach(dependency IN LISTS dependencies)
+    string(REGEX REPLACE "^\\$<LINK_ONLY:(.*)>$" "\\1" dependency "${dependency}")
+    twomr_python_position_independent(${dependency})
+  endforeach()
+endfunction()
 
 # NO_EXTRAS: no link-time optimisation of the bindings (the work is in the libraries).
 pybind11_add_module(twomr_python MODULE NO_EXTRAS src/module.cpp src/convert.cpp)
@@ -29,6 +52,8 @@ set_target_properties(twomr_python PROPERTIES
 # sim/cli holds sim_tracks.hpp, the trajectories -> tracks adapter twomr-sim uses.
 target_include_directories(twomr_python PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/sim/cli)
 target_link_libraries(twomr_python PRIVATE twomr_scenario twomr_render)
+twomr_python_position_independent(twomr_scenario)
+twomr_python_position_independent(twomr_render)
 target_compile_definitions(twomr_python PRIVATE TWOMR_VERSION="${PROJECT_VERSION}")
 
 # The pure-Python part of the package, copied next to the extension (configure_file re-runs
