@@ -51,8 +51,10 @@ set_target_properties(twomr_python PROPERTIES
   LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/twomr)
 # sim/cli holds sim_tracks.hpp, the trajectories -> tracks adapter twomr-sim uses.
 target_include_directories(twomr_python PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/sim/cli)
-target_link_libraries(twomr_python PRIVATE twomr_scenario twomr_render)
+# twomr_protocol for shapes.hpp, the member list of a robot state.
+target_link_libraries(twomr_python PRIVATE twomr_scenario twomr_protocol twomr_render)
 twomr_python_position_independent(twomr_scenario)
+twomr_python_position_independent(twomr_protocol)
 twomr_python_position_independent(twomr_render)
 target_compile_definitions(twomr_python PRIVATE TWOMR_VERSION="${PROJECT_VERSION}")
 

@@ -5,7 +5,7 @@
 #include <type_traits>
 
 #include "twomr/core/errors.hpp"
-#include "twomr/scenario/json.hpp"
+#include "twomr/protocol/shapes.hpp"
 
 namespace twomr::python {
 namespace {
@@ -115,11 +115,11 @@ py::array_t<double> column(const std::vector<double>& values) {
 
 py::dict state_dict(const sim::RobotState& state) {
   py::dict out;
-  sim::for_each_member(state, [&out](const char* key, const auto& value) {
+  protocol::for_each_member(state, [&out](const char* key, const auto& value) {
     using T = std::decay_t<decltype(value)>;
     if constexpr (std::is_same_v<T, sim::EnergyState>) {
       py::dict energy;
-      sim::for_each_member(value, [&energy](const char* name, double joules) { energy[name] = joules; });
+      protocol::for_each_member(value, [&energy](const char* name, double joules) { energy[name] = joules; });
       out[key] = std::move(energy);
     } else if constexpr (std::is_same_v<T, sim::Vec3>) {
       py::array_t<double> array(3);

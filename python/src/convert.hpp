@@ -24,7 +24,8 @@ sim::Vec3 to_vec3(py::handle value, const std::string& field);
 // A finite number; errors name `field`.
 double to_number(py::handle value, const std::string& field);
 
-// One robot state as a dict with the members of the protocol's robot state (for_each_member):
+// One robot state as a dict with the members of the protocol's robot state (protocol's
+// for_each_member, so the list is written once):
 // vectors as NumPy arrays of shape (3,), energy as a dict of three floats.
 py::dict state_dict(const sim::RobotState& state);
 
