@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <limits>
 
 #include <boost/asio/post.hpp>
@@ -11,22 +10,18 @@
 #include "session.hpp"
 #include "twomr/protocol/jsonrpc.hpp"
 #include "twomr/server/rpc_errors.hpp"
+#include "twomr/core/format.hpp"
 
 namespace twomr::server {
 
 namespace asio = boost::asio;
 using protocol::ErrorCode;
 using protocol::RpcError;
+using sim::format_number;
 // Work slices measure integration (CPU work), not the paced wall clock: see clock.hpp.
 using WorkClock = std::chrono::steady_clock;
 
 namespace {
-
-std::string format_number(double x) {
-  char text[32];
-  std::snprintf(text, sizeof text, "%.6g", x);
-  return text;
-}
 
 // Samples a simulation has recorded once it reaches t_end_s (sample 0 included).
 double samples_at(double t_end_s, double sample_dt_s) { return std::floor(t_end_s / sample_dt_s) + 1; }

@@ -1,7 +1,6 @@
 #include "sim_methods.hpp"
 
 #include <cmath>
-#include <cstdio>
 #include <limits>
 
 #include <boost/asio/post.hpp>
@@ -12,22 +11,14 @@
 #include "sim_actor.hpp"
 #include "twomr/protocol/results.hpp"
 #include "twomr/server/rpc_errors.hpp"
+#include "twomr/core/format.hpp"
 
 namespace twomr::server::sim_methods {
 
 namespace asio = boost::asio;
 using protocol::ErrorCode;
 using protocol::RpcError;
-
-namespace {
-
-std::string format_number(double x) {
-  char text[32];
-  std::snprintf(text, sizeof text, "%.6g", x);
-  return text;
-}
-
-}  // namespace
+using sim::format_number;
 
 void step(SimActor& actor, protocol::SimStepParams params, Reply reply) {
   auto t_end = std::make_shared<std::optional<double>>();
