@@ -9,6 +9,8 @@
 // Every IDA call's return code is checked where it is made. Exceptions thrown by the model inside
 // IDA's callbacks never cross the C code: the callback records them and returns "unrecoverable".
 #include "twomr/ode/ida_integrator.hpp"
+#include "sundials_handles.hpp"
+#include "twomr/core/format.hpp"
 
 #include <ida/ida.h>
 #include <nvector/nvector_serial.h>
@@ -19,7 +21,6 @@
 #include <cmath>
 #include <cstdlib>
 #include <exception>
-#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <type_traits>
@@ -28,36 +29,18 @@
 namespace twomr::sim {
 namespace {
 
-static_assert(std::is_same_v<realtype, double>, "twomr expects SUNDIALS built with double precision");
-
-struct ContextDeleter {
-  void operator()(SUNContext context) const { SUNContext_Free(&context); }
-};
-struct VectorDeleter {
-  void operator()(N_Vector vector) const { N_VDestroy(vector); }
-};
-struct MatrixDeleter {
-  void operator()(SUNMatrix matrix) const { SUNMatDestroy(matrix); }
-};
-struct LinearSolverDeleter {
-  void operator()(SUNLinearSolver solver) const { SUNLinSolFree(solver); }
-};
 struct IdaDeleter {
   void operator()(void* memory) const { IDAFree(&memory); }
 };
 
-using ContextPtr = std::unique_ptr<std::remove_pointer_t<SUNContext>, ContextDeleter>;
-using VectorPtr = std::unique_ptr<std::remove_pointer_t<N_Vector>, VectorDeleter>;
-using MatrixPtr = std::unique_ptr<std::remove_pointer_t<SUNMatrix>, MatrixDeleter>;
-using LinearSolverPtr = std::unique_ptr<std::remove_pointer_t<SUNLinearSolver>, LinearSolverDeleter>;
+using sundials::ContextPtr;
+using sundials::LinearSolverPtr;
+using sundials::MatrixPtr;
+using sundials::VectorPtr;
 using IdaPtr = std::unique_ptr<void, IdaDeleter>;
 
-std::string format_time(double t) {
-  std::ostringstream out;
-  out.precision(17);
-  out << t;
-  return out.str();
-}
+// Times in messages are the exact doubles, in their shortest form.
+std::string format_time(double t) { return format_number(t); }
 
 // IDAGetReturnFlagName hands back a malloc'ed string that the caller frees.
 std::string flag_name(int flag) {

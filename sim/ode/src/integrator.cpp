@@ -34,32 +34,19 @@
 #include "twomr/ode/cvode_kernels.hpp"
 #include "twomr/core/errors.hpp"
 #include "twomr/core/format.hpp"
+#include "sundials_handles.hpp"
 
 namespace twomr::sim {
 namespace {
 
-static_assert(std::is_same_v<realtype, double>, "twomr expects SUNDIALS built with double precision");
-
-struct ContextDeleter {
-  void operator()(SUNContext context) const { SUNContext_Free(&context); }
-};
-struct VectorDeleter {
-  void operator()(N_Vector vector) const { N_VDestroy(vector); }
-};
-struct MatrixDeleter {
-  void operator()(SUNMatrix matrix) const { SUNMatDestroy(matrix); }
-};
-struct LinearSolverDeleter {
-  void operator()(SUNLinearSolver solver) const { SUNLinSolFree(solver); }
-};
 struct CvodeDeleter {
   void operator()(void* memory) const { CVodeFree(&memory); }
 };
 
-using ContextPtr = std::unique_ptr<std::remove_pointer_t<SUNContext>, ContextDeleter>;
-using VectorPtr = std::unique_ptr<std::remove_pointer_t<N_Vector>, VectorDeleter>;
-using MatrixPtr = std::unique_ptr<std::remove_pointer_t<SUNMatrix>, MatrixDeleter>;
-using LinearSolverPtr = std::unique_ptr<std::remove_pointer_t<SUNLinearSolver>, LinearSolverDeleter>;
+using sundials::ContextPtr;
+using sundials::LinearSolverPtr;
+using sundials::MatrixPtr;
+using sundials::VectorPtr;
 using CvodePtr = std::unique_ptr<void, CvodeDeleter>;
 
 // Times in messages are the exact doubles: a user compares them with the times they asked for.
