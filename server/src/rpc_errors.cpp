@@ -8,7 +8,6 @@
 namespace twomr::server {
 
 using protocol::ErrorCode;
-using protocol::unknown_robot;
 
 namespace {
 
@@ -38,7 +37,7 @@ RpcError to_rpc_error(std::exception_ptr error, const ErrorContext& context) {
     return RpcError(ErrorCode::invalid_params, e.what(),
                     e.field().empty() ? std::string(context.input_field) : e.field());
   } catch (const sim::UnknownRobot& e) {
-    return unknown_robot(e.id());
+    return RpcError(ErrorCode::unknown_robot, e.what(), "robot");  // its message lists the robots there are
   } catch (const sim::SolverError& e) {
     return RpcError(ErrorCode::solver_failure, e.what(), nlohmann::json{{"t", context.t_s.value_or(e.t_reached_s())}});
   } catch (const render::RenderError& e) {

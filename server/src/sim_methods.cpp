@@ -2,6 +2,8 @@
 
 #include <cmath>
 #include <limits>
+#include <string>
+#include <utility>
 
 #include <boost/asio/post.hpp>
 
@@ -19,6 +21,30 @@ namespace asio = boost::asio;
 using protocol::ErrorCode;
 using protocol::RpcError;
 using sim::format_number;
+
+namespace {
+
+// -32002 with the robots the simulation has (and the nearest id), so the message says what to send.
+RpcError unknown_robot_in(const sim::Simulation& sim, const std::string& id) {
+  return RpcError(ErrorCode::unknown_robot, sim::UnknownRobot(id, sim.robot_ids()).what(), "robot");
+}
+
+// A read-only request: answered on the strand in order with the others, dropped unread when its
+// connection has closed; answer(sim) gives the reply.
+template <class Answer>
+void enqueue_query(SimActor& actor, Reply reply, Answer answer) {
+  actor.enqueue([&actor, reply = std::move(reply), answer = std::move(answer)]() mutable -> bool {
+    if (!actor.alive(reply)) return true;
+    if (!reply.session().is_open()) {  // a query nobody will read
+      reply.abandon();
+      return true;
+    }
+    answer(std::as_const(actor.simulation()), reply);
+    return true;
+  });
+}
+
+}  // namespace
 
 void step(SimActor& actor, protocol::SimStepParams params, Reply reply) {
   auto t_end = std::make_shared<std::optional<double>>();
@@ -101,7 +127,7 @@ void command(SimActor& actor, protocol::SimCommandParams params, Reply reply) {
     if (!actor.alive(reply)) return true;
     sim::Simulation& sim = actor.simulation();
     if (!sim.has_robot(params.robot)) {
-      reply.error(protocol::unknown_robot(params.robot));
+      reply.error(unknown_robot_in(sim, params.robot));
       return true;
     }
     const sim::Drive drive = sim.drive(params.robot);
@@ -126,44 +152,26 @@ void command(SimActor& actor, protocol::SimCommandParams params, Reply reply) {
 }
 
 void state(SimActor& actor, protocol::SimStateParams params, Reply reply) {
-  actor.enqueue([&actor, params = std::move(params), reply = std::move(reply)]() -> bool {
-    if (!actor.alive(reply)) return true;
-    if (!reply.session().is_open()) {  // a query nobody will read
-      reply.abandon();
-      return true;
-    }
-    const sim::Simulation& sim = actor.simulation();
-    if (params.robot) {
-      if (!sim.has_robot(*params.robot)) {
-        reply.error(protocol::unknown_robot(*params.robot));
-        return true;
-      }
+  enqueue_query(actor, std::move(reply), [params = std::move(params)](const sim::Simulation& sim, Reply& reply) {
+    if (!params.robot) {
+      reply.result_text(protocol::states_result_text(sim.t(), sim.states()));
+    } else if (sim.has_robot(*params.robot)) {
       reply.result_text(protocol::states_result_text(sim.t(), {sim.state(*params.robot)}));
     } else {
-      reply.result_text(protocol::states_result_text(sim.t(), sim.states()));
+      reply.error(unknown_robot_in(sim, *params.robot));
     }
-    return true;
   });
 }
 
 void trajectory(SimActor& actor, protocol::SimTrajectoryParams params, Reply reply) {
-  actor.enqueue([&actor, params = std::move(params), reply = std::move(reply)]() -> bool {
-    if (!actor.alive(reply)) return true;
-    if (!reply.session().is_open()) {  // a query nobody will read
-      reply.abandon();
-      return true;
-    }
-    const sim::Simulation& sim = actor.simulation();
-    if (params.robot) {
-      if (!sim.has_robot(*params.robot)) {
-        reply.error(protocol::unknown_robot(*params.robot));
-        return true;
-      }
+  enqueue_query(actor, std::move(reply), [params = std::move(params)](const sim::Simulation& sim, Reply& reply) {
+    if (!params.robot) {
+      reply.result(protocol::trajectories_result(sim.trajectories(params.since_s, params.stride)));
+    } else if (sim.has_robot(*params.robot)) {
       reply.result(protocol::trajectories_result({sim.trajectory(*params.robot, params.since_s, params.stride)}));
     } else {
-      reply.result(protocol::trajectories_result(sim.trajectories(params.since_s, params.stride)));
+      reply.error(unknown_robot_in(sim, *params.robot));
     }
-    return true;
   });
 }
 

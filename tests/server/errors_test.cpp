@@ -165,6 +165,8 @@ TEST_F(Errors, UnknownSimulationAndRobot) {
     const json e = c->error(method, params);
     EXPECT_EQ(e.at("code"), -32002) << method;
     EXPECT_EQ(e.at("data"), "robot") << method;
+    // The message says which robots there are.
+    EXPECT_EQ(e.at("message"), "unknown robot 'ghost' (valid: r)") << method;
   }
   expect_alive(*c);
 }

@@ -213,6 +213,10 @@ TEST(ErrorMapping, EveryKindOfExceptionHasOneAnswer) {
   EXPECT_EQ(robot.code(), ErrorCode::unknown_robot);
   EXPECT_STREQ(robot.what(), "unknown robot 'r9'");
   EXPECT_EQ(robot.data(), "robot");
+  const RpcError listed = map(sim::UnknownRobot("alpah", {"beta", "alpha"}));
+  EXPECT_EQ(listed.code(), ErrorCode::unknown_robot);
+  EXPECT_STREQ(listed.what(), "unknown robot 'alpah' (did you mean 'alpha'? valid: alpha, beta)");
+  EXPECT_EQ(listed.data(), "robot");
 
   const RpcError solver = map(sim::SolverError("CVODE gave up", 0.25, -1));
   EXPECT_EQ(solver.code(), ErrorCode::solver_failure);

@@ -22,7 +22,7 @@ struct ErrorContext {
 // The one mapping from exceptions to JSON-RPC errors (docs/protocol.md "Errors"):
 //   RpcError                      -> itself
 //   sim::InputError               -> -32602, data = its field (or context.input_field)
-//   sim::UnknownRobot             -> -32002 "unknown robot 'ID'", data "robot"
+//   sim::UnknownRobot             -> -32002 with its message (the robots there are), data "robot"
 //   sim::SolverError              -> -32003 with its message, data {"t": ...}
 //   render::RenderError           -> by kind: -32602 / -32006 (data "max_image_px") / -32002, data
 //                                    = its field; backend failures -32603 "rendering failed: ..."
