@@ -49,9 +49,8 @@ pybind11_add_module(twomr_python MODULE NO_EXTRAS src/module.cpp src/convert.cpp
 set_target_properties(twomr_python PROPERTIES
   OUTPUT_NAME _twomr
   LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/twomr)
-# sim/cli holds sim_tracks.hpp, the trajectories -> tracks adapter twomr-sim uses.
-target_include_directories(twomr_python PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/sim/cli)
-target_link_libraries(twomr_python PRIVATE twomr_protocol twomr_render)
+target_include_directories(twomr_python PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(twomr_python PRIVATE twomr_protocol twomr_scene)
 twomr_python_position_independent(twomr_protocol)
 twomr_python_position_independent(twomr_render)
 target_compile_definitions(twomr_python PRIVATE TWOMR_VERSION="${PROJECT_VERSION}")

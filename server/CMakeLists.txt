@@ -22,7 +22,7 @@ add_library(twomr_server
 target_include_directories(twomr_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                         PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(twomr_server PUBLIC twomr_protocol twomr_scenario Boost::headers Threads::Threads
-                                   PRIVATE twomr_render)
+                                   PRIVATE twomr_scene)
 target_compile_definitions(twomr_server PRIVATE TWOMR_VERSION="${PROJECT_VERSION}")
 
 add_executable(twomr-server app/main.cpp)

@@ -23,7 +23,7 @@
 #include <vector>
 
 #include "convert.hpp"
-#include "sim_tracks.hpp"
+#include "twomr/scene/tracks.hpp"
 #include "twomr/core/errors.hpp"
 #include "twomr/ode/integrator.hpp"
 #include "twomr/render/errors.hpp"

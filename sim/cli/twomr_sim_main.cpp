@@ -33,7 +33,7 @@
 
 #include "twomr/render/errors.hpp"
 #include "twomr/render/renderer.hpp"
-#include "sim_tracks.hpp"
+#include "twomr/scene/tracks.hpp"
 #include "twomr/protocol/shapes.hpp"
 #include "twomr/scenario/json.hpp"
 #include "twomr/scenario/simulation.hpp"

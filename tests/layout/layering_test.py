@@ -17,9 +17,10 @@ LAYERS = {
     "sim/bondgraph": ("bondgraph", {"core", "ode"}),
     "sim/robot": ("robot", {"core", "ode", "bondgraph"}),
     "sim/scenario": ("scenario", {"core", "ode", "bondgraph", "robot"}),
+    "sim/scene": ("scene", {"core", "ode", "bondgraph", "robot", "scenario", "render"}),
     "protocol": ("protocol", {"core", "ode", "bondgraph", "robot", "scenario"}),
     "render": ("render", set()),
-    "server": ("server", {"core", "ode", "bondgraph", "robot", "scenario", "protocol", "render"}),
+    "server": ("server", {"core", "ode", "bondgraph", "robot", "scenario", "scene", "protocol", "render"}),
     "clients/cpp": ("clients", set()),
 }
 # Programs on top of the layers: they may use any library, but nothing includes them.
@@ -70,7 +71,7 @@ class Layering(unittest.TestCase):
 
     def test_the_checker_sees_a_reach_into_another_folder(self):
         fake = ROOT / "render/src/fake.cpp"
-        found = violations([fake], read={fake: '#include "../../sim/cli/sim_tracks.hpp"\n'}.__getitem__)
+        found = violations([fake], read={fake: '#include "../../sim/cli/options.hpp"\n'}.__getitem__)
         self.assertEqual(len(found), 1)
 
     def test_every_library_includes_only_the_layers_below_it(self):

@@ -1,6 +1,6 @@
 #pragma once
-// The bridge from sim's trajectories to render's tracks, header-only so that the render library
-// itself stays free of sim: programs that link both (twomr-server, twomr-sim) include it.
+// The one bridge from simulations to render's tracks, on the callers' side (twomr-server, twomr-sim,
+// the Python module), so that the render library stays free of simulation code.
 #include <stdexcept>
 #include <vector>
 
