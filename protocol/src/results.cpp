@@ -86,7 +86,8 @@ json server_info_result(const ServerInfo& info) {
         {"max_step_s", info.limits.max_step_s},
         {"max_image_px", info.limits.max_image_px},
         {"max_connections", info.limits.max_connections},
-        {"max_samples", info.limits.max_samples}}},
+        {"max_samples", info.limits.max_samples},
+        {"memory_budget_mb", info.limits.memory_budget_mb}}},
       {"methods", info.methods},
   };
 }

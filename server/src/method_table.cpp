@@ -71,6 +71,7 @@ void server_info(Session&, ServerCore& core, const json& params, Reply& reply) {
   info.limits.max_image_px = core.config.limits.max_image_px;
   info.limits.max_connections = core.config.limits.max_connections;
   info.limits.max_samples = core.config.limits.max_samples;
+  info.limits.memory_budget_mb = core.config.limits.memory_budget_mb;
   info.methods = core.methods;
   reply.result(protocol::server_info_result(info));
 }

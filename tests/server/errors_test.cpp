@@ -268,6 +268,7 @@ TEST_F(Errors, LimitsExceeded) {
   EXPECT_EQ(finished.at("params").at("error").at("data"), "max_samples");
   EXPECT_NEAR(finished.at("params").at("t").get<double>(), 0.999, 1e-9);  // samples 0 .. 999
   EXPECT_EQ(c->result("server.info").at("limits").at("max_samples"), 1000);
+  EXPECT_GT(c->result("server.info").at("limits").at("memory_budget_mb"), 0);
   expect_alive(*c);
 }
 

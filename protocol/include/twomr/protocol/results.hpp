@@ -21,6 +21,7 @@ struct LimitsInfo {
   int max_image_px = 0;
   std::size_t max_connections = 0;
   std::size_t max_samples = 0;  // extension: robot-samples one simulation may record
+  std::size_t memory_budget_mb = 0;  // extension: what all simulations together may hold (MiB)
 };
 
 struct ServerInfo {

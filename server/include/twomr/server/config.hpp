@@ -25,9 +25,9 @@ struct ServerLimits {
   double max_step_s = 3600.0;                // sim time one sim.step or scenario.run advances
   int max_image_px = 4096;                   // width and height of a picture
   std::size_t max_connections = 256;         // open at once
-  // Samples one simulation may record, counted per robot: a sample is 80 bytes kept and about
-  // 200 bytes of sim.trajectory answer, so this bounds what a run without an end, a tiny
-  // sample_dt or one trajectory request can cost (4e6: 320 MB kept, under 1 GB to answer).
+  // Samples one simulation may record, counted per robot: this bounds what a run without an end, a
+  // tiny sample_dt or one sim.trajectory answer can cost (kept, and again while it is written),
+  // which the memory budget does not count.
   std::size_t max_samples = 4'000'000;
   // What all simulations together may hold, estimated from their robots and recorded samples
   // (memory_budget.hpp); past it, creating or advancing is refused naming --memory-budget-mb.
