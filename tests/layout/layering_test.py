@@ -29,10 +29,22 @@ PROGRAMS = {"sim/cli", "python", "bench", "fuzz"}
 INCLUDE = re.compile(r'^\s*#\s*include\s+"([^"]+)"', re.MULTILINE)
 
 
+SOURCE_SUFFIXES = (".cpp", ".hpp", ".h")
+
+
 def tracked_sources():
-    out = subprocess.run(["git", "ls-files", "*.cpp", "*.hpp", "*.h"], cwd=ROOT, check=True,
-                         capture_output=True, text=True).stdout
-    return [ROOT / line for line in out.splitlines() if line]
+    """The C++ sources git tracks, or, in a tree without git (an exported archive), every one
+    outside build folders."""
+    try:
+        out = subprocess.run(["git", "ls-files", "*.cpp", "*.hpp", "*.h"], cwd=ROOT, check=True,
+                             capture_output=True, text=True).stdout
+        files = [ROOT / line for line in out.splitlines() if line]
+        if files:
+            return files
+    except (OSError, subprocess.CalledProcessError):
+        pass
+    return [p for p in ROOT.rglob("*") if p.suffix in SOURCE_SUFFIXES and p.is_file()
+            and not any(part.startswith("build") or part == ".git" for part in p.relative_to(ROOT).parts)]
 
 
 def layer_of(path):
