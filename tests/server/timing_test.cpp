@@ -224,10 +224,12 @@ TEST_F(Timing, PipelinedRequestsFromAClientThatDoesNotReadAreThrottledNotLost) {
   }
   EXPECT_TRUE(reached) << "the answers should have piled up to the cap";
   // While autotuning still grows the send buffer the queue fills and empties; once the kernel's
-  // buffers are full it holds what is left, and it stays so.
+  // buffers are full it holds what is left, and it stays so. On a loaded machine (the sanitizer
+  // job runs four tests at once) the server drains slowly and the filling lasts longer: the wait
+  // is bounded at 60 s, and a quiet run leaves it after about a second.
   std::size_t queued = 0;
   int unchanged = 0;
-  for (int k = 0; k < 200 && unchanged < 5; ++k) {
+  for (int k = 0; k < 600 && unchanged < 5; ++k) {
     std::this_thread::sleep_for(100ms);
     const std::size_t now = server->stats().queued_bytes;
     unchanged = now == queued && now > 0 ? unchanged + 1 : 0;
