@@ -42,24 +42,9 @@ using IdaPtr = std::unique_ptr<void, IdaDeleter>;
 // Times in messages are the exact doubles, in their shortest form.
 std::string format_time(double t) { return format_number(t); }
 
-// IDAGetReturnFlagName hands back a malloc'ed string that the caller frees.
-std::string flag_name(int flag) {
-  char* name = IDAGetReturnFlagName(flag);
-  if (name == nullptr) return "flag " + std::to_string(flag);
-  std::string result(name);
-  std::free(name);
-  return result;
-}
+std::string flag_name(int flag) { return sundials::take_flag_name(IDAGetReturnFlagName(flag), flag); }
 
-std::string describe(const std::exception_ptr& error) {
-  try {
-    std::rethrow_exception(error);
-  } catch (const std::exception& e) {
-    return e.what();
-  } catch (...) {
-    return "unknown exception";
-  }
-}
+using sundials::describe;
 
 VectorPtr new_vector(std::size_t n, SUNContext context) {
   VectorPtr v(N_VNew_Serial(static_cast<sunindextype>(n), context));

@@ -52,24 +52,9 @@ using CvodePtr = std::unique_ptr<void, CvodeDeleter>;
 // Times in messages are the exact doubles: a user compares them with the times they asked for.
 std::string format_time(double t) { return format_number(t); }
 
-// CVodeGetReturnFlagName hands back a malloc'ed string that the caller frees.
-std::string flag_name(int flag) {
-  char* name = CVodeGetReturnFlagName(flag);
-  if (name == nullptr) return "flag " + std::to_string(flag);
-  std::string result(name);
-  std::free(name);
-  return result;
-}
+std::string flag_name(int flag) { return sundials::take_flag_name(CVodeGetReturnFlagName(flag), flag); }
 
-std::string describe(const std::exception_ptr& error) {
-  try {
-    std::rethrow_exception(error);
-  } catch (const std::exception& e) {
-    return e.what();
-  } catch (...) {
-    return "unknown exception";
-  }
-}
+using sundials::describe;
 
 }  // namespace
 
