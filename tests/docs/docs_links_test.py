@@ -2,8 +2,8 @@
 """Every reference in the repository stays inside it, and every Markdown file cited exists.
 
 A user who clones the repository must find every document a file points to: so no tracked file
-may name a place outside the repository (the machine's /work tree, a ../shared folder, the old
-shared/spec copies), no relative path may climb out of the repository's root, and every cited
+may name a place outside the repository (the machine's /work tree, a folder beside the repository, the old
+specification copies), no relative path may climb out of the repository's root, and every cited
 `*.md` (`docs/model.md`, `docs/protocol.md "Errors"`, a Markdown link) must exist, either next to
 the citing file or from the repository's root.
 
