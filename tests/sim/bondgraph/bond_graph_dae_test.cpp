@@ -26,22 +26,14 @@
 
 #include "twomr/bondgraph/bond_graph.hpp"
 #include "twomr/ode/ida_integrator.hpp"
+#include "test_util.hpp"
 
 namespace twomr::sim {
 namespace {
 
-SolverOptions TightSolver() {
-  SolverOptions options;
-  options.rtol = 1e-8;
-  options.atol = 1e-10;
-  return options;
-}
+using test::TightSolver;
 
-double Bound(const SolverOptions& options, const DaeSystem& system, std::size_t index, double scale,
-             std::int64_t steps) {
-  return static_cast<double>(std::max<std::int64_t>(steps, 1)) *
-         (options.rtol * scale + options.atol * system.atol_scale(index));
-}
+using test::Bound;
 
 double Tol(const SolverOptions& options, double scale) { return options.rtol * std::abs(scale) + options.atol; }
 

@@ -21,22 +21,14 @@
 
 #include "twomr/bondgraph/bond_graph.hpp"
 #include "twomr/ode/integrator.hpp"
+#include "test_util.hpp"
 
 namespace twomr::sim {
 namespace {
 
-SolverOptions TightSolver() {
-  SolverOptions options;
-  options.rtol = 1e-8;
-  options.atol = 1e-10;
-  return options;
-}
+using test::TightSolver;
 
-double Bound(const SolverOptions& options, const OdeSystem& system, std::size_t index, double scale,
-             std::int64_t steps) {
-  return static_cast<double>(std::max<std::int64_t>(steps, 1)) *
-         (options.rtol * scale + options.atol * system.atol_scale(index));
-}
+using test::Bound;
 
 bool Mentions(const std::string& text, const std::string& what) { return text.find(what) != std::string::npos; }
 

@@ -33,24 +33,14 @@
 
 #include "twomr/bondgraph/bond_graph.hpp"
 #include "twomr/ode/integrator.hpp"
+#include "test_util.hpp"
 
 namespace twomr::sim {
 namespace {
 
-SolverOptions TightSolver() {
-  SolverOptions options;
-  options.rtol = 1e-8;
-  options.atol = 1e-10;
-  return options;
-}
+using test::TightSolver;
 
-// Global error bound after `steps` steps for a state whose amplitude over the run is `scale`, with
-// the absolute tolerance scaled as the system asks for that state.
-double Bound(const SolverOptions& options, const OdeSystem& system, std::size_t index, double scale,
-             std::int64_t steps) {
-  return static_cast<double>(std::max<std::int64_t>(steps, 1)) *
-         (options.rtol * scale + options.atol * system.atol_scale(index));
-}
+using test::Bound;
 
 // Integrates from t = 0 to t_end, stopping at `samples` equally spaced times, and calls
 // check(t, x, steps) at each.

@@ -24,6 +24,7 @@
 
 #include "twomr/bondgraph/bond_graph.hpp"
 #include "twomr/ode/integrator.hpp"
+#include "test_util.hpp"
 
 namespace twomr::sim {
 namespace {
@@ -31,12 +32,7 @@ namespace {
 constexpr double kEps = std::numeric_limits<double>::epsilon();
 constexpr double kBalanceRoundings = 64;
 
-SolverOptions TightSolver() {
-  SolverOptions options;
-  options.rtol = 1e-8;
-  options.atol = 1e-10;
-  return options;
-}
+using test::TightSolver;
 
 double LocalTolerance(const SolverOptions& options, const OdeSystem& system, std::size_t index,
                       double scale) {
