@@ -6,6 +6,7 @@ set(TWOMR_RENDER_FONT "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf" CACHE FI
 add_library(twomr_render
   src/font.cpp
   src/mesh.cpp
+  src/occupancy.cpp
   src/offscreen_context.cpp
   src/osmesa_library.cpp
   src/plan.cpp

@@ -156,9 +156,10 @@ void Mesh::segment(Point a, Point b, double width, Rgba colour) {
   oriented_rect((a + b) * 0.5, d, 0.5 * Length(d), 0.5 * width, colour);
 }
 
-void Mesh::polyline(std::span<const Point> points, double width, Rgba colour,
-                    const std::array<double, 4>& clip) {
-  if (points.size() < 2 || !(width > 0)) return;
+template <class Draw>
+void Mesh::clipped_runs(std::span<const Point> points, const std::array<double, 4>& clip,
+                        Draw&& draw) {
+  if (points.size() < 2) return;
   std::vector<Point>& run = run_;
   run.clear();
   Point pending{};
@@ -167,7 +168,7 @@ void Mesh::polyline(std::span<const Point> points, double width, Rgba colour,
     if (has_pending && (run.empty() || Length(pending - run.back()) > 1e-6)) run.push_back(pending);
     has_pending = false;
     Simplify(run, kSimplifyTolerance_px);
-    if (run.size() >= 2) stroke_run(run, width, colour);
+    if (run.size() >= 2) draw(std::span<const Point>(run));
     run.clear();
   };
   const auto add = [&](Point q) {
@@ -192,6 +193,111 @@ void Mesh::polyline(std::span<const Point> points, double width, Rgba colour,
     if (t1 < 1) flush();
   }
   flush();
+}
+
+void Mesh::polyline(std::span<const Point> points, double width, Rgba colour,
+                    const std::array<double, 4>& clip) {
+  if (!(width > 0)) return;
+  clipped_runs(points, clip, [&](std::span<const Point> run) { stroke_run(run, width, colour); });
+}
+
+void Mesh::dashed_polyline(std::span<const Point> points, double width, Rgba colour,
+                           const std::array<double, 4>& clip, double on, double off) {
+  if (!(width > 0) || !(on > 0) || !(off >= 0)) return;
+  clipped_runs(points, clip, [&](std::span<const Point> run) {
+    std::vector<Point>& dash = dash_;
+    dash.clear();
+    bool drawing = true;
+    double left_in_phase = on;  // of the current dash or gap
+    dash.push_back(run[0]);
+    for (std::size_t i = 0; i + 1 < run.size(); ++i) {
+      Point a = run[i];
+      const Point b = run[i + 1];
+      double remaining = Length(b - a);
+      const Point direction = Normalised(b - a);
+      while (remaining > left_in_phase) {
+        a = a + direction * left_in_phase;
+        remaining -= left_in_phase;
+        if (drawing) {
+          dash.push_back(a);
+          stroke_run(dash, width, colour);
+          dash.clear();
+        } else {
+          dash.assign(1, a);
+        }
+        drawing = !drawing;
+        left_in_phase = drawing ? on : off;
+      }
+      left_in_phase -= remaining;
+      if (drawing) dash.push_back(b);
+    }
+    if (drawing && dash.size() >= 2) stroke_run(dash, width, colour);
+  });
+}
+
+namespace {
+
+double Cross(Point o, Point a, Point b) { return (a.x - o.x) * (b.y - o.y) - (a.y - o.y) * (b.x - o.x); }
+
+// Sutherland-Hodgman against one side of the rectangle (`axis` 0: x, 1: y; keep >= or <= bound).
+void ClipPolygonSide(std::vector<Point>& polygon, int axis, double bound, bool keep_above) {
+  std::vector<Point> out;
+  const auto value = [&](Point p) { return axis == 0 ? p.x : p.y; };
+  const auto inside = [&](Point p) { return keep_above ? value(p) >= bound : value(p) <= bound; };
+  for (std::size_t i = 0; i < polygon.size(); ++i) {
+    const Point p = polygon[i], q = polygon[(i + 1) % polygon.size()];
+    const bool p_in = inside(p), q_in = inside(q);
+    if (p_in) out.push_back(p);
+    if (p_in != q_in) {
+      const double t = (bound - value(p)) / (value(q) - value(p));
+      out.push_back(p + (q - p) * t);
+    }
+  }
+  polygon = std::move(out);
+}
+
+}  // namespace
+
+void Mesh::polygon(std::span<const Point> corners, Rgba colour, const std::array<double, 4>& clip) {
+  std::vector<Point> polygon(corners.begin(), corners.end());
+  ClipPolygonSide(polygon, 0, clip[0], true);
+  ClipPolygonSide(polygon, 0, clip[2], false);
+  ClipPolygonSide(polygon, 1, clip[1], true);
+  ClipPolygonSide(polygon, 1, clip[3], false);
+  if (polygon.size() < 3) return;
+  double twice_area = 0;
+  for (std::size_t i = 0; i < polygon.size(); ++i) {
+    const Point p = polygon[i], q = polygon[(i + 1) % polygon.size()];
+    twice_area += p.x * q.y - q.x * p.y;
+  }
+  const double orientation = twice_area >= 0 ? 1.0 : -1.0;
+  // Ear clipping: cut off a convex corner whose triangle holds no other corner, until three
+  // are left; a pass that finds no ear (a self-intersecting outline) ends in a fan.
+  std::vector<std::size_t> left(polygon.size());
+  for (std::size_t i = 0; i < left.size(); ++i) left[i] = i;
+  while (left.size() > 3) {
+    bool cut = false;
+    const std::size_t n = left.size();
+    for (std::size_t k = 0; k < n && !cut; ++k) {
+      const Point a = polygon[left[(k + n - 1) % n]], b = polygon[left[k]], c = polygon[left[(k + 1) % n]];
+      if (orientation * Cross(a, b, c) <= 0) continue;  // reflex or flat
+      bool empty = true;
+      for (std::size_t j = 0; j < n && empty; ++j) {
+        if (j == k || j == (k + n - 1) % n || j == (k + 1) % n) continue;
+        const Point p = polygon[left[j]];
+        empty = !(orientation * Cross(a, b, p) >= 0 && orientation * Cross(b, c, p) >= 0 &&
+                  orientation * Cross(c, a, p) >= 0);
+      }
+      if (!empty) continue;
+      triangle(a, b, c, colour);
+      left.erase(left.begin() + static_cast<std::ptrdiff_t>(k));
+      cut = true;
+    }
+    if (!cut) break;
+  }
+  for (std::size_t k = 1; k + 1 < left.size(); ++k) {
+    triangle(polygon[left[0]], polygon[left[k]], polygon[left[k + 1]], colour);
+  }
 }
 
 void Mesh::stroke_run(std::span<const Point> run, double width, Rgba colour) {

@@ -43,6 +43,13 @@ class Mesh {
   // Clipped to `clip` (x0, y0, x1, y1) first, so far-off points never reach float precision.
   void polyline(std::span<const Point> points, double width, Rgba colour,
                 const std::array<double, 4>& clip);
+  // The same stroke in dashes `on` long with gaps `off` long (supersampled px), the pattern
+  // starting afresh at the first point and wherever the path re-enters the clip rectangle.
+  void dashed_polyline(std::span<const Point> points, double width, Rgba colour,
+                       const std::array<double, 4>& clip, double on, double off);
+  // A filled simple polygon (any winding), clipped to `clip` first. Self-intersecting outlines
+  // are filled approximately (a fan), never rejected.
+  void polygon(std::span<const Point> corners, Rgba colour, const std::array<double, 4>& clip);
 
   const std::vector<Vertex>& vertices() const { return vertices_; }
   // Empties the mesh but keeps its memory, so a thread that draws many pictures stops
@@ -52,7 +59,11 @@ class Mesh {
  private:
   void vertex(Point p, Rgba colour);
   void stroke_run(std::span<const Point> run, double width, Rgba colour);
+  // Clips and simplifies the path and hands each visible piece to `draw`.
+  template <class Draw>
+  void clipped_runs(std::span<const Point> points, const std::array<double, 4>& clip, Draw&& draw);
   std::vector<Vertex> vertices_;
+  std::vector<Point> dash_;       // scratch of dashed_polyline()
   std::vector<Point> run_;        // scratch of polyline()
   std::vector<Point> direction_;  // scratch of stroke_run()
 };

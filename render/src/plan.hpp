@@ -26,7 +26,7 @@ struct GridLine {
 };
 
 struct LegendRow {
-  enum class Kind { robot, start_marker, footprint_marker, more } kind = Kind::robot;
+  enum class Kind { robot, start_marker, footprint_marker, odometry, waypoint, more } kind = Kind::robot;
   std::size_t track = 0;  // for Kind::robot
   double swatch_x0_px = 0, swatch_x1_px = 0;
   double centre_y_px = 0;
@@ -42,11 +42,29 @@ struct Plan {
   double scale_bar_x0_px = 0, scale_bar_x1_px = 0, scale_bar_y_px = 0;
   std::vector<double> footprint_scale;  // per entry of layout.drawn: >= 1 enlarges tiny robots
   std::vector<TextItem> texts;
+  // The legend's marker rows are drawn as the plot draws them, in this colour, and the
+  // footprint marker with this robot's proportions (one sample, heading along +x).
+  Rgb marker_colour;
+  RobotTrack legend_footprint;
+  double legend_footprint_px_per_m = 0;
 };
 
 // Validates and lays out. Throws the errors documented on Renderer::layout.
 Plan MakePlan(const RenderRequest& request, std::span<const RobotTrack> tracks,
-              const RenderOptions& options);
+              const World& world, const RenderOptions& options);
+
+// Dash pattern of an odometry track, in units of Plan::unit_px.
+inline constexpr double kDashOn = 6.0;
+inline constexpr double kDashOff = 4.0;
+// A waypoint: open circle of this radius and stroke (units of Plan::unit_px), heading tick to
+// kWaypointTick from the centre.
+inline constexpr double kWaypointRadius = 4.5;
+inline constexpr double kWaypointStroke = 1.75;
+inline constexpr double kWaypointTick = 9.0;
+// Stroke widths of the world (units of Plan::unit_px).
+inline constexpr double kWallWidth = 3.0;
+inline constexpr double kArenaWidth = 2.0;
+inline constexpr double kObstacleOutline = 1.5;
 
 // Radius around a robot's centre that its footprint covers (body outline or wheels), m.
 double FootprintExtent(const RobotTrack& track);

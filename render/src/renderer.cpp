@@ -122,7 +122,71 @@ void AddBox(Mesh& mesh, const PixelRect& r, double k, std::uint8_t fill_alpha) {
   mesh.rect(x1 - k, y0 + k, x1, y1 - k, edge);
 }
 
-void BuildLayers(const Plan& plan, std::span<const RobotTrack> tracks, int k_int, Layers& layers) {
+void AddWaypoint(Mesh& mesh, const Waypoint& w, Point at, double u_px, Rgb colour) {
+  mesh.ring(at, detail::kWaypointRadius * u_px, detail::kWaypointStroke * u_px, Opaque(colour));
+  if (w.theta_rad) {
+    const Point d{std::cos(*w.theta_rad), -std::sin(*w.theta_rad)};
+    const double from = detail::kWaypointRadius * u_px, to = detail::kWaypointTick * u_px;
+    mesh.segment({at.x + from * d.x, at.y + from * d.y}, {at.x + to * d.x, at.y + to * d.y},
+                 detail::kWaypointStroke * u_px, Opaque(colour));
+  }
+}
+
+// The world, under everything else: obstacles filled and outlined, walls and the arena's bounds
+// as dark strokes.
+void AddWorld(Mesh& mesh, const World& world, const WorldToPixel& to_pixel, double k, double u,
+              const std::array<double, 4>& clip) {
+  const Rgba ink = Opaque(style::wall), fill = Opaque(style::obstacle);
+  std::vector<Point> points;
+  for (const WorldPolygon& p : world.polygons) {
+    points.clear();
+    for (const auto& c : p.corners_m) points.push_back(ToSupersampled(to_pixel, c[0], c[1], k));
+    mesh.polygon(points, fill, clip);
+    points.push_back(points[0]);
+    points.push_back(points[1]);
+    mesh.polyline(points, detail::kObstacleOutline * u, ink, clip);
+  }
+  for (const WorldDisc& d : world.discs) {
+    const Point centre = ToSupersampled(to_pixel, d.centre_m[0], d.centre_m[1], k);
+    const double radius = d.radius_m * to_pixel.scale_px_per_m * k;
+    // Past the clip rectangle's size a disc is drawn as a clipped polygon, so no vertex
+    // strays to coordinates a float cannot hold.
+    const double clip_size = std::max(clip[2] - clip[0], clip[3] - clip[1]);
+    const bool off = centre.x + radius < clip[0] || centre.x - radius > clip[2] ||
+                     centre.y + radius < clip[1] || centre.y - radius > clip[3];
+    if (off) continue;
+    if (radius <= clip_size && std::fabs(centre.x) < 1e7 && std::fabs(centre.y) < 1e7) {
+      mesh.disc(centre, radius, fill);
+      mesh.ring(centre, radius, detail::kObstacleOutline * u, ink);
+    } else {
+      points.clear();
+      const int n = detail::CircleSegments(std::min(radius, 4 * clip_size));
+      for (int j = 0; j < n; ++j) {
+        const double a = 2 * std::numbers::pi * j / n;
+        points.push_back({centre.x + radius * std::cos(a), centre.y + radius * std::sin(a)});
+      }
+      mesh.polygon(points, fill, clip);
+      points.push_back(points[0]);
+      points.push_back(points[1]);
+      mesh.polyline(points, detail::kObstacleOutline * u, ink, clip);
+    }
+  }
+  if (world.arena_m) {
+    const auto& a = *world.arena_m;
+    const Point c0 = ToSupersampled(to_pixel, a[0], a[1], k), c1 = ToSupersampled(to_pixel, a[2], a[1], k);
+    const Point c2 = ToSupersampled(to_pixel, a[2], a[3], k), c3 = ToSupersampled(to_pixel, a[0], a[3], k);
+    const Point outline[6] = {c0, c1, c2, c3, c0, c1};
+    mesh.polyline(outline, detail::kArenaWidth * u, ink, clip);
+  }
+  for (const WorldSegment& w : world.walls) {
+    const Point ends[2] = {ToSupersampled(to_pixel, w.from_m[0], w.from_m[1], k),
+                           ToSupersampled(to_pixel, w.to_m[0], w.to_m[1], k)};
+    mesh.polyline(ends, detail::kWallWidth * u, ink, clip);
+  }
+}
+
+void BuildLayers(const Plan& plan, std::span<const RobotTrack> tracks, const World& world,
+                 int k_int, Layers& layers) {
   const double k = k_int;
   const Layout& layout = plan.layout;
   const PixelRect& plot = layout.plot;
@@ -146,7 +210,18 @@ void BuildLayers(const Plan& plan, std::span<const RobotTrack> tracks, int k_int
     return p.x + reach >= clip[0] && p.x - reach <= clip[2] && p.y + reach >= clip[1] &&
            p.y - reach <= clip[3];
   };
+  AddWorld(mesh, world, layout.to_pixel, k, u, clip);
   std::vector<Point> points;
+  // Odometry first, so where it agrees with the true path the solid line shows.
+  for (std::size_t index : layout.drawn) {
+    const RobotTrack& t = tracks[index];
+    points.clear();
+    for (std::size_t s = 0; s < t.odometry_x_m.size(); ++s) {
+      points.push_back(ToSupersampled(layout.to_pixel, t.odometry_x_m[s], t.odometry_y_m[s], k));
+    }
+    mesh.dashed_polyline(points, path_width, Opaque(robot_colour(index)), clip,
+                         detail::kDashOn * u, detail::kDashOff * u);
+  }
   for (std::size_t index : layout.drawn) {
     const RobotTrack& t = tracks[index];
     points.clear();
@@ -154,6 +229,13 @@ void BuildLayers(const Plan& plan, std::span<const RobotTrack> tracks, int k_int
       points.push_back(ToSupersampled(layout.to_pixel, t.x_m[s], t.y_m[s], k));
     }
     mesh.polyline(points, path_width, Opaque(robot_colour(index)), clip);
+  }
+  for (std::size_t index : layout.drawn) {
+    const RobotTrack& t = tracks[index];
+    for (const Waypoint& w : t.waypoints) {
+      const Point at = ToSupersampled(layout.to_pixel, w.x_m, w.y_m, k);
+      if (inside_clip(at, detail::kWaypointTick * u)) AddWaypoint(mesh, w, at, u, robot_colour(index));
+    }
   }
   for (std::size_t index : layout.drawn) {
     const RobotTrack& t = tracks[index];
@@ -171,41 +253,54 @@ void BuildLayers(const Plan& plan, std::span<const RobotTrack> tracks, int k_int
     AddFootprint(mesh, t, centre, px_per_m, u, robot_colour(index));
   }
 
+  // A legend or scale bar outside the plot must escape the plot's scissor box.
+  const auto layer_for = [&](const PixelRect& box) -> Mesh& {
+    return box.x0_px >= plot.x1_px || box.y0_px >= plot.y1_px ? layers.chrome : mesh;
+  };
   if (!plan.legend_rows.empty()) {
-    // A legend beside the plot must escape the plot's scissor box.
-    Mesh& target = layout.legend.x0_px >= plot.x1_px ? layers.chrome : mesh;
+    Mesh& target = layer_for(layout.legend);
     AddBox(target, layout.legend, k, 235);
+    const std::array<double, 4> no_clip = {-1e12, -1e12, 1e12, 1e12};
     for (const auto& row : plan.legend_rows) {
       const Point a{row.swatch_x0_px * k, row.centre_y_px * k};
       const Point b{row.swatch_x1_px * k, row.centre_y_px * k};
       const Point mid{0.5 * (a.x + b.x), a.y};
+      // Each marker is drawn by the function that draws it in the plot.
       switch (row.kind) {
         case detail::LegendRow::Kind::robot:
           target.segment(a, b, path_width, Opaque(robot_colour(row.track)));
           break;
         case detail::LegendRow::Kind::start_marker:
-          AddStartMarker(target, mid, u, style::background);
+          AddStartMarker(target, mid, u, plan.marker_colour);
           break;
-        case detail::LegendRow::Kind::footprint_marker: {
-          const double r = 0.3 * (b.x - a.x);
-          target.ring(mid, r, 1.5 * u, Opaque(style::frame));
-          target.segment(mid, {mid.x + r, mid.y}, 1.5 * u, Opaque(style::frame));
+        case detail::LegendRow::Kind::footprint_marker:
+          AddFootprint(target, plan.legend_footprint, mid, plan.legend_footprint_px_per_m * k, u,
+                       plan.marker_colour);
+          break;
+        case detail::LegendRow::Kind::odometry: {
+          const Point ends[2] = {a, b};
+          target.dashed_polyline(ends, path_width, Opaque(plan.marker_colour), no_clip,
+                                 detail::kDashOn * u, detail::kDashOff * u);
           break;
         }
+        case detail::LegendRow::Kind::waypoint:
+          AddWaypoint(target, Waypoint{}, mid, u, plan.marker_colour);
+          break;
         case detail::LegendRow::Kind::more:
           break;
       }
     }
   }
   if (layout.scale_bar_m > 0) {
-    AddBox(mesh, layout.scale_bar, k, 220);
+    Mesh& target = layer_for(layout.scale_bar);
+    AddBox(target, layout.scale_bar, k, 220);
     const double x0 = plan.scale_bar_x0_px * k, x1 = plan.scale_bar_x1_px * k;
     const double y = plan.scale_bar_y_px * k;
     const double half = 1.5 * u, tick = 4 * u;
     const Rgba ink = Opaque(style::text);
-    mesh.rect(x0, y - half, x1, y + half, ink);
-    mesh.rect(x0, y - tick, x0 + 2 * half, y + half, ink);
-    mesh.rect(x1 - 2 * half, y - tick, x1, y + half, ink);
+    target.rect(x0, y - half, x1, y + half, ink);
+    target.rect(x0, y - tick, x0 + 2 * half, y + half, ink);
+    target.rect(x1 - 2 * half, y - tick, x1, y + half, ink);
   }
 
   // Frame on the pixels just outside the plot, ticks outside the frame.
@@ -374,26 +469,44 @@ Renderer::Renderer(RenderOptions options) : options_(std::move(options)) {
   }
 }
 
+namespace {
+const World kNoWorld;
+}  // namespace
+
 Layout Renderer::layout(const RenderRequest& request, std::span<const RobotTrack> tracks) const {
-  return detail::MakePlan(request, tracks, options_).layout;
+  return detail::MakePlan(request, tracks, kNoWorld, options_).layout;
+}
+
+Layout Renderer::layout(const RenderRequest& request, const Scene& scene) const {
+  return detail::MakePlan(request, scene.tracks, scene.world, options_).layout;
 }
 
 Image Renderer::render_image(const RenderRequest& request, std::span<const RobotTrack> tracks,
                              RenderTimings* timings) const {
+  return draw(request, tracks, kNoWorld, timings);
+}
+
+Image Renderer::render_image(const RenderRequest& request, const Scene& scene,
+                             RenderTimings* timings) const {
+  return draw(request, scene.tracks, scene.world, timings);
+}
+
+Image Renderer::draw(const RenderRequest& request, std::span<const RobotTrack> tracks,
+                     const World& world, RenderTimings* timings) const {
   RenderTimings local;
   RenderTimings& t = timings != nullptr ? *timings : local;
   t = RenderTimings{};
   try {
     auto start = Clock::now();
-    const Plan plan = detail::MakePlan(request, tracks, options_);
+    const Plan plan = detail::MakePlan(request, tracks, world, options_);
     const int k = options_.supersample;
     thread_local Layers layers;  // reused: see Mesh::clear
-    BuildLayers(plan, tracks, k, layers);
+    BuildLayers(plan, tracks, world, k, layers);
     t.geometry_ms = MillisecondsSince(start);
 
     Image image;
-    image.width_px = request.width_px;
-    image.height_px = request.height_px;
+    image.width_px = plan.layout.width_px;
+    image.height_px = plan.layout.height_px;
     image.channels = 3;
     image.pixels.assign(static_cast<std::size_t>(image.width_px) * image.height_px * 3, 0);
 
@@ -446,9 +559,17 @@ void Renderer::prepare_thread() const {
 std::vector<std::uint8_t> Renderer::render_png(const RenderRequest& request,
                                                std::span<const RobotTrack> tracks,
                                                RenderTimings* timings) const {
+  return encode(draw(request, tracks, kNoWorld, timings), timings);
+}
+
+std::vector<std::uint8_t> Renderer::render_png(const RenderRequest& request, const Scene& scene,
+                                               RenderTimings* timings) const {
+  return encode(draw(request, scene.tracks, scene.world, timings), timings);
+}
+
+std::vector<std::uint8_t> Renderer::encode(const Image& image, RenderTimings* timings) const {
   RenderTimings local;
   RenderTimings& t = timings != nullptr ? *timings : local;
-  Image image = render_image(request, tracks, &t);
   const auto start = Clock::now();
   try {
     std::vector<std::uint8_t> png = encode_png(image, options_.png);

@@ -5,7 +5,9 @@
 // axis titles, each robot's path in its own colour (Okabe-Ito, then Paul Tol's "muted" set), a
 // start marker (square) at the first sample, the robot's footprint at the last sample (body
 // outline, heading line, the three wheels as rectangles at alpha = 90, 210, 330 deg, 2 r_w long,
-// axle radial), a legend with the robot ids and a scale bar.
+// axle radial), the odometry track dashed and the waypoints as open circles in the robot's
+// colour, the world (arena bounds, walls, obstacles) under it all, a legend with the robot ids
+// and a scale bar where they cover nothing drawn.
 //
 // Geometry is drawn with OpenGL into an off-screen buffer `supersample` times larger in each
 // direction, then box-filtered down (anti-aliasing that is exact and repeatable); text is drawn
@@ -47,6 +49,11 @@ inline constexpr Rgb grid{222, 222, 222};
 inline constexpr Rgb frame{90, 90, 90};
 inline constexpr Rgb text{34, 34, 34};
 inline constexpr Rgb wheel{48, 48, 48};
+inline constexpr Rgb wall{96, 96, 96};        // walls, the arena's bounds, obstacle outlines
+inline constexpr Rgb obstacle{214, 214, 214}; // inside of an obstacle
+// Start and footprint markers in the legend when more than one robot is drawn (with one robot
+// they take its colour, like the markers in the plot).
+inline constexpr Rgb legend_marker{150, 150, 150};
 }  // namespace style
 
 // Colour of the robot at this index of the track list passed to render (not of the selection, so
@@ -90,6 +97,7 @@ struct Layout {
   bool decorations = false;        // labels, legend and scale bar (off for tiny pictures)
   PixelRect legend;                // empty when there is no legend
   PixelRect scale_bar;             // the scale bar with its label; empty when none
+  bool legend_outside = false;     // the legend is beside or below the plot, not inside it
   double font_px = 0;              // text size (em height)
   double path_width_px = 0;        // stroke width of a trajectory
   std::vector<std::size_t> drawn;  // indices into the tracks, in drawing order
@@ -112,14 +120,20 @@ class Renderer {
   // Validates the request against the tracks and lays the picture out. Throws InvalidRequest,
   // LimitExceeded, UnknownRobot (see errors.hpp), BackendError if the font cannot be loaded.
   Layout layout(const RenderRequest& request, std::span<const RobotTrack> tracks) const;
+  Layout layout(const RenderRequest& request, const Scene& scene) const;
 
-  // The picture as RGB pixels, rows top-down.
+  // The picture as RGB pixels, rows top-down. Its size is the Layout's (the request's, unless
+  // the request lets the scene choose one side).
   Image render_image(const RenderRequest& request, std::span<const RobotTrack> tracks,
+                     RenderTimings* timings = nullptr) const;
+  Image render_image(const RenderRequest& request, const Scene& scene,
                      RenderTimings* timings = nullptr) const;
 
   // The picture as PNG bytes (8-bit RGB).
   std::vector<std::uint8_t> render_png(const RenderRequest& request,
                                        std::span<const RobotTrack> tracks,
+                                       RenderTimings* timings = nullptr) const;
+  std::vector<std::uint8_t> render_png(const RenderRequest& request, const Scene& scene,
                                        RenderTimings* timings = nullptr) const;
 
   // Creates the calling thread's OpenGL context and font and compiles llvmpipe's shaders by
@@ -130,6 +144,9 @@ class Renderer {
   const RenderOptions& options() const { return options_; }
 
  private:
+  Image draw(const RenderRequest& request, std::span<const RobotTrack> tracks, const World& world,
+             RenderTimings* timings) const;
+  std::vector<std::uint8_t> encode(const Image& image, RenderTimings* timings) const;
   RenderOptions options_;
 };
 
