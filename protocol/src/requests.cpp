@@ -72,7 +72,21 @@ ImageSize image_size(JsonReader& fields, const RequestLimits& limits) {
     }
     *target = static_cast<int>(px);
   }
+  size.width_given = fields.contains("width");
+  size.height_given = fields.contains("height");
   return size;
+}
+
+// The picture's caption (docs/rendering.md): any string up to kMaxTitleBytes.
+std::optional<std::string> picture_title(JsonReader& fields) {
+  constexpr std::size_t kMaxTitleBytes = 1024;
+  const auto value = fields.find("title");
+  if (!value) return std::nullopt;
+  std::string title = value->string();
+  if (title.size() > kMaxTitleBytes) {
+    value->fail("must be at most " + std::to_string(kMaxTitleBytes) + " bytes (got " + std::to_string(title.size()) + ")");
+  }
+  return title;
 }
 
 void check_robot_count(const JsonValue& robots, const RequestLimits& limits) {
@@ -266,6 +280,7 @@ SimRenderParams parse_sim_render(const json& params, const RequestLimits& limits
       }
       out.window_m = w;
     }
+    out.title = picture_title(fields);
     fields.finish();
     return out;
   });
@@ -307,6 +322,7 @@ ScenarioRunParams parse_scenario_run(const json& params, const RequestLimits& li
     if (auto render = fields.find("render")) {
       JsonReader size(*render);
       out.render = image_size(size, limits);
+      out.render_title = picture_title(size);
       size.finish();
     }
     out.trajectory = fields.optional<bool>("trajectory", true);

@@ -75,7 +75,9 @@ void run_scenario(ServerCore& core, protocol::ScenarioRunParams params, const Re
                                             std::move(held));
     const bool trajectory = params.trajectory;
     std::optional<PictureRequest> picture;
-    if (params.render) picture = PictureRequest{*params.render, std::nullopt, std::nullopt, actor->name()};
+    if (params.render) {
+      picture = PictureRequest{*params.render, std::nullopt, std::nullopt, params.render_title.value_or(actor->name())};
+    }
     const double t_end_s = params.scenario.duration_s;
     // The actor is not registered while it runs: nobody else can reach it until it is kept.
     actor->enqueue([actor_ptr = actor.get(), t_end_s, checked = false, &core,

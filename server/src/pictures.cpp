@@ -1,5 +1,9 @@
 #include "pictures.hpp"
 
+#include <new>
+
+#include "twomr/render/errors.hpp"
+#include "twomr/render/png.hpp"
 #include "twomr/scene/tracks.hpp"
 
 namespace twomr::server {
@@ -21,14 +25,30 @@ std::vector<render::RobotTrack> Pictures::tracks(const sim::Simulation& simulati
 }
 
 std::string Pictures::png(const PictureRequest& request, const std::vector<render::RobotTrack>& tracks) const {
+  return draw(request, tracks).png;
+}
+
+Picture Pictures::draw(const PictureRequest& request, const std::vector<render::RobotTrack>& tracks) const {
   render::RenderRequest r;
   r.width_px = request.size.width_px;
   r.height_px = request.size.height_px;
+  // Only one side given: the scene chooses the other.
+  if (request.size.height_given && !request.size.width_given) {
+    r.canvas = render::RenderRequest::Canvas::width_from_scene;
+  } else if (request.size.width_given && !request.size.height_given) {
+    r.canvas = render::RenderRequest::Canvas::height_from_scene;
+  }
   r.window_m = request.window_m;
   r.robots = request.robots;
   r.title = request.title;
-  const std::vector<std::uint8_t> bytes = renderer_.render_png(r, tracks);
-  return std::string(bytes.begin(), bytes.end());
+  const render::Image image = renderer_.render_image(r, tracks);
+  std::vector<std::uint8_t> bytes;
+  try {
+    bytes = render::encode_png(image, renderer_.options().png);
+  } catch (const std::bad_alloc&) {
+    throw render::BackendError("memory", "out of memory while encoding PNG");
+  }
+  return Picture{image.width_px, image.height_px, std::string(bytes.begin(), bytes.end())};
 }
 
 }  // namespace twomr::server

@@ -20,6 +20,14 @@ struct PictureRequest {
   std::string title;
 };
 
+// A drawn picture and its size (which the scene chooses on one side when the request gave only
+// the other).
+struct Picture {
+  int width_px = 0;
+  int height_px = 0;
+  std::string png;
+};
+
 class Pictures {
  public:
   explicit Pictures(int max_image_px);
@@ -28,6 +36,7 @@ class Pictures {
   // PNG bytes; throws render::RenderError, which to_rpc_error (rpc_errors.hpp) answers (-32602, -32002,
   // -32006 or -32603).
   std::string png(const PictureRequest& request, const std::vector<render::RobotTrack>& tracks) const;
+  Picture draw(const PictureRequest& request, const std::vector<render::RobotTrack>& tracks) const;
 
  private:
   render::Renderer renderer_;

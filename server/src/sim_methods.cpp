@@ -185,12 +185,12 @@ void render(SimActor& actor, protocol::SimRenderParams params, Reply reply) {
     // The samples are taken here, in order with the other requests; drawing takes long enough
     // to be done off the strand, so the simulation can go on meanwhile.
     ServerCore& core = actor.core();
-    PictureRequest picture{params.size, params.robots, params.window_m, actor.name()};
+    PictureRequest picture{params.size, params.robots, params.window_m, params.title.value_or(actor.name())};
     asio::post(core.workers, [&core, picture = std::move(picture), tracks = Pictures::tracks(actor.simulation()),
                               reply]() {
       try {
-        reply.result(protocol::png_result(picture.size.width_px, picture.size.height_px,
-                                          core.pictures.png(picture, tracks)));
+        const Picture drawn = core.pictures.draw(picture, tracks);
+        reply.result(protocol::png_result(drawn.width_px, drawn.height_px, drawn.png));
       } catch (...) {
         reply.error(current_rpc_error());
       }

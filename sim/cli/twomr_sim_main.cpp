@@ -1,7 +1,7 @@
 // twomr-sim: runs a scenario file (docs/protocol.md "Scenario") and writes the result as JSON, in the
 // shape scenario.run answers with: {name, t, robots: [robot state], trajectories: [...]}.
 //
-//   twomr-sim run SCENARIO.json [--out RESULT.json] [--threads N] [--png OUT.png [--width W] [--height H]]
+//   twomr-sim run SCENARIO.json [--out RESULT.json] [--threads N] [--png OUT.png [--width W] [--height H] [--title T]]
 //
 // Exit status: 0 done, 1 the run failed (solver failure, output not writable, no picture could be
 // drawn), 2 bad command line or bad scenario file (the message names the flag or the field, and
@@ -45,14 +45,15 @@ constexpr int kExitFailed = 1;
 constexpr int kExitUsage = 2;
 
 constexpr const char* kUsage =
-    "usage: twomr-sim run SCENARIO.json [--out RESULT.json] [--threads N] [--png OUT.png [--width W] [--height H]]\n"
+    "usage: twomr-sim run SCENARIO.json [--out RESULT.json] [--threads N] [--png OUT.png [--width W] [--height H] [--title T]]\n"
     "\n"
     "Runs the scenario and writes the result JSON to RESULT.json (default: standard output).\n"
     "  --out FILE     where to write the result\n"
     "  --threads N    robots advance on N threads (default 1); the result does not depend on N\n"
     "  --png FILE     also draw the trajectories (top view) into FILE\n"
-    "  --width W      picture width in pixels (default 800)\n"
-    "  --height H     picture height in pixels (default 800)\n";
+    "  --width W      picture width in pixels (default 800; with only --height, the scene's aspect)\n"
+    "  --height H     picture height in pixels (default 800; with only --width, the scene's aspect)\n"
+    "  --title T      the picture's caption (default the scenario's name; '' for none)\n";
 
 struct Options {
   std::string scenario_path;
@@ -61,6 +62,9 @@ struct Options {
   std::optional<std::string> png_path;
   int width_px = 800;
   int height_px = 800;
+  bool width_given = false;
+  bool height_given = false;
+  std::optional<std::string> title;
 };
 
 // A command line that cannot be run. Structural mistakes (no command, an unknown option) are
@@ -95,7 +99,7 @@ Options parse_command_line(int argc, char** argv) {
   }
   if (args[0] != "run") throw UsageError{"unknown command '" + args[0] + "'"};
   Options options;
-  std::optional<std::string> size_flag;  // the first of --width / --height given
+  std::optional<std::string> size_flag;  // the first of --width / --height / --title given
   for (std::size_t i = 1; i < args.size(); ++i) {
     const std::string& arg = args[i];
     auto value = [&]() -> const std::string& {
@@ -122,10 +126,15 @@ Options parse_command_line(int argc, char** argv) {
     } else if (arg == "--width") {
       options.width_px =
           parse_pixels(arg, value(), kPictureLimits.min_width_px, kPictureLimits.max_width_px);
+      options.width_given = true;
       if (!size_flag) size_flag = arg;
     } else if (arg == "--height") {
       options.height_px =
           parse_pixels(arg, value(), kPictureLimits.min_height_px, kPictureLimits.max_height_px);
+      options.height_given = true;
+      if (!size_flag) size_flag = arg;
+    } else if (arg == "--title") {
+      options.title = value();
       if (!size_flag) size_flag = arg;
     } else if (arg == "-h" || arg == "--help") {
       std::cout << kUsage;
@@ -140,7 +149,8 @@ Options parse_command_line(int argc, char** argv) {
   }
   if (options.scenario_path.empty()) throw UsageError{"missing SCENARIO.json"};
   if (size_flag && !options.png_path) {
-    throw bad_value(*size_flag + " sets the size of the picture: it needs --png OUT.png");
+    throw bad_value(*size_flag + (*size_flag == "--title" ? " sets the caption" : " sets the size") +
+                    " of the picture: it needs --png OUT.png");
   }
   if (options.out_path && options.png_path && *options.out_path == *options.png_path) {
     throw bad_value("--out and --png both name '" + *options.out_path + "': give two files");
@@ -277,7 +287,13 @@ int run(const Options& options) {
   if (options.png_path) {
     request.width_px = options.width_px;
     request.height_px = options.height_px;
-    request.title = scenario.config.name;
+    request.title = options.title.value_or(scenario.config.name);
+    // Only one side given: the scene chooses the other.
+    if (options.height_given && !options.width_given) {
+      request.canvas = twomr::render::RenderRequest::Canvas::width_from_scene;
+    } else if (options.width_given && !options.height_given) {
+      request.canvas = twomr::render::RenderRequest::Canvas::height_from_scene;
+    }
     try {
       renderer.emplace(twomr::render::RenderOptions{});
       std::vector<twomr::render::RobotTrack> start_poses;

@@ -314,5 +314,30 @@ TEST(ScenarioRun, ScenarioRenderAndFlags) {
   }));
 }
 
+TEST(SimRender, TitleAndWhichSidesWereGiven) {
+  const RequestLimits limits;
+  const auto both = parse_sim_render(params_of(R"({"sim":"s","width":64,"height":32,"title":"run 3"})"), limits);
+  EXPECT_TRUE(both.size.width_given);
+  EXPECT_TRUE(both.size.height_given);
+  EXPECT_EQ(both.title, "run 3");
+  const auto height_only = parse_sim_render(params_of(R"({"sim":"s","height":300})"), limits);
+  EXPECT_FALSE(height_only.size.width_given);
+  EXPECT_TRUE(height_only.size.height_given);
+  EXPECT_FALSE(height_only.title.has_value());
+  EXPECT_EQ(parse_sim_render(params_of(R"({"sim":"s","title":""})"), limits).title, "");
+  expect_invalid("title", error_of([&] { parse_sim_render(params_of(R"({"sim":"s","title":7})"), limits); }));
+  const std::string long_title(1025, 'x');
+  expect_invalid("title", error_of([&] { parse_sim_render(params_of(R"({"sim":"s","title":")" + long_title + R"("})"), limits); }));
+  const auto run = parse_scenario_run(
+      params_of(R"({"scenario":{"duration":1,"robots":[{"id":"r"}]},"render":{"width":300,"title":"caption"}})"), limits);
+  ASSERT_TRUE(run.render.has_value());
+  EXPECT_TRUE(run.render->width_given);
+  EXPECT_FALSE(run.render->height_given);
+  EXPECT_EQ(run.render_title, "caption");
+  expect_invalid("render.title", error_of([&] {
+    parse_scenario_run(params_of(R"({"scenario":{"duration":1,"robots":[{"id":"r"}]},"render":{"title":null}})"), limits);
+  }));
+}
+
 }  // namespace
 }  // namespace twomr::protocol

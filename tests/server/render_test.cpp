@@ -101,5 +101,55 @@ TEST_F(Render, ScenarioRunWithAPicture) {
   EXPECT_EQ(bad.at("code"), -32006);
 }
 
+// Dark text pixels in the rows above the first row of the frame (the title's band).
+std::size_t title_band_ink(const render::Image& image) {
+  int frame_row = -1;
+  for (int y = 0; y < image.height_px && frame_row < 0; ++y) {
+    const std::uint8_t* p = image.at(image.width_px / 2, y);
+    if (p[0] == render::style::frame.r && p[1] == render::style::frame.g && p[2] == render::style::frame.b) frame_row = y;
+  }
+  std::size_t n = 0;
+  for (int y = 0; y + 2 < frame_row; ++y) {
+    for (int x = 0; x < image.width_px; ++x) {
+      if (image.at(x, y)[0] < 120) ++n;
+    }
+  }
+  return n;
+}
+
+TEST_F(Render, TitleAndOneGivenSide) {
+  auto c = connect();
+  // A straight run: a scene much longer than wide.
+  const std::string sim = sim_of(c->result("sim.create", {{"robots", {robot("r", "newton-euler", 0, 1, -1)}}}));
+  c->result("sim.step", {{"sim", sim}, {"dt", 2.0}});
+  // The simulation has no name, so there is no title unless one is asked for.
+  const json plain = c->result("sim.render", {{"sim", sim}, {"width", 400}, {"height", 400}});
+  const json titled = c->result("sim.render", {{"sim", sim}, {"width", 400}, {"height", 400}, {"title", "straight run"}});
+  EXPECT_EQ(title_band_ink(render::decode_png(base64_decode(plain.at("png")))), 0u);
+  EXPECT_GT(title_band_ink(render::decode_png(base64_decode(titled.at("png")))), 30u);
+  // Only one side given: the other follows the scene, and the result says which size it is.
+  const json by_height = c->result("sim.render", {{"sim", sim}, {"height", 300}});
+  const json by_width = c->result("sim.render", {{"sim", sim}, {"width", 300}});
+  const render::Image a = render::decode_png(base64_decode(by_height.at("png")));
+  const render::Image b = render::decode_png(base64_decode(by_width.at("png")));
+  EXPECT_EQ(by_height.at("height"), 300);
+  EXPECT_EQ(by_height.at("width"), a.width_px);
+  EXPECT_EQ(a.height_px, 300);
+  EXPECT_EQ(by_width.at("width"), 300);
+  EXPECT_EQ(by_width.at("height"), b.height_px);
+  EXPECT_EQ(b.width_px, 300);
+  EXPECT_NE(a.width_px, 300);
+  EXPECT_EQ(a.width_px > 300, b.height_px < 300) << "a wide scene is wide both ways, a tall one tall";
+  // A title that is not a string names the field, in both methods.
+  EXPECT_EQ(c->error("sim.render", {{"sim", sim}, {"title", 5}}).at("data"), "title");
+  const json scenario{{"name", "one"}, {"duration", 0.5}, {"robots", {robot("a", "newton-euler", 0, 1, -1)}}};
+  EXPECT_EQ(c->error("scenario.run", {{"scenario", scenario}, {"render", {{"title", false}}}}).at("data"), "render.title");
+  const json run = c->result("scenario.run", {{"scenario", scenario}, {"render", {{"height", 200}, {"title", "caption"}}},
+                                              {"trajectory", false}});
+  const render::Image picture = render::decode_png(base64_decode(run.at("png")));
+  EXPECT_EQ(picture.height_px, 200);
+  EXPECT_GT(title_band_ink(picture), 30u);
+}
+
 }  // namespace
 }  // namespace twomr::server::testing

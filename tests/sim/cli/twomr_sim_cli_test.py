@@ -55,6 +55,29 @@ class TwomrSimCli(unittest.TestCase):
             self.assertEqual(len(trajectory["t"]), 201)  # 0, 0.01, ..., 2.0
         self.assertEqual(png_size(open(png, "rb").read()), (640, 480))
 
+    def test_one_given_side_follows_the_scene_and_title_changes_the_picture(self):
+        # paper-straight drives along -y: a tall scene, so a given width gives a taller picture
+        # and a given height a narrower one.
+        scenario = os.path.join(SCENARIOS, "paper-straight.json")
+        tall, narrow = self.path("tall.png"), self.path("narrow.png")
+        self.assertEqual(run("run", scenario, "--out", self.path("a.json"), "--png", tall, "--width", "300").returncode, 0)
+        self.assertEqual(run("run", scenario, "--out", self.path("b.json"), "--png", narrow, "--height", "300").returncode, 0)
+        width, height = png_size(open(tall, "rb").read())
+        self.assertEqual(width, 300)
+        self.assertGreater(height, 300)
+        width, height = png_size(open(narrow, "rb").read())
+        self.assertEqual(height, 300)
+        self.assertLess(width, 300)
+        # --title replaces the scenario's name as the caption ('' for none): other bytes.
+        named, plain = self.path("named.png"), self.path("plain.png")
+        self.assertEqual(run("run", scenario, "--out", self.path("c.json"), "--png", named).returncode, 0)
+        p = run("run", scenario, "--out", self.path("d.json"), "--png", plain, "--title", "")
+        self.assertEqual(p.returncode, 0, p.stderr.decode())
+        self.assertNotEqual(open(named, "rb").read(), open(plain, "rb").read())
+        p = run("run", scenario, "--title", "x")
+        self.assertEqual(p.returncode, 2)
+        self.assertIn("--title sets the caption of the picture: it needs --png", p.stderr.decode())
+
     def test_threads_do_not_change_a_byte(self):
         scenario = os.path.join(SCENARIOS, "multi-robot.json")
         one, four = self.path("1.json"), self.path("4.json")

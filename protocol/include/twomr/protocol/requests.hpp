@@ -56,6 +56,10 @@ struct RequestLimits {
 struct ImageSize {
   int width_px = 800;
   int height_px = 800;
+  // Which of them the request gave: with only one, the picture's other side follows the scene's
+  // aspect (docs/rendering.md, "Canvas size").
+  bool width_given = false;
+  bool height_given = false;
 };
 
 struct AuthParams {
@@ -115,6 +119,7 @@ struct SimRenderParams {
   ImageSize size;
   std::optional<std::vector<std::string>> robots;
   std::optional<std::array<double, 4>> window_m;  // [x0, y0, x1, y1], x1 > x0, y1 > y0
+  std::optional<std::string> title;               // the caption; absent: the simulation's name
 };
 
 struct SimSubscribeParams {
@@ -129,6 +134,7 @@ struct SimUnsubscribeParams {
 struct ScenarioRunParams {
   sim::Scenario scenario;
   std::optional<ImageSize> render;
+  std::optional<std::string> render_title;  // render.title; absent: the scenario's name
   bool trajectory = true;
   bool keep = false;
 };
