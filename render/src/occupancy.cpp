@@ -54,18 +54,23 @@ void Occupancy::take(int column, int row) {
   taken_[static_cast<std::size_t>(row) * columns_ + column] = 1;
 }
 
+void Occupancy::take_span(int row, double x0_px, double x1_px) {
+  if (row < 0 || row >= rows_ || !(x1_px >= x0_px)) return;
+  const int c0 = std::max(0, column_of(x0_px)), c1 = std::min(columns_ - 1, column_of(x1_px));
+  std::uint8_t* line = taken_.data() + static_cast<std::size_t>(row) * columns_;
+  for (int column = c0; column <= c1; ++column) line[column] = 1;
+}
+
 void Occupancy::mark_disc(PointPx c, double r) {
   if (!(r > 0) || !std::isfinite(c.x) || !std::isfinite(c.y)) return;
-  const int c0 = std::max(0, column_of(c.x - r)), c1 = std::min(columns_ - 1, column_of(c.x + r));
   const int r0 = std::max(0, row_of(c.y - r)), r1 = std::min(rows_ - 1, row_of(c.y + r));
   for (int row = r0; row <= r1; ++row) {
+    // The disc's widest extent within the row's band.
     const double y0 = area_.y0_px + row * cell_px_, y1 = y0 + cell_px_;
     const double dy = c.y < y0 ? y0 - c.y : (c.y > y1 ? c.y - y1 : 0.0);
-    for (int column = c0; column <= c1; ++column) {
-      const double x0 = area_.x0_px + column * cell_px_, x1 = x0 + cell_px_;
-      const double dx = c.x < x0 ? x0 - c.x : (c.x > x1 ? c.x - x1 : 0.0);
-      if (dx * dx + dy * dy <= r * r) take(column, row);
-    }
+    if (dy > r) continue;
+    const double half = std::sqrt(r * r - dy * dy);
+    take_span(row, c.x - half, c.x + half);
   }
 }
 
@@ -76,14 +81,27 @@ void Occupancy::mark_segment(PointPx a, PointPx b, double half_width) {
             area_.y1_px + reach)) {
     return;
   }
-  // Discs along the segment, no farther apart than half a cell, each grown by that spacing's
-  // half so the capsule between them is covered.
-  const double length = std::hypot(b.x - a.x, b.y - a.y);
-  const int steps = std::max(1, static_cast<int>(std::ceil(length / (0.5 * cell_px_))));
-  const double grow = 0.5 * length / steps;
-  for (int s = 0; s <= steps; ++s) {
-    const double f = static_cast<double>(s) / steps;
-    mark_disc({a.x + f * (b.x - a.x), a.y + f * (b.y - a.y)}, half_width + grow);
+  // Row by row: the part of the segment within half_width of the row's band, widened by
+  // half_width on both sides (a superset of the capsule, tight for thin strokes).
+  const double y_lo = std::min(a.y, b.y) - half_width, y_hi = std::max(a.y, b.y) + half_width;
+  const int r0 = std::max(0, row_of(y_lo)), r1 = std::min(rows_ - 1, row_of(y_hi));
+  const double dy = b.y - a.y;
+  for (int row = r0; row <= r1; ++row) {
+    const double band0 = area_.y0_px + row * cell_px_ - half_width;
+    const double band1 = band0 + cell_px_ + 2 * half_width;
+    double t0 = 0, t1 = 1;
+    if (dy != 0) {
+      t0 = (band0 - a.y) / dy;
+      t1 = (band1 - a.y) / dy;
+      if (t0 > t1) std::swap(t0, t1);
+      t0 = std::max(t0, 0.0);
+      t1 = std::min(t1, 1.0);
+      if (t0 > t1) continue;
+    } else if (a.y < band0 || a.y > band1) {
+      continue;
+    }
+    const double xa = a.x + t0 * (b.x - a.x), xb = a.x + t1 * (b.x - a.x);
+    take_span(row, std::min(xa, xb) - half_width, std::max(xa, xb) + half_width);
   }
 }
 

@@ -34,6 +34,7 @@ class Occupancy {
 
  private:
   void take(int column, int row);
+  void take_span(int row, double x0_px, double x1_px);  // the cells of the row from x0 to x1
   int column_of(double x_px) const;
   int row_of(double y_px) const;
 

@@ -375,14 +375,19 @@ Occupancy DrawnArea(const PixelRect& plot, double cell_px, const WorldToPixel& t
                     double path_width_px, double u, double clear_px) {
   Occupancy area(plot, cell_px);
   const double scale = to_pixel.scale_px_per_m;
+  // A path's samples are thinned to one per cell: a skipped sample lies within a cell of the
+  // last one kept, so growing the stroke by a cell still covers it.
+  const double series_half_px = 0.5 * path_width_px + clear_px + cell_px;
   const auto series = [&](const std::vector<double>& xs, const std::vector<double>& ys) {
     if (xs.empty()) return;
-    PointPx previous = Px(to_pixel, xs[0], ys[0]);
-    area.mark_disc(previous, 0.5 * path_width_px + clear_px);
+    PointPx kept = Px(to_pixel, xs[0], ys[0]);
+    area.mark_disc(kept, series_half_px);
     for (std::size_t k = 1; k < xs.size(); ++k) {
       const PointPx next = Px(to_pixel, xs[k], ys[k]);
-      area.mark_segment(previous, next, 0.5 * path_width_px + clear_px);
-      previous = next;
+      const double dx = next.x - kept.x, dy = next.y - kept.y;
+      if (dx * dx + dy * dy < cell_px * cell_px && k + 1 < xs.size()) continue;
+      area.mark_segment(kept, next, series_half_px);
+      kept = next;
     }
   };
   if (world.arena_m) {
@@ -432,9 +437,11 @@ std::optional<PixelRect> FreePlace(const Occupancy& area, const PixelRect& plot,
   const double x_lo = plot.x0_px + inset, x_hi = plot.x1_px - inset - w;
   const double y_lo = plot.y0_px + inset, y_hi = plot.y1_px - inset - h;
   if (x_hi < x_lo || y_hi < y_lo) return std::nullopt;
-  const auto corner_at = [&](int which) {
-    return std::array<double, 2>{(which == 0 || which == 2) ? x_hi : x_lo, which < 2 ? y_lo : y_hi};
-  };
+  std::array<std::array<double, 2>, 4> corners{};
+  for (int r = 0; r < 4; ++r) {
+    const int which = order[r];
+    corners[r] = {(which == 0 || which == 2) ? x_hi : x_lo, which < 2 ? y_lo : y_hi};
+  }
   std::vector<double> xs, ys;
   for (double x = x_lo; x < x_hi; x += step_px) xs.push_back(x);
   xs.push_back(x_hi);
@@ -445,11 +452,11 @@ std::optional<PixelRect> FreePlace(const Occupancy& area, const PixelRect& plot,
   int best_rank = 4;
   for (double y : ys) {
     for (double x : xs) {
-      double distance = std::numeric_limits<double>::infinity();
+      double distance = std::numeric_limits<double>::infinity();  // squared
       int rank = 4;
       for (int r = 0; r < 4; ++r) {
-        const auto c = corner_at(order[r]);
-        const double d = std::hypot(x - c[0], y - c[1]);
+        const auto& c = corners[r];
+        const double d = (x - c[0]) * (x - c[0]) + (y - c[1]) * (y - c[1]);
         if (d < distance) {
           distance = d;
           rank = r;
@@ -680,7 +687,9 @@ Plan MakePlan(const RenderRequest& request, std::span<const RobotTrack> tracks,
   bool bar_below = false, bar_wanted = decorations;
   std::optional<PixelRect> legend_box, bar_box;
   double bar_m = 0, bar_box_w = 0, bar_box_h = 0;
-  const double cell_px = std::max(2.0, short_side / 400.0);
+  const double cell_px = std::max(3.0, short_side / 270.0);
+  // Places for the legend and scale bar are tried this far apart (a few px at 800 px).
+  const double place_step_px = std::max(cell_px, short_side / 200.0);
   const double clear_px = 1.0 + 2.0 * u;
   const auto extra_right = [&] {
     return legend_place == Place::right ? static_cast<int>(std::ceil(legend_w + inset)) : 0;
@@ -707,7 +716,7 @@ Plan MakePlan(const RenderRequest& request, std::span<const RobotTrack> tracks,
     bool again = false;
     if (legend_place == Place::inside) {
       if (legend_w <= 0.45 * plot_w) {
-        legend_box = FreePlace(area, plot, inset, legend_w, legend_h, {0, 1, 2, 3}, cell_px, std::nullopt);
+        legend_box = FreePlace(area, plot, inset, legend_w, legend_h, {0, 1, 2, 3}, place_step_px, std::nullopt);
       }
       if (!legend_box) {
         const int beside = static_cast<int>(std::ceil(legend_w + inset));
@@ -750,7 +759,7 @@ Plan MakePlan(const RenderRequest& request, std::span<const RobotTrack> tracks,
       } else {
         const std::optional<PixelRect> avoid =
             legend_place == Place::inside ? legend_box : std::optional<PixelRect>{};
-        bar_box = FreePlace(area, plot, inset, bar_box_w, bar_box_h, {3, 2, 1, 0}, cell_px, avoid);
+        bar_box = FreePlace(area, plot, inset, bar_box_w, bar_box_h, {3, 2, 1, 0}, place_step_px, avoid);
         if (!bar_box) {
           bar_below = true;
           again = true;
