@@ -179,12 +179,19 @@ SimCommandParams parse_sim_command(const json& params) {
     out.robot = fields.required("robot").nonempty_string();
     const auto torque = fields.find("torque");
     const auto voltage = fields.find("voltage");
-    if (torque && voltage) throw invalid_params("voltage", "give torque or voltage, not both");
-    if (!torque && !voltage) {
-      throw invalid_params("torque", "one of torque or voltage is required (an array of 3 numbers, per the robot's drive)");
+    out.closed_loop = sim::parse_closed_loop_command(fields);
+    if (out.closed_loop && (torque || voltage)) {
+      throw invalid_params(torque ? "torque" : "voltage", "give one of torque, voltage, velocity or waypoints");
     }
-    out.input = torque ? sim::Drive::torque : sim::Drive::voltage;
-    out.value = (torque ? *torque : *voltage).numbers<3>();
+    if (torque && voltage) throw invalid_params("voltage", "give torque or voltage, not both");
+    if (!torque && !voltage && !out.closed_loop) {
+      throw invalid_params("torque", "one of torque or voltage (an array of 3 numbers, per the robot's drive), velocity "
+                                     "([vx, vy, omega]) or waypoints is required");
+    }
+    if (!out.closed_loop) {
+      out.input = torque ? sim::Drive::torque : sim::Drive::voltage;
+      out.value = (torque ? *torque : *voltage).numbers<3>();
+    }
     if (auto at = fields.find("at")) out.at_s = at->at_least(0);
     fields.finish();
     return out;

@@ -32,7 +32,10 @@ json to_json(const sim::Trajectory& trajectory) {
               {"vx", trajectory.vx_m_s},
               {"vy", trajectory.vy_m_s},
               {"omega", trajectory.omega_rad_s},
-              {"wheel_speed", trajectory.wheel_speed_rad_s}};
+              {"wheel_speed", trajectory.wheel_speed_rad_s},
+              {"odometry_x", trajectory.odometry_x_m},
+              {"odometry_y", trajectory.odometry_y_m},
+              {"odometry_theta", trajectory.odometry_theta_rad}};
 }
 
 namespace {
@@ -51,9 +54,10 @@ json trajectory_array(const std::vector<sim::Trajectory>& trajectories) {
 
 // scenario.run and twomr-sim answer with this one shape.
 json scenario_shape(const std::string& name, double t_s, const std::vector<sim::RobotState>& states,
-                    const std::vector<sim::Trajectory>* trajectories) {
+                    const std::vector<sim::Trajectory>* trajectories, const std::vector<sim::SimEvent>* events) {
   json out{{"name", name}, {"t", t_s}, {"robots", state_array(states)}};
   if (trajectories) out["trajectories"] = trajectory_array(*trajectories);
+  if (events) out["events"] = to_json(*events);
   return out;
 }
 
@@ -61,7 +65,20 @@ json scenario_shape(const std::string& name, double t_s, const std::vector<sim::
 
 json to_json(const sim::ScenarioResult& result, bool with_trajectories) {
   return scenario_shape(result.name, result.t_s, result.final_states,
-                        with_trajectories ? &result.trajectories : nullptr);
+                        with_trajectories ? &result.trajectories : nullptr, &result.events);
+}
+
+json to_json(const sim::SimEvent& event) {
+  json out{{"t", event.t_s}, {"robot", event.robot}, {"event", event.event}};
+  if (event.index) out["index"] = *event.index;
+  if (event.with) out["with"] = *event.with;
+  return out;
+}
+
+json to_json(const std::vector<sim::SimEvent>& events) {
+  json out = json::array();
+  for (const auto& event : events) out.push_back(to_json(event));
+  return out;
 }
 
 json to_json(const sim::RobotParams& params) {
@@ -122,12 +139,13 @@ json states_result(double t_s, const std::vector<sim::RobotState>& states) {
 
 namespace {
 
-// A state's text is about 430 bytes, at most ~720 with every one of its 25 numbers at 24
+// A state's text is about 600 bytes, at most ~1000 with every one of its 31 numbers at 24
 // characters: this much per state makes the whole answer one allocation in nearly every case.
-constexpr std::size_t kStateTextBytes = 640;
+constexpr std::size_t kStateTextBytes = 896;
 
 void put_value(text::Writer& out, double value) { out.number(value); }
 void put_value(text::Writer& out, const std::string& value) { out.string(value); }
+void put_value(text::Writer& out, bool value) { out.put(value ? "true" : "false"); }
 void put_value(text::Writer& out, const std::array<double, 3>& value) {
   out.put('[');
   out.number(value[0]);
@@ -187,6 +205,10 @@ json trajectories_result(const std::vector<sim::Trajectory>& trajectories) {
   return json{{"robots", trajectory_array(trajectories)}};
 }
 
+json trajectories_result(const std::vector<sim::Trajectory>& trajectories, const std::vector<sim::SimEvent>& events) {
+  return json{{"robots", trajectory_array(trajectories)}, {"events", to_json(events)}};
+}
+
 json subscription_result(const std::string& subscription) { return json{{"subscription", subscription}}; }
 
 json png_result(int width_px, int height_px, const std::string& png_bytes) {
@@ -196,9 +218,24 @@ json png_result(int width_px, int height_px, const std::string& png_bytes) {
 json scenario_result(const std::optional<std::string>& sim, const std::string& name, double t_s,
                      const std::vector<sim::RobotState>& states, const std::vector<sim::Trajectory>* trajectories,
                      const std::string* png_bytes) {
-  json out = scenario_shape(name, t_s, states, trajectories);
+  json out = scenario_shape(name, t_s, states, trajectories, nullptr);
   if (sim) out["sim"] = *sim;
   if (png_bytes) out["png"] = base64_encode(*png_bytes);
+  return out;
+}
+
+json scenario_result(const std::optional<std::string>& sim, const std::string& name, double t_s,
+                     const std::vector<sim::RobotState>& states, const std::vector<sim::Trajectory>* trajectories,
+                     const std::string* png_bytes, const std::vector<sim::SimEvent>& events) {
+  json out = scenario_result(sim, name, t_s, states, trajectories, png_bytes);
+  out["events"] = to_json(events);
+  return out;
+}
+
+json event_notification(const std::string& sim, const std::string& subscription, const sim::SimEvent& event) {
+  json out = to_json(event);
+  out["sim"] = sim;
+  out["subscription"] = subscription;
   return out;
 }
 

@@ -108,7 +108,8 @@ void run_scenario(ServerCore& core, protocol::ScenarioRunParams params, const Re
             std::optional<std::string> kept_id;
             if (kept_slot) kept_id = kept_slot->id();
             result = protocol::scenario_result(kept_id, simulation.name(), simulation.t(), simulation.states(),
-                                               trajectory ? &trajectories : nullptr, picture ? &png : nullptr);
+                                               trajectory ? &trajectories : nullptr, picture ? &png : nullptr,
+                                               simulation.events());
             if (kept_slot) kept_slot->commit(owned);
           } catch (...) {
             failure = current_rpc_error();

@@ -131,7 +131,7 @@ void command(SimActor& actor, protocol::SimCommandParams params, Reply reply) {
       return true;
     }
     const sim::Drive drive = sim.drive(params.robot);
-    if (drive != params.input) {
+    if (!params.closed_loop && drive != params.input) {
       const std::string given = sim::to_string(params.input);
       reply.error(protocol::invalid_params(given, "robot '" + params.robot + "' is in " + sim::to_string(drive) +
                                                       " drive: send " + sim::to_string(drive)));
@@ -141,7 +141,11 @@ void command(SimActor& actor, protocol::SimCommandParams params, Reply reply) {
     // boundary, the first one the integration has not passed.
     const double at = params.at_s.value_or(sim.t());
     try {
-      sim.command(params.robot, at, params.value);
+      if (params.closed_loop) {
+        sim.send_command(params.robot, at, *params.closed_loop);
+      } else {
+        sim.command(params.robot, at, params.value);
+      }
     } catch (...) {
       reply.error(current_rpc_error({.input_field = "at", .t_s = std::nullopt}));
       return true;
@@ -166,9 +170,11 @@ void state(SimActor& actor, protocol::SimStateParams params, Reply reply) {
 void trajectory(SimActor& actor, protocol::SimTrajectoryParams params, Reply reply) {
   enqueue_query(actor, std::move(reply), [params = std::move(params)](const sim::Simulation& sim, Reply& reply) {
     if (!params.robot) {
-      reply.result(protocol::trajectories_result(sim.trajectories(params.since_s, params.stride)));
+      reply.result(protocol::trajectories_result(sim.trajectories(params.since_s, params.stride),
+                                                 sim.events(params.since_s)));
     } else if (sim.has_robot(*params.robot)) {
-      reply.result(protocol::trajectories_result({sim.trajectory(*params.robot, params.since_s, params.stride)}));
+      reply.result(protocol::trajectories_result({sim.trajectory(*params.robot, params.since_s, params.stride)},
+                                                 sim.events(params.since_s, *params.robot)));
     } else {
       reply.error(unknown_robot_in(sim, *params.robot));
     }

@@ -28,7 +28,20 @@ void Subscriptions::remove(const std::string& id) {
 }
 
 void Subscriptions::emit(const std::string& sim_id, const sim::Simulation& simulation) {
-  if (list_.empty()) return;
+  const std::vector<sim::SimEvent>& events = simulation.events();
+  if (list_.empty()) {
+    events_sent_ = events.size();  // a subscription hears the events found after it, not before
+    return;
+  }
+  if (events_sent_ > events.size()) events_sent_ = events.size();
+  for (; events_sent_ < events.size(); ++events_sent_) {
+    for (const Subscription& s : list_) {
+      auto session = s.session.lock();
+      if (!session || !session->is_open()) continue;
+      session->send_event(protocol::serialize_notification(
+          "sim.event", protocol::event_notification(sim_id, s.id, events[events_sent_])));
+    }
+  }
   const double t = simulation.t();
   std::optional<std::vector<sim::RobotState>> states;
   for (auto it = list_.begin(); it != list_.end();) {

@@ -4,6 +4,8 @@ add_library(twomr_robot
   src/newton_euler.cpp
   src/robot_factory.cpp
   src/robot_kernels.cpp
+  src/controller.cpp
+  src/kinematics.cpp
   src/robot_params.cpp
   src/twomr_bond_graph.cpp)
 target_include_directories(twomr_robot PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include

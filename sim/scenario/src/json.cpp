@@ -16,8 +16,19 @@ Command parse_command(const JsonValue& value, Drive drive) {
   JsonReader reader(value);
   // sim.command's time is "at"; a command in a spec holds from "t".
   reader.alias("at", "t", "a command in a robot spec starts at its time t (s)");
+  const double t_s = reader.required("t").at_least(0);
+  if (std::optional<Command> closed = parse_closed_loop_command(reader)) {
+    for (const char* input : {"torque", "voltage"}) {
+      if (reader.contains(input)) {
+        throw InputError(reader.field(input), "a command sets one of torque, voltage, velocity or waypoints");
+      }
+    }
+    reader.finish();
+    closed->t_s = t_s;
+    return *closed;
+  }
   Command command;
-  command.t_s = reader.required("t").at_least(0);
+  command.t_s = t_s;
   // Literals: the reader keeps its keys as views.
   const std::string_view wanted = drive == Drive::torque ? "torque" : "voltage";
   const std::string_view other = drive == Drive::torque ? "voltage" : "torque";
@@ -67,6 +78,7 @@ RobotSpec parse_robot_spec(const json& j, const std::string& path) {
   if (auto value = reader.find("model")) {
     spec.model = static_cast<ModelKind>(value->one_of(model_kind_names(), "model"));
   }
+  if (auto value = reader.find("controller")) spec.controller = parse_controller(*value);
   if (auto value = reader.find("commands")) {
     for (const JsonValue& command : value->elements("commands")) spec.commands.push_back(parse_command(command, spec.drive));
   }
@@ -74,6 +86,70 @@ RobotSpec parse_robot_spec(const json& j, const std::string& path) {
   // The values of the parameters (unknown names, sign, finiteness) are checked against the preset.
   resolve_robot_params(spec.preset, spec.params, path);
   return spec;
+}
+
+std::optional<Command> parse_closed_loop_command(JsonReader& reader) {
+  auto velocity = reader.find("velocity");
+  auto waypoints = reader.find("waypoints");
+  if (velocity && waypoints) {
+    throw InputError(reader.field("waypoints"), "a command sets one of torque, voltage, velocity or waypoints");
+  }
+  if (velocity) {
+    Command command;
+    command.kind = CommandKind::velocity;
+    command.value = velocity->numbers<3>();
+    if (auto frame = reader.find("frame")) {
+      command.frame = static_cast<VelocityFrame>(frame->one_of({"body", "world"}, "frame"));
+    }
+    return command;
+  }
+  if (waypoints) {
+    Command command;
+    command.kind = CommandKind::waypoints;
+    const std::vector<JsonValue> points = waypoints->elements("waypoints");
+    if (points.empty()) {
+      throw InputError(waypoints->path(), waypoints->path() + " must hold at least one [x, y] or [x, y, theta] (m, m, rad)");
+    }
+    for (const JsonValue& point : points) {
+      const std::vector<JsonValue> xyt = point.elements("waypoint coordinates");
+      if (xyt.size() != 2 && xyt.size() != 3) {
+        throw InputError(point.path(), point.path() + " must be [x, y] or [x, y, theta] (m, m, rad), got " +
+                                           std::to_string(xyt.size()) + " numbers");
+      }
+      Waypoint w;
+      w.x_m = xyt[0].number();
+      w.y_m = xyt[1].number();
+      if (xyt.size() == 3) {
+        w.theta_rad = xyt[2].number();
+        w.has_theta = 1;
+      }
+      command.waypoints.push_back(w);
+    }
+    if (auto speed = reader.find("speed")) command.speed_m_s = speed->positive();
+    if (auto tolerance = reader.find("tolerance")) command.tolerance_m = tolerance->positive();
+    return command;
+  }
+  return std::nullopt;
+}
+
+ControllerConfig parse_controller(const JsonValue& value) {
+  JsonReader reader(value);
+  ControllerConfig c;
+  c.control_period_s = reader.optional<double>("control_period_s", c.control_period_s);
+  c.bandwidth_rad_s = reader.optional<double>("bandwidth_rad_s", c.bandwidth_rad_s);
+  c.damping = reader.optional<double>("damping", c.damping);
+  c.kp = reader.optional<double>("kp");
+  c.ki = reader.optional<double>("ki");
+  c.max_accel_m_s2 = reader.optional<double>("max_accel_m_s2", c.max_accel_m_s2);
+  c.max_angular_accel_rad_s2 = reader.optional<double>("max_angular_accel_rad_s2", c.max_angular_accel_rad_s2);
+  c.timeout_s = reader.optional<double>("timeout_s", c.timeout_s);
+  c.heading_gain_1_s = reader.optional<double>("heading_gain_1_s", c.heading_gain_1_s);
+  c.max_omega_rad_s = reader.optional<double>("max_omega_rad_s", c.max_omega_rad_s);
+  c.approach_gain_1_s = reader.optional<double>("approach_gain_1_s", c.approach_gain_1_s);
+  c.heading_tolerance_rad = reader.optional<double>("heading_tolerance_rad", c.heading_tolerance_rad);
+  reader.finish();
+  c.validate(value.path());
+  return c;
 }
 
 SolverOptions parse_solver(const json& j, const std::string& path) {

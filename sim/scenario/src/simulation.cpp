@@ -38,6 +38,32 @@ void validate_value(const Vec3& value, const std::string& field) {
   }
 }
 
+// The fields of a command by the names the protocol gives them, under `path` ("robots[0].commands[1]"
+// or "" for sim.command's params); `input_field` is the drive's key ("torque" or "voltage").
+void validate_command(const Command& command, const std::string& path, const std::string& input_field) {
+  const std::string prefix = path.empty() ? "" : path + ".";
+  switch (command.kind) {
+    case CommandKind::input: validate_value(command.value, prefix + input_field); break;
+    case CommandKind::velocity: validate_value(command.value, prefix + "velocity"); break;
+    case CommandKind::waypoints: {
+      if (command.waypoints.empty()) throw InputError(prefix + "waypoints", "waypoints must hold at least one [x, y] or [x, y, theta]");
+      for (std::size_t i = 0; i < command.waypoints.size(); ++i) {
+        const Waypoint& w = command.waypoints[i];
+        const double values[3] = {w.x_m, w.y_m, w.theta_rad};
+        for (std::size_t k = 0; k < 3; ++k) {
+          if (!std::isfinite(values[k])) {
+            const std::string field = prefix + "waypoints[" + std::to_string(i) + "][" + std::to_string(k) + "]";
+            throw InputError(field, field + " is not finite");
+          }
+        }
+      }
+      require_positive(command.speed_m_s, prefix + "speed");
+      require_positive(command.tolerance_m, prefix + "tolerance");
+      break;
+    }
+  }
+}
+
 }  // namespace
 
 RobotParams resolve_params(const RobotSpec& spec, const std::string& path) {
@@ -52,23 +78,49 @@ struct Simulation::Robot {
   RobotSpec spec;                         // as created, commands sorted by time
   std::unique_ptr<RobotModel> model;      // destroyed after the integrator that refers to it
   std::unique_ptr<Integrator> integrator;
-  std::map<double, Vec3> commands;  // from the one in force at the last sample on; time -> value
+  std::map<double, Command> commands;  // from the one in force at the last sample on; time -> command
+  double commands_done_s = 0;          // every command at or before this time has been applied
+  ControlLaw law;                      // the firmware's constants
+  ControlState control;                // the firmware's state now
+  ControlState sample_control;         // at the last sample before the chunk, for roll-back
+  std::vector<ControlState> chunk_controls;  // at each sample of the chunk so far
+  std::vector<Waypoint> waypoints;     // of every path command given, in order
+  std::vector<ControlEvent> tick_events;     // scratch for control_tick
   Trajectory trajectory;
   std::vector<double> sample_state;  // x at the last sample before the chunk, for roll-back
   std::vector<double> chunk_states;  // x at each sample of the chunk so far, one row per sample
   std::int64_t chunk_samples = 0;    // samples of the chunk this robot has reached
   std::size_t chunk_start_size = 0;  // trajectory samples before the chunk
   std::exception_ptr error;          // the failure that stopped it in the chunk, if any
+  std::vector<SimEvent> chunk_events;  // found in the chunk so far, in time order
 
-  // Input in force at t: the last command at or before t, zero before the first.
-  Vec3 input_at(double t_s) const {
-    auto it = commands.upper_bound(t_s);
-    if (it == commands.begin()) return Vec3{};
-    return std::prev(it)->second;
+  // A command when its time comes: an input reaches the model at once (the caller restarts the
+  // integrator); a velocity or a path waits for the next tick.
+  bool apply(const Command& command, double t_s) {
+    switch (command.kind) {
+      case CommandKind::input:
+        command_input(law, control, command.value);
+        model->set_input(control.input);
+        return true;
+      case CommandKind::velocity:
+        command_velocity(control, t_s, command.value, command.frame);
+        return false;
+      case CommandKind::waypoints:
+        command_path(control, t_s, command.waypoints, command.speed_m_s, command.tolerance_m);
+        return false;
+    }
+    return false;
+  }
+
+  ControlObservation control_observation() const {
+    return ControlObservation{control.mode, control.odometry, control.target_rad_s, control.saturated_any()};
   }
 
   void record(double t_s, const RobotMotion& obs, bool keep_trajectory) {
     if (!keep_trajectory) return;
+    trajectory.odometry_x_m.push_back(control.odometry[0]);
+    trajectory.odometry_y_m.push_back(control.odometry[1]);
+    trajectory.odometry_theta_rad.push_back(control.odometry[2]);
     trajectory.t_s.push_back(t_s);
     trajectory.x_m.push_back(obs.pose[0]);
     trajectory.y_m.push_back(obs.pose[1]);
@@ -83,7 +135,8 @@ struct Simulation::Robot {
   // longer than the others).
   void cut_trajectory(std::size_t keep) {
     for (auto* column : {&trajectory.t_s, &trajectory.x_m, &trajectory.y_m, &trajectory.theta_rad,
-                         &trajectory.vx_m_s, &trajectory.vy_m_s, &trajectory.omega_rad_s}) {
+                         &trajectory.vx_m_s, &trajectory.vy_m_s, &trajectory.omega_rad_s, &trajectory.odometry_x_m,
+                         &trajectory.odometry_y_m, &trajectory.odometry_theta_rad}) {
       column->resize(keep);
     }
     for (auto& column : trajectory.wheel_speed_rad_s) column.resize(keep);
@@ -127,8 +180,9 @@ Simulation::Simulation(SimulationConfig config) : config_(std::move(config)) {
         throw InputError(command_path + ".t", command_path + ".t must be finite and >= 0 (got " +
                                                   format_number(command.t_s) + ")");
       }
-      validate_value(command.value, command_path + "." + to_string(spec.drive));
+      validate_command(command, command_path, to_string(spec.drive));
     }
+    spec.controller.validate(path + ".controller");
     std::stable_sort(spec.commands.begin(), spec.commands.end(),
                      [](const Command& a, const Command& b) { return a.t_s < b.t_s; });
   }
@@ -139,14 +193,28 @@ Simulation::Simulation(SimulationConfig config) : config_(std::move(config)) {
     robot->spec = spec;
     robot->trajectory.id = spec.id;
     robot->model = make_robot_model(spec.model, spec.drive, params[i]);
+    robot->law = make_control_law(params[i], spec.drive, spec.controller);
+    robot->control = initial_control_state(spec.pose);
     // Sorted, so a later command at the same time replaces an earlier one.
-    for (const Command& command : spec.commands) robot->commands[snap_to_sample(command.t_s)] = command.value;
-    robot->model->set_input(robot->input_at(0.0));
+    for (const Command& command : spec.commands) {
+      robot->commands[snap_to_sample(command.t_s)] = command;
+      if (command.kind == CommandKind::waypoints) {
+        robot->waypoints.insert(robot->waypoints.end(), command.waypoints.begin(), command.waypoints.end());
+      }
+    }
     const std::vector<double> x0 = robot->model->initial_state(spec.pose);
+    // The first tick (t = 0) comes before the commands at 0, as every tick comes before the
+    // commands at its time.
+    const RobotMotion motion0 = robot->model->observe_motion(0.0, x0);
+    control_tick(robot->law, robot->control, 0.0, motion0.wheel_speed_rad_s, robot->tick_events);
+    robot->model->set_input(Vec3{});
+    if (auto at_zero = robot->commands.find(0.0); at_zero != robot->commands.end()) robot->apply(at_zero->second, 0.0);
     robot->integrator = std::make_unique<Integrator>(*robot->model, 0.0, x0, solver_, robot_cvode_kernels());
-    robot->record(0.0, robot->model->observe_motion(0.0, x0), config_.record_trajectory);
+    robot->record(0.0, motion0, config_.record_trajectory);
     robot->sample_state = x0;
+    robot->sample_control = robot->control;
     robot->chunk_states.resize(static_cast<std::size_t>(kChunkSamples) * x0.size());
+    robot->chunk_controls.resize(static_cast<std::size_t>(kChunkSamples));
     ids_.push_back(spec.id);
     robots_.push_back(std::move(robot));
   }
@@ -191,6 +259,12 @@ double Simulation::next_sample_time(double t_s) const {
 }
 
 void Simulation::command(const std::string& robot_id, double at_s, const Vec3& value) {
+  Command input;
+  input.value = value;
+  send_command(robot_id, at_s, input);
+}
+
+void Simulation::send_command(const std::string& robot_id, double at_s, const Command& given) {
   Robot& r = robot(robot_id);
   if (!std::isfinite(at_s)) throw InputError("at", "command time must be finite");
   at_s = snap_to_sample(at_s);
@@ -199,13 +273,21 @@ void Simulation::command(const std::string& robot_id, double at_s, const Vec3& v
     throw InputError("at", "command time " + format_number(at_s) +
                                " s is before the simulation time " + format_number(t_s_) + " s");
   }
-  validate_value(value, to_string(r.spec.drive));
-  r.commands[at_s] = value;
+  validate_command(given, "", to_string(r.spec.drive));
+  Command& command = r.commands[at_s] = given;
+  command.t_s = at_s;
+  if (command.kind == CommandKind::waypoints) {
+    r.waypoints.insert(r.waypoints.end(), command.waypoints.begin(), command.waypoints.end());
+  }
   if (at_s == t_s_) {
-    r.model->set_input(value);
-    r.integrator->reinit();
+    if (r.apply(command, at_s)) r.integrator->reinit();
+    r.commands_done_s = at_s;
   }
 }
+
+std::vector<Waypoint> Simulation::waypoints(const std::string& robot_id) const { return robot(robot_id).waypoints; }
+
+const ControlState& Simulation::control_state(const std::string& robot_id) const { return robot(robot_id).control; }
 
 std::int64_t Simulation::last_sample_at_or_before(double t_s) const {
   const double dt = config_.sample_dt_s;
@@ -239,23 +321,51 @@ void Simulation::advance_to(double t_end_s, ThreadPool* pool) {
 void Simulation::integrate_robot_to(Robot& r, double t_s) const {
   Integrator& integrator = *r.integrator;
   // After a restart CVODE sizes its first step by the distance to the first output; the next
-  // sample is that output whatever the caller's cut.
+  // sample is that output whatever the caller's cut (in closed loop the next tick, if sooner).
   auto go_to = [&](double t_out_s) {
-    integrator.interpolate_to(t_out_s, std::numeric_limits<double>::infinity(), next_sample_time(integrator.t()));
+    double first_output = next_sample_time(integrator.t());
+    if (r.control.mode != ControlMode::open_loop) {
+      first_output = std::min(first_output, snap_to_sample(tick_time(r.law, r.control.next_tick)));
+    }
+    integrator.interpolate_to(t_out_s, std::numeric_limits<double>::infinity(), first_output);
   };
   // A command time is not a solver stop either: the step that crosses it used the old input all
   // along, so the state there is interpolated like any output, and a command given live at the
   // current time (which the solver may have stepped past) is bit-identical to a scheduled one.
-  for (auto it = r.commands.upper_bound(integrator.t()); it != r.commands.end() && it->first <= t_s; ++it) {
-    go_to(it->first);
-    r.model->set_input(it->second);
-    integrator.reinit();
+  // Controller ticks are the same kind of point (k * control_period_s, snapped to a sample
+  // boundary within round-off): the state is interpolated there, and the solver restarts only if
+  // the tick changed the input. At equal times the tick comes first, then the commands, so a
+  // velocity command given live at the current time (after the tick there) acts exactly as one
+  // scheduled for that time: from the next tick.
+  for (;;) {
+    const double tick_s = snap_to_sample(tick_time(r.law, r.control.next_tick));
+    const auto next_command = r.commands.upper_bound(r.commands_done_s);
+    const bool command_due = next_command != r.commands.end() && next_command->first <= t_s;
+    if (tick_s <= t_s && (!command_due || tick_s <= next_command->first)) {
+      if (tick_s > integrator.t()) go_to(tick_s);
+      const Vec3 wheels = r.model->observe_motion(tick_s, integrator.x()).wheel_speed_rad_s;
+      r.tick_events.clear();
+      if (control_tick(r.law, r.control, tick_s, wheels, r.tick_events)) {
+        r.model->set_input(r.control.input);
+        integrator.reinit();
+      }
+      for (const ControlEvent& e : r.tick_events) r.chunk_events.push_back(SimEvent{tick_s, r.spec.id, e.event, e.index, {}});
+    } else if (command_due) {
+      if (next_command->second.kind == CommandKind::input && next_command->first > integrator.t()) {
+        go_to(next_command->first);
+      }
+      if (r.apply(next_command->second, next_command->first)) integrator.reinit();
+      r.commands_done_s = next_command->first;
+    } else {
+      break;
+    }
   }
   if (t_s > integrator.t()) go_to(t_s);
 }
 
 void Simulation::advance_robot(Robot& r, std::int64_t k_first, std::int64_t k_last, double t_end_s) const {
   r.chunk_samples = 0;
+  r.chunk_events.clear();
   r.chunk_start_size = r.trajectory.size();
   r.error = nullptr;
   try {
@@ -267,6 +377,7 @@ void Simulation::advance_robot(Robot& r, std::int64_t k_first, std::int64_t k_la
       r.integrator->reset_step_budget();
       const auto x = r.integrator->x();
       std::copy(x.begin(), x.end(), r.chunk_states.begin() + static_cast<std::ptrdiff_t>(r.chunk_samples * n));
+      r.chunk_controls[static_cast<std::size_t>(r.chunk_samples)] = r.control;
       if (config_.record_trajectory) r.record(t_k, r.model->observe_motion(t_k, x), true);
       ++r.chunk_samples;
     }
@@ -291,7 +402,19 @@ void Simulation::advance_chunk(std::int64_t k_first, std::int64_t k_last, double
   for (std::size_t i = 0; i < n; ++i) {
     if (robots_[i]->error && (!failed || robots_[i]->chunk_samples < robots_[*failed]->chunk_samples)) failed = i;
   }
+  // Robot by robot in index order, then stably by time: the order never depends on the threads.
+  auto collect_events = [this](double up_to_s) {
+    std::vector<SimEvent> found;
+    for (auto& robot : robots_) {
+      for (SimEvent& event : robot->chunk_events) {
+        if (event.t_s <= up_to_s) found.push_back(std::move(event));
+      }
+      robot->chunk_events.clear();
+    }
+    merge_events(std::move(found));
+  };
   if (!failed) {
+    collect_events(std::numeric_limits<double>::infinity());
     if (k_last >= k_first) {
       last_sample_ = k_last;
       const double t_sample = static_cast<double>(last_sample_) * config_.sample_dt_s;
@@ -299,6 +422,7 @@ void Simulation::advance_chunk(std::int64_t k_first, std::int64_t k_last, double
         const std::size_t size = robot->sample_state.size();
         const auto row = robot->chunk_states.begin() + static_cast<std::ptrdiff_t>((robot->chunk_samples - 1) * size);
         std::copy(row, row + static_cast<std::ptrdiff_t>(size), robot->sample_state.begin());
+        robot->sample_control = robot->chunk_controls[static_cast<std::size_t>(robot->chunk_samples - 1)];
         robot->forget_commands_before(t_sample);
       }
     }
@@ -310,14 +434,18 @@ void Simulation::advance_chunk(std::int64_t k_first, std::int64_t k_last, double
   const std::int64_t reached = robots_[*failed]->chunk_samples;  // samples of this chunk all reached
   last_sample_ = k_first - 1 + reached;
   const double t_sample = static_cast<double>(last_sample_) * config_.sample_dt_s;
+  collect_events(t_sample);
   for (auto& robot : robots_) {
     const std::size_t size = robot->sample_state.size();
     if (reached > 0) {
       const auto row = robot->chunk_states.begin() + static_cast<std::ptrdiff_t>((reached - 1) * size);
       std::copy(row, row + static_cast<std::ptrdiff_t>(size), robot->sample_state.begin());
+      robot->sample_control = robot->chunk_controls[static_cast<std::size_t>(reached - 1)];
     }
     if (config_.record_trajectory) robot->cut_trajectory(robot->chunk_start_size + static_cast<std::size_t>(reached));
-    robot->model->set_input(robot->input_at(t_sample));
+    robot->control = robot->sample_control;
+    robot->commands_done_s = t_sample;
+    robot->model->set_input(robot->control.input);
     robot->integrator->reset(t_sample, robot->sample_state);
     robot->forget_commands_before(t_sample);
   }
@@ -337,14 +465,15 @@ std::vector<RobotState> Simulation::states() const {
   std::vector<RobotState> result;
   result.reserve(robots_.size());
   for (const auto& robot : robots_) {
-    result.push_back(RobotState{robot->spec.id, t_s_, robot->model->observe(t_s_, robot->integrator->x())});
+    result.push_back(RobotState{robot->spec.id, t_s_, robot->model->observe(t_s_, robot->integrator->x()),
+                                robot->control_observation()});
   }
   return result;
 }
 
 RobotState Simulation::state(const std::string& robot_id) const {
   const Robot& r = robot(robot_id);
-  return RobotState{r.spec.id, t_s_, r.model->observe(t_s_, r.integrator->x())};
+  return RobotState{r.spec.id, t_s_, r.model->observe(t_s_, r.integrator->x()), r.control_observation()};
 }
 
 Trajectory Simulation::trajectory(const std::string& robot_id, double since_s, std::size_t stride) const {
@@ -364,6 +493,9 @@ Trajectory Simulation::trajectory(const std::string& robot_id, double since_s, s
     out.vy_m_s.push_back(all.vy_m_s[i]);
     out.omega_rad_s.push_back(all.omega_rad_s[i]);
     for (std::size_t k = 0; k < 3; ++k) out.wheel_speed_rad_s[k].push_back(all.wheel_speed_rad_s[k][i]);
+    out.odometry_x_m.push_back(all.odometry_x_m[i]);
+    out.odometry_y_m.push_back(all.odometry_y_m[i]);
+    out.odometry_theta_rad.push_back(all.odometry_theta_rad[i]);
   }
   return out;
 }
@@ -377,6 +509,30 @@ std::vector<Trajectory> Simulation::trajectories(double since_s, std::size_t str
 
 IntegratorStats Simulation::stats(const std::string& robot_id) const {
   return robot(robot_id).integrator->stats();
+}
+
+const std::vector<SimEvent>& Simulation::events() const { return events_; }
+
+std::vector<SimEvent> Simulation::events(double since_s, const std::string& robot_id) const {
+  if (!std::isfinite(since_s)) throw InputError("since", "since must be finite");
+  if (!robot_id.empty()) robot(robot_id);  // UnknownRobot for a robot there is not
+  std::vector<SimEvent> out;
+  const double from = since_s - time_tolerance(since_s);
+  const auto first = std::lower_bound(events_.begin(), events_.end(), from,
+                                      [](const SimEvent& e, double t) { return e.t_s < t; });
+  for (auto it = first; it != events_.end(); ++it) {
+    if (robot_id.empty() || it->robot == robot_id || (it->with && *it->with == robot_id)) out.push_back(*it);
+  }
+  return out;
+}
+
+void Simulation::merge_events(std::vector<SimEvent> found) {
+  if (found.empty()) return;
+  std::stable_sort(found.begin(), found.end(), [](const SimEvent& a, const SimEvent& b) { return a.t_s < b.t_s; });
+  const auto old_size = static_cast<std::ptrdiff_t>(events_.size());
+  events_.insert(events_.end(), std::make_move_iterator(found.begin()), std::make_move_iterator(found.end()));
+  std::inplace_merge(events_.begin(), events_.begin() + old_size, events_.end(),
+                     [](const SimEvent& a, const SimEvent& b) { return a.t_s < b.t_s; });
 }
 
 ScenarioResult run_scenario(const Scenario& scenario, ThreadPool* pool,
@@ -403,6 +559,7 @@ ScenarioResult run_scenario(const Scenario& scenario, ThreadPool* pool,
   result.t_s = sim.t();
   result.final_states = sim.states();
   if (scenario.config.record_trajectory) result.trajectories = sim.trajectories();
+  result.events = sim.events();
   return result;
 }
 

@@ -45,7 +45,7 @@ TEST(RobotParams, UnknownNameIsInputErrorNamingIt) {
   } catch (const InputError& e) {
     EXPECT_EQ(e.field(), "mass");
     EXPECT_EQ(std::string(e.what()),
-              "unknown robot parameter 'mass' (valid: Bm, Iz, Jm, Jw, L, La, N, Ra, beta_w, beta_x, beta_y, g, "
+              "unknown robot parameter 'mass' (valid: Bm, I_max, Iz, Jm, Jw, L, La, N, Ra, V_max, beta_w, beta_x, beta_y, g, "
               "k_slip, kt, m, mu_r, mu_w, rw)");
   }
   try {
@@ -111,7 +111,7 @@ TEST(RobotParams, ResolveNamesTheFieldUnderThePath) {
            {"paper", {{"N", -4000060}}, "", "params.N", "parameter N must be positive (got -4000060)"},
            {"paper", {{"Ra", std::nan("")}}, "", "params.Ra", "parameter Ra must be finite (got nan)"},
            {"paper", {{"friction", 0.2}}, "robots[0]", "robots[0].params.friction",
-            "unknown robot parameter 'friction' (valid: Bm, Iz, Jm, Jw, L, La, N, Ra, beta_w, beta_x, beta_y, g, k_slip, kt, "
+            "unknown robot parameter 'friction' (valid: Bm, I_max, Iz, Jm, Jw, L, La, N, Ra, V_max, beta_w, beta_x, beta_y, g, k_slip, kt, "
             "m, mu_r, mu_w, rw)"}}) {
     try {
       resolve_robot_params(c.preset, c.overrides, c.path);

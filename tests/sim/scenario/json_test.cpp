@@ -139,10 +139,10 @@ TEST(Json, ErrorsSayHowToFixTheMistake) {
             "robots[0].commands[0].t: robots[0].commands[0].t is required ('at' is not a field here: did you mean "
             "'t'? a command in a robot spec starts at its time t (s))");
   EXPECT_EQ(message_of(R"({"duration": 1, "robots": [{"id": "a", "comands": []}]})"),
-            "robots[0].comands: unknown field 'comands' (did you mean 'commands'? valid: commands, drive, id, "
+            "robots[0].comands: unknown field 'comands' (did you mean 'commands'? valid: commands, controller, drive, id, "
             "model, params, pose, preset)");
   EXPECT_EQ(message_of(R"({"duration": 1, "robots": [{"id": "a", "params": {"mass": 3}}]})"),
-            "robots[0].params.mass: unknown robot parameter 'mass' (valid: Bm, Iz, Jm, Jw, L, La, N, Ra, beta_w, "
+            "robots[0].params.mass: unknown robot parameter 'mass' (valid: Bm, I_max, Iz, Jm, Jw, L, La, N, Ra, V_max, beta_w, "
             "beta_x, beta_y, g, k_slip, kt, m, mu_r, mu_w, rw)");
   EXPECT_EQ(message_of(R"({"duration": 1, "robots": [{"id": "a", "params": {"Ra ": 3}}]})")
                 .rfind("robots[0].params.Ra : unknown robot parameter 'Ra ' (did you mean 'Ra'? valid: Bm,", 0),

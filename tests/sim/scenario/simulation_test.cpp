@@ -252,11 +252,18 @@ TEST_P(PerModel, ResultsAreBitIdenticalForAnyThreadCount) {
   EXPECT_GT(calls, 2);
 }
 
+// A robot whose motor driver passes any input (no actuator limit), to reach the solver's failures.
+RobotSpec unlimited(RobotSpec robot) {
+  robot.params["V_max"] = 1e305;
+  robot.params["I_max"] = 1e305;
+  return robot;
+}
+
 // A voltage of 1e200 V is finite (so accepted) but drives the currents beyond double range within
 // the first step: CVODE cannot integrate it.
 SimulationConfig failing_config() {
   SimulationConfig config = config_of({ne_robot("calm", Drive::torque, {{0.0, {0, 0.1, -0.1}}}),
-                                       ne_robot("wild", Drive::voltage, {{0.35, {0, 1e200, 1e200}}})},
+                                       unlimited(ne_robot("wild", Drive::voltage, {{0.35, {0, 1e200, 1e200}}}))},
                                       0.1);
   return config;
 }
@@ -300,7 +307,7 @@ TEST(Simulation, SolverFailureManyChunksIntoAnAdvanceRollsBackToTheLastSample) {
   // whatever the number of threads.
   auto config = [] {
     return config_of({ne_robot("calm", Drive::torque, {{0.0, {0, 0.1, -0.1}}}),
-                      ne_robot("wild", Drive::voltage, {{0.355, {0, 1e200, 1e200}}}),
+                      unlimited(ne_robot("wild", Drive::voltage, {{0.355, {0, 1e200, 1e200}}})),
                       ne_robot("busy", Drive::torque, {{0.1, {1, -1, 0.5}}, {0.9, {0, 0, 0}}})},
                      0.01);
   };
@@ -330,7 +337,7 @@ TEST(Simulation, SolverFailureManyChunksIntoAnAdvanceRollsBackToTheLastSample) {
 
 TEST(Simulation, InputsNearTheDoubleRangeNeverPassSilently) {
   // At 1e300 V the error norm overflows; CVODE may then claim success without taking a step.
-  Simulation sim(config_of({ne_robot("wild", Drive::voltage, {{0.05, {1e300, 1e300, 1e300}}})}, 0.1));
+  Simulation sim(config_of({unlimited(ne_robot("wild", Drive::voltage, {{0.05, {1e300, 1e300, 1e300}}}))}, 0.1));
   EXPECT_THROW(sim.advance_to(0.5), SolverError);
   EXPECT_EQ(sim.t(), 0.0);
 }
@@ -360,7 +367,7 @@ TEST(Simulation, ValidationNamesTheField) {
   {
     SimulationConfig c = config_of({ne_robot("a")});
     c.robots[0].params["mass"] = 9.5;
-    expect_input_error(c, "robots[0].params.mass", "unknown robot parameter 'mass' (valid: Bm, Iz,");
+    expect_input_error(c, "robots[0].params.mass", "unknown robot parameter 'mass' (valid: Bm, I_max, Iz,");
   }
   {
     SimulationConfig c = config_of({ne_robot("a")});

@@ -84,6 +84,8 @@ struct SimCommandParams {
   sim::Drive input = sim::Drive::torque;  // which key was given: "torque" or "voltage"
   sim::Vec3 value{};
   std::optional<double> at_s;  // nullopt: now (while running: the next sample boundary)
+  // A velocity or waypoints command (then input and value are unused).
+  std::optional<sim::Command> closed_loop;
 };
 
 struct SimStepParams {

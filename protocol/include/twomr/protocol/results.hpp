@@ -56,6 +56,9 @@ nlohmann::json states_result(double t_s, const std::vector<sim::RobotState>& sta
 // with it many thousand times a second, and the json tree was most of their cost.
 std::string states_result_text(double t_s, const std::vector<sim::RobotState>& states);
 nlohmann::json trajectories_result(const std::vector<sim::Trajectory>& trajectories);   // {robots}
+// sim.trajectory's result: {robots, events}.
+nlohmann::json trajectories_result(const std::vector<sim::Trajectory>& trajectories,
+                                   const std::vector<sim::SimEvent>& events);
 nlohmann::json subscription_result(const std::string& subscription);                   // {subscription}
 nlohmann::json png_result(int width_px, int height_px, const std::string& png_bytes);   // base64 inside
 
@@ -65,6 +68,13 @@ nlohmann::json scenario_result(const std::optional<std::string>& sim, const std:
                                const std::vector<sim::RobotState>& states,
                                const std::vector<sim::Trajectory>* trajectories,
                                const std::string* png_bytes);
+// The same with the run's events ({..., events}).
+nlohmann::json scenario_result(const std::optional<std::string>& sim, const std::string& name, double t_s,
+                               const std::vector<sim::RobotState>& states,
+                               const std::vector<sim::Trajectory>* trajectories, const std::string* png_bytes,
+                               const std::vector<sim::SimEvent>& events);
+// A sim.event notification's params: {sim, subscription, t, robot, event, index?, with?}.
+nlohmann::json event_notification(const std::string& sim, const std::string& subscription, const sim::SimEvent& event);
 
 // Notification params.
 nlohmann::json state_notification(const std::string& sim, const std::string& subscription, double t_s,

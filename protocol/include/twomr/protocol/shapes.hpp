@@ -23,12 +23,17 @@ void for_each_member(const sim::EnergyState& energy, Visit&& visit) {
 template <class Visit>
 void for_each_member(const sim::RobotState& state, Visit&& visit) {
   const sim::RobotObservation& o = state.obs;
+  const sim::ControlObservation& c = state.control;
+  visit("control", std::string(sim::to_string(c.mode)));
   visit("current", o.current_A);
   visit("energy", o.energy);
   visit("id", state.id);
+  visit("odometry", c.odometry);
   visit("pose", o.pose);
+  visit("saturated", c.saturated);
   visit("slip", o.slip_m_s);
   visit("t", state.t_s);
+  visit("target", c.target_rad_s);
   visit("velocity", o.velocity);
   visit("wheel_speed", o.wheel_speed_rad_s);
 }
@@ -39,5 +44,8 @@ nlohmann::json to_json(const sim::Trajectory& trajectory);
 // twomr-sim's output.
 nlohmann::json to_json(const sim::ScenarioResult& result, bool with_trajectories = true);
 nlohmann::json to_json(const sim::RobotParams& params);
+// {t, robot, event, index?, with?} (docs/protocol.md "Events"); absent members are left out.
+nlohmann::json to_json(const sim::SimEvent& event);
+nlohmann::json to_json(const std::vector<sim::SimEvent>& events);
 
 }  // namespace twomr::protocol

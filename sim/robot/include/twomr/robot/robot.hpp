@@ -35,6 +35,10 @@ struct RobotParams {
   double beta_x = 1.0;    // body viscous friction along x (N s/m)
   double beta_y = 1.0;    // body viscous friction along y (N s/m)
   double beta_w = 0.1;    // body viscous friction in yaw (N m s/rad)
+  // Actuator limits, as a motor driver enforces them (docs/model.md "Actuator limits"): the models
+  // never see them; Simulation clips every input to them.
+  double V_max = 12.0;    // supply voltage: the largest armature voltage magnitude (V)
+  double I_max = 5.0;     // motor current limit (A): in torque drive |tau| <= N kt I_max (N m)
 
   // Named access in the order of docs/model.md "Parameters".
   static const std::vector<std::string>& names();

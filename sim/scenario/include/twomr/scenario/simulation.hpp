@@ -18,15 +18,26 @@
 
 #include "twomr/core/format.hpp"
 #include "twomr/ode/integrator.hpp"
+#include "twomr/robot/controller.hpp"
 #include "twomr/robot/robot.hpp"
 
 namespace twomr::sim {
 
 class ThreadPool;
 
+// What a command sets (docs/protocol.md "Command"): the wheels' input directly (open loop), a
+// body velocity for the controller, or a path for its follower.
+enum class CommandKind { input, velocity, waypoints };
+
 struct Command {
   double t_s = 0;   // holds from this sim time until the next command
-  Vec3 value{};     // wheel-shaft torque (N m) or armature voltage (V), per the robot's drive
+  Vec3 value{};     // input: wheel-shaft torque (N m) or armature voltage (V), per the robot's drive;
+                    // velocity: [vx m/s, vy m/s, omega rad/s] in `frame`
+  CommandKind kind = CommandKind::input;
+  VelocityFrame frame = VelocityFrame::body;  // velocity only
+  std::vector<Waypoint> waypoints{};          // waypoints only: world frame, at least one
+  double speed_m_s = 0.3;                     // waypoints only: the speed it drives at, > 0
+  double tolerance_m = 0.02;                  // waypoints only: how near counts as reached, > 0
 };
 
 struct RobotSpec {
@@ -37,6 +48,7 @@ struct RobotSpec {
   Drive drive = Drive::torque;
   ModelKind model = ModelKind::bond_graph;
   std::vector<Command> commands;  // any order in the spec; sorted on creation
+  ControllerConfig controller;    // the firmware's settings (docs/model.md "Control")
 };
 
 struct SimulationConfig {
@@ -47,10 +59,19 @@ struct SimulationConfig {
   bool record_trajectory = true;  // false keeps only the current state (large batch benchmarks)
 };
 
+// What the robot's firmware shows (docs/protocol.md "Robot state").
+struct ControlObservation {
+  ControlMode mode = ControlMode::open_loop;  // what drives the wheels now
+  Pose odometry{};                            // dead-reckoned [X m, Y m, theta rad], as of the last tick
+  Vec3 target_rad_s{};                        // wheel-speed targets of the last tick; zero in open loop
+  bool saturated = false;                     // an input is at its actuator limit (clipped)
+};
+
 struct RobotState {
   std::string id;
   double t_s = 0;
   RobotObservation obs;
+  ControlObservation control;
 };
 
 // Columnar, one sample per sample_dt; docs/protocol.md "Trajectory".
@@ -58,7 +79,21 @@ struct Trajectory {
   std::string id;
   std::vector<double> t_s, x_m, y_m, theta_rad, vx_m_s, vy_m_s, omega_rad_s;
   std::array<std::vector<double>, 3> wheel_speed_rad_s;
+  std::vector<double> odometry_x_m, odometry_y_m, odometry_theta_rad;  // the firmware's dead reckoning
   std::size_t size() const { return t_s.size(); }
+};
+
+// Something that happened to a robot at one instant of sim time (docs/protocol.md "Events"): a
+// path follower reached a waypoint ("waypoint", index) or its last one ("arrived", index), or
+// whatever later kinds name (a contact names the other robot in `with`). Events are kept for the
+// simulation's life in the order of their times (equal times in robot order, then in the order
+// they were found), and are the same on any number of threads and however a run is cut.
+struct SimEvent {
+  double t_s = 0;                     // when it happened (s)
+  std::string robot;                  // the robot it happened to
+  std::string event;                  // its kind: "waypoint", "arrived", ...
+  std::optional<std::int64_t> index;  // the waypoint's position in its path, for the path events
+  std::optional<std::string> with;    // the other robot, for events between two robots
 };
 
 // The spec's preset with its overrides, validated by resolve_robot_params; errors name fields
@@ -100,6 +135,14 @@ class Simulation {
   // Schedules a command holding from at_s (>= t(), else InputError("at")); one at the current time
   // applies at once. A later command at the same time replaces the earlier one.
   void command(const std::string& robot_id, double at_s, const Vec3& value);
+  // Any command (its t_s is ignored: at_s says when). An input acts at once; a velocity or a path
+  // is taken up by the first controller tick after at_s. Throws InputError naming the field
+  // ("velocity", "waypoints[2][0]", "speed", "tolerance").
+  void send_command(const std::string& robot_id, double at_s, const Command& command);
+  // The waypoints of every path command the robot was given (in the spec, then live, in order).
+  std::vector<Waypoint> waypoints(const std::string& robot_id) const;  // throws UnknownRobot
+  // The firmware's whole state now (for snapshots and checks).
+  const ControlState& control_state(const std::string& robot_id) const;  // throws UnknownRobot
 
   // Advances every robot to exactly t_end_s (> t()), recording samples on the way. A t_end_s
   // within round-off (1e-9 sample_dt) of a sample boundary is that boundary, so t() + dt lands on
@@ -120,6 +163,11 @@ class Simulation {
   std::vector<Trajectory> trajectories(double since_s = 0, std::size_t stride = 1) const;
   IntegratorStats stats(const std::string& robot_id) const;
 
+  // Every event so far, in order (see SimEvent).
+  const std::vector<SimEvent>& events() const;
+  // The events with t >= since_s, of one robot (as `robot` or as `with`) or of all (empty id).
+  std::vector<SimEvent> events(double since_s, const std::string& robot_id = "") const;
+
  private:
   struct Robot;
   Robot& robot(const std::string& id) const;  // throws UnknownRobot
@@ -135,6 +183,9 @@ class Simulation {
   void advance_robot(Robot& robot, std::int64_t k_first, std::int64_t k_last, double t_end_s) const;
   // Takes robot r to t_s: exact stops at its command times on the way, then dense output at t_s.
   void integrate_robot_to(Robot& robot, double t_s) const;
+  // Adds events found while advancing, keeping the list in time order (stable among equal times);
+  // events after a roll-back's time are dropped by the roll-back, not here.
+  void merge_events(std::vector<SimEvent> found);
 
   SimulationConfig config_;
   ValidSolverOptions solver_;  // config_.solver, checked
@@ -143,6 +194,7 @@ class Simulation {
   std::map<std::string, std::size_t> index_;  // robot id -> position in robots_
   double t_s_ = 0;
   std::int64_t last_sample_ = 0;  // k of the last sample all robots reached (at k * sample_dt)
+  std::vector<SimEvent> events_;  // in time order
 };
 
 // A scenario file (docs/protocol.md "Scenario"): a simulation config plus a duration.
@@ -156,6 +208,7 @@ struct ScenarioResult {
   double t_s = 0;
   std::vector<RobotState> final_states;
   std::vector<Trajectory> trajectories;
+  std::vector<SimEvent> events;  // every event of the run, in order
 };
 
 // Runs to the end; progress(fraction) is called now and then from the calling thread if given.

@@ -1,0 +1,380 @@
+// The robot's firmware in a simulation (docs/model.md "Control"): the wheel-speed loops' step
+// response and saturation, velocity commands in both frames, the path follower and its events,
+// odometry against the true pose, bond graph against Newton-Euler under the same controller,
+// determinism, actuator limits and the errors of bad commands.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "twomr/robot/kinematics.hpp"
+#include "twomr/scenario/json.hpp"
+#include "twomr/scenario/simulation.hpp"
+#include "twomr/scenario/thread_pool.hpp"
+
+namespace twomr::sim {
+namespace {
+
+Command velocity(const Vec3& v, VelocityFrame frame = VelocityFrame::body, double t = 0) {
+  Command c;
+  c.t_s = t;
+  c.kind = CommandKind::velocity;
+  c.value = v;
+  c.frame = frame;
+  return c;
+}
+
+Command path(std::vector<Waypoint> points, double speed, double tolerance, double t = 0) {
+  Command c;
+  c.t_s = t;
+  c.kind = CommandKind::waypoints;
+  c.waypoints = std::move(points);
+  c.speed_m_s = speed;
+  c.tolerance_m = tolerance;
+  return c;
+}
+
+RobotSpec robot(const std::string& id, Drive drive, std::vector<Command> commands) {
+  RobotSpec r;
+  r.id = id;
+  r.drive = drive;
+  r.commands = std::move(commands);
+  return r;
+}
+
+SimulationConfig config(std::vector<RobotSpec> robots, double sample_dt = 0.005) {
+  SimulationConfig c;
+  c.sample_dt_s = sample_dt;
+  c.robots = std::move(robots);
+  return c;
+}
+
+// Rise time (10 % to 90 % of the final value) and overshoot of a step response y(t) from 0.
+struct StepFigures {
+  double rise_s, overshoot, final_error;
+};
+StepFigures step_figures(const std::vector<double>& t, const std::vector<double>& y, double target) {
+  double t10 = -1, t90 = -1, peak = 0;
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    const double r = y[i] / target;
+    if (t10 < 0 && r >= 0.1) t10 = t[i];
+    if (t90 < 0 && r >= 0.9) t90 = t[i];
+    peak = std::max(peak, r);
+  }
+  return {t90 - t10, peak - 1, std::abs(y.back() / target - 1)};
+}
+
+// docs/model.md "Control", step response: a small step of the wheel-speed targets (small enough
+// that no wheel slips beyond its linear range), without acceleration limits.
+TEST(WheelLoop, StepResponseMeetsTheDesignInBothDrives) {
+  for (Drive drive : {Drive::torque, Drive::voltage}) {
+    RobotSpec r = robot("r", drive, {velocity({0.01, 0, 0})});
+    r.controller.max_accel_m_s2 = 0;
+    r.controller.max_angular_accel_rad_s2 = 0;
+    Simulation sim(config({r}));
+    sim.advance_to(1.5);
+    const Trajectory tr = sim.trajectory("r");
+    const Vec3 target = inverse_kinematics(RobotParams{}, {0.01, 0, 0});
+    const StepFigures wheel1 = step_figures(tr.t_s, tr.wheel_speed_rad_s[0], target[0]);
+    SCOPED_TRACE(to_string(drive));
+    EXPECT_LT(wheel1.rise_s, 0.15);
+    EXPECT_GT(wheel1.rise_s, 0.02);
+    EXPECT_LT(wheel1.overshoot, 0.05);
+    EXPECT_LT(wheel1.final_error, 0.005);
+    for (std::size_t i = 0; i < 3; ++i) {
+      EXPECT_NEAR(tr.wheel_speed_rad_s[i].back(), target[i], 0.005 * std::abs(target[0]));
+      EXPECT_EQ(sim.state("r").control.target_rad_s[i], target[i]);
+    }
+    EXPECT_FALSE(sim.state("r").control.saturated);
+  }
+}
+
+// A velocity beyond what the motors reach is accepted and shows as saturation: the output holds
+// at its limit, the integrator does not wind up, and the loop recovers quickly once the command
+// comes back within reach. In voltage drive the back-EMF caps the speed (12 V reach 18.75 rad/s);
+// in torque drive nothing caps it, so the limit holds while the wheels accelerate.
+TEST(WheelLoop, SaturationHoldsTheLimitWithoutWindUp) {
+  RobotSpec r = robot("r", Drive::voltage, {velocity({0, 0, 40.0}), velocity({0, 0, 1.0}, VelocityFrame::body, 3.0)});
+  r.controller.max_angular_accel_rad_s2 = 0;
+  Simulation sim(config({r}));
+  sim.advance_to(2.9);
+  const ControlState& s = sim.control_state("r");
+  const ControlLaw law = make_control_law(RobotParams{}, Drive::voltage, ControllerConfig{});
+  EXPECT_TRUE(sim.state("r").control.saturated);
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_EQ(s.input[i], law.limit);
+    EXPECT_LE(std::abs(s.integral[i]), law.limit);
+  }
+  // Recovery: within 0.6 s of the command coming back within reach every wheel is within 2 %
+  // of its target (a wound-up integrator would hold the output at the limit far longer).
+  sim.advance_to(3.6);
+  const Vec3 target = inverse_kinematics(RobotParams{}, {0, 0, 1.0});
+  for (std::size_t i = 0; i < 3; ++i) EXPECT_NEAR(sim.state("r").obs.wheel_speed_rad_s[i], target[i], 0.02 * target[i]);
+  EXPECT_FALSE(sim.state("r").control.saturated);
+
+  RobotSpec t = robot("t", Drive::torque, {velocity({0, 0, 40.0})});
+  t.controller.max_angular_accel_rad_s2 = 0;
+  Simulation torque(config({t}));
+  torque.advance_to(0.02);  // the wheels slip and spin up within some 0.05 s
+  const ControlLaw torque_law = make_control_law(RobotParams{}, Drive::torque, ControllerConfig{});
+  EXPECT_TRUE(torque.state("t").control.saturated);
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_EQ(torque.control_state("t").input[i], torque_law.limit);
+    EXPECT_LE(std::abs(torque.control_state("t").integral[i]), torque_law.limit);
+  }
+}
+
+// A world-frame command holds its world velocity within 1 % after settling, whatever the heading.
+TEST(VelocityCommand, WorldFrameHoldsItsVelocityAtAnyHeading) {
+  const Vec3 world{0.2, -0.1, 0};
+  for (double heading : {0.0, 1.0, 2.5, -2.0}) {
+    SCOPED_TRACE(heading);
+    RobotSpec r = robot("r", Drive::voltage, {velocity(world, VelocityFrame::world)});
+    r.pose = {0, 0, heading};
+    Simulation sim(config({r}));
+    sim.advance_to(2.0);
+    const RobotState s = sim.state("r");
+    const Vec3 v = body_to_world(s.obs.velocity, s.obs.pose[2]);
+    EXPECT_LT(std::hypot(v[0] - world[0], v[1] - world[1]), 0.01 * std::hypot(world[0], world[1]));
+  }
+}
+
+// A pure rotation moves the centre only by what the slip moves it: the body velocity is the
+// forward kinematics of the rim speeds plus the slips (r_w phi_dot + s = K v), so the centre's
+// path is bounded by the integral of the wheel-speed and slip terms of its translation.
+TEST(VelocityCommand, PureRotationTranslatesOnlyByTheSlip) {
+  RobotSpec r = robot("r", Drive::torque, {velocity({0, 0, 1.5})});
+  Simulation sim(config({r}));
+  const RobotParams p;
+  double bound = 0;
+  RobotState before = sim.state("r");
+  for (int k = 1; k <= 600; ++k) {
+    sim.step(0.005);
+    const RobotState now = sim.state("r");
+    auto translation = [&](const RobotState& s) {
+      Vec3 rim{};
+      for (std::size_t i = 0; i < 3; ++i) rim[i] = s.obs.wheel_speed_rad_s[i] + s.obs.slip_m_s[i] / p.rw;
+      const Vec3 v = forward_kinematics(p, rim);
+      return std::hypot(v[0], v[1]);
+    };
+    bound += 0.5 * 0.005 * (translation(before) + translation(now));
+    before = now;
+  }
+  const RobotState s = sim.state("r");
+  EXPECT_GT(std::abs(s.obs.pose[2]), 3.0);  // it turned
+  EXPECT_LE(std::hypot(s.obs.pose[0], s.obs.pose[1]), 1.05 * bound + 1e-6);
+  EXPECT_LT(std::hypot(s.obs.pose[0], s.obs.pose[1]), 0.01);
+}
+
+// The square: every corner passed within the tolerance, "arrived" at the last, events in order.
+TEST(PathFollower, SquareCornersEventsAndArrival) {
+  const double side = 0.5, tolerance = 0.02, speed = 0.3;
+  const std::vector<Waypoint> corners = {{side, 0, 0, 0}, {side, side, 0, 0}, {0, side, 0, 0}, {0, 0, 0, 0}};
+  RobotSpec r = robot("r", Drive::voltage, {path(corners, speed, tolerance)});
+  r.params = {{"mu_w", 50.0}};  // no slip, so the odometry the follower steers by is the true pose
+  Simulation sim(config({r}, 0.005));
+  sim.advance_to(12.0);
+  const Trajectory tr = sim.trajectory("r");
+  for (const Waypoint& w : corners) {
+    double nearest = 1e9;
+    for (std::size_t i = 0; i < tr.size(); ++i) nearest = std::min(nearest, std::hypot(tr.x_m[i] - w.x_m, tr.y_m[i] - w.y_m));
+    EXPECT_LE(nearest, tolerance);
+  }
+  const std::vector<SimEvent>& events = sim.events();
+  ASSERT_EQ(events.size(), 5u);
+  for (std::size_t i = 0; i < 4; ++i) {
+    EXPECT_EQ(events[i].event, "waypoint");
+    EXPECT_EQ(events[i].robot, "r");
+    EXPECT_EQ(events[i].index, static_cast<std::int64_t>(i));
+    if (i > 0) {
+      // Each leg takes at least its length at full speed, and not much more.
+      const double leg = events[i].t_s - events[i - 1].t_s;
+      EXPECT_GT(leg, (side - 2 * tolerance) / speed);
+      EXPECT_LT(leg, side / speed + 1.5);
+    }
+  }
+  EXPECT_EQ(events[4].event, "arrived");
+  EXPECT_EQ(events[4].index, 3);
+  EXPECT_EQ(events[4].t_s, events[3].t_s);
+  EXPECT_EQ(sim.waypoints("r").size(), 4u);
+  // At rest at the last corner.
+  const RobotState s = sim.state("r");
+  EXPECT_LT(std::hypot(s.obs.pose[0], s.obs.pose[1]), tolerance);
+  EXPECT_LT(std::hypot(s.obs.velocity[0], s.obs.velocity[1]), 1e-3);
+}
+
+// Without slip the odometry is the true pose; with slip it drifts by the integrated slip.
+TEST(Odometry, EqualsThePoseWithoutSlip) {
+  RobotSpec r = robot("r", Drive::torque, {velocity({0.1, 0.05, 0.3}), velocity({-0.1, 0.0, -0.2}, VelocityFrame::body, 1.5)});
+  r.params = {{"mu_w", 50.0}};
+  Simulation sim(config({r}));
+  sim.advance_to(3.0);
+  const Trajectory tr = sim.trajectory("r");
+  double worst = 0, worst_theta = 0;
+  for (std::size_t i = 0; i < tr.size(); ++i) {
+    worst = std::max(worst, std::hypot(tr.odometry_x_m[i] - tr.x_m[i], tr.odometry_y_m[i] - tr.y_m[i]));
+    worst_theta = std::max(worst_theta, std::abs(tr.odometry_theta_rad[i] - tr.theta_rad[i]));
+  }
+  EXPECT_LT(worst, 1e-3);
+  EXPECT_LT(worst_theta, 1e-3);
+  EXPECT_GT(std::hypot(tr.x_m.back(), tr.y_m.back()), 0.05);  // it went somewhere
+}
+
+TEST(Odometry, DriftsByTheIntegratedSlip) {
+  // The robot's body velocity is K^-1 (r_w phi_dot + s); the odometry integrates K^-1 r_w phi_dot,
+  // so the heading error grows as the integral of the slips' yaw term (s1 + s2 + s3) / (3 L).
+  RobotSpec r = robot("r", Drive::voltage, {velocity({0.6, 0, 0})});
+  r.controller.max_accel_m_s2 = 0;  // a step the wheels cannot follow without slipping
+  Simulation sim(config({r}));
+  const RobotParams p;
+  double predicted = 0;
+  auto yaw_of_slip = [&](const RobotState& s) { return (s.obs.slip_m_s[0] + s.obs.slip_m_s[1] + s.obs.slip_m_s[2]) / (3 * p.L); };
+  RobotState before = sim.state("r");
+  for (int k = 1; k <= 400; ++k) {
+    sim.step(0.005);
+    const RobotState now = sim.state("r");
+    predicted += 0.5 * 0.005 * (yaw_of_slip(before) + yaw_of_slip(now));
+    before = now;
+  }
+  const RobotState s = sim.state("r");
+  const double drift = s.obs.pose[2] - s.control.odometry[2];
+  EXPECT_GT(std::abs(drift), 1e-2);
+  EXPECT_NEAR(drift, predicted, 0.05 * std::abs(predicted));
+  EXPECT_GT(std::hypot(s.obs.pose[0] - s.control.odometry[0], s.obs.pose[1] - s.control.odometry[1]), 1e-2);
+}
+
+// Bond graph and Newton-Euler under the same firmware agree within a bound set by the tolerance,
+// and the difference shrinks with it.
+TEST(Agreement, BondGraphAndNewtonEulerWithTheSameController) {
+  auto difference = [](double rtol) {
+    std::vector<RobotSpec> robots;
+    for (ModelKind kind : {ModelKind::bond_graph, ModelKind::newton_euler}) {
+      RobotSpec r = robot(kind == ModelKind::bond_graph ? "bg" : "ne", Drive::voltage,
+                          {path({{0.3, 0.1, 0, 0}, {0.2, 0.3, 1.0, 1}}, 0.3, 0.01)});
+      r.model = kind;
+      robots.push_back(r);
+    }
+    SimulationConfig c = config(robots);
+    c.solver.rtol = rtol;
+    c.solver.atol = rtol * 1e-3;
+    Simulation sim(c);
+    sim.advance_to(3.0);
+    const Trajectory a = sim.trajectory("bg"), b = sim.trajectory("ne");
+    double worst = 0;
+    for (std::size_t i = 0; i < a.size(); ++i) worst = std::max(worst, std::hypot(a.x_m[i] - b.x_m[i], a.y_m[i] - b.y_m[i]));
+    return worst;
+  };
+  const double loose = difference(1e-6), tight = difference(1e-8);
+  EXPECT_LT(loose, 1e3 * 1e-6);
+  EXPECT_LT(tight, loose);
+}
+
+std::string bytes_of(const Simulation& sim) {
+  nlohmann::json j = nlohmann::json::array();
+  for (const Trajectory& t : sim.trajectories()) {
+    j.push_back({t.t_s, t.x_m, t.y_m, t.theta_rad, t.vx_m_s, t.vy_m_s, t.omega_rad_s, t.wheel_speed_rad_s,
+                 t.odometry_x_m, t.odometry_y_m, t.odometry_theta_rad});
+  }
+  for (const SimEvent& e : sim.events()) j.push_back({e.t_s, e.robot, e.event, e.index.value_or(-1)});
+  for (const RobotState& s : sim.states()) j.push_back({s.obs.pose, s.control.odometry, s.control.target_rad_s, s.control.saturated});
+  return j.dump();
+}
+
+// Identical bytes on 1 and 2 threads and however the run is cut, live commands included.
+TEST(Determinism, ThreadsAndCutsDoNotChangeABit) {
+  auto make = [] {
+    return config({robot("a", Drive::voltage, {path({{0.2, 0, 0, 0}, {0.2, 0.2, 0, 0}}, 0.3, 0.02)}),
+                   robot("b", Drive::torque, {velocity({0.1, 0, 0.5}), velocity({0, 0.1, 0}, VelocityFrame::world, 0.8)})},
+                  0.01);
+  };
+  Simulation whole(make());
+  whole.send_command("b", 1.2, velocity({0.05, 0, 0}));
+  whole.advance_to(2.5);
+  const std::string expected = bytes_of(whole);
+
+  ThreadPool pool(2);
+  Simulation threaded(make());
+  threaded.send_command("b", 1.2, velocity({0.05, 0, 0}));
+  threaded.advance_to(2.5, &pool);
+  EXPECT_EQ(bytes_of(threaded), expected);
+
+  Simulation cut(make());
+  for (double t : {0.0013, 0.1, 0.3337, 0.8, 1.2}) cut.advance_to(t);
+  cut.send_command("b", 1.2, velocity({0.05, 0, 0}));  // live, at the current time
+  for (double t : {1.2049, 1.9, 2.5}) cut.advance_to(t);
+  EXPECT_EQ(bytes_of(cut), expected);
+}
+
+// Actuator limits: a raw command beyond them is clipped as a motor driver clips it, and shown.
+TEST(ActuatorLimits, RawCommandsAreClippedAndShown) {
+  RobotSpec v = robot("v", Drive::voltage, {});
+  Command input;
+  input.value = {0, 1000, -1000};
+  v.commands = {input};
+  RobotSpec t = robot("t", Drive::torque, {});
+  input.value = {0, 1.0, 1.0};  // the paper's circle: within the limits
+  t.commands = {input};
+  Simulation sim(config({v, t}));
+  sim.advance_to(2.0);
+  const RobotParams p;
+  EXPECT_TRUE(sim.state("v").control.saturated);
+  EXPECT_EQ(sim.control_state("v").input[1], p.V_max);
+  EXPECT_EQ(sim.control_state("v").input[2], -p.V_max);
+  // No faster than the back-EMF allows at the supply voltage.
+  for (std::size_t i = 0; i < 3; ++i) EXPECT_LT(std::abs(sim.state("v").obs.wheel_speed_rad_s[i]), p.V_max / (p.N * p.kt));
+  EXPECT_FALSE(sim.state("t").control.saturated);
+}
+
+TEST(Timeout, StopsWhenNoCommandCame) {
+  RobotSpec r = robot("r", Drive::voltage, {velocity({0.2, 0, 0})});
+  r.controller.timeout_s = 0.5;
+  Simulation sim(config({r}));
+  sim.advance_to(0.45);
+  EXPECT_GT(sim.state("r").obs.velocity[0], 0.1);
+  sim.advance_to(2.0);
+  EXPECT_LT(std::abs(sim.state("r").obs.velocity[0]), 1e-3);
+  EXPECT_EQ(sim.state("r").control.target_rad_s, Vec3{});
+}
+
+void expect_field(const std::function<void()>& f, const std::string& field) {
+  try {
+    f();
+    ADD_FAILURE() << "no error for " << field;
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.field(), field) << e.what();
+  }
+}
+
+TEST(BadCommands, NameTheField) {
+  auto spec_with = [](const std::string& command) {
+    return nlohmann::json::parse(R"({"id": "r", "commands": [)" + command + "]}");
+  };
+  expect_field([&] { parse_robot_spec(spec_with(R"({"t": 0, "velocity": [1, 0, 0], "frame": "robot"})"), "robots[0]"); },
+               "robots[0].commands[0].frame");
+  expect_field([&] { parse_robot_spec(spec_with(R"({"t": 0, "waypoints": []})"), "robots[0]"); },
+               "robots[0].commands[0].waypoints");
+  expect_field([&] { parse_robot_spec(spec_with(R"({"t": 0, "waypoints": [[1, 2]], "speed": -1})"), "robots[0]"); },
+               "robots[0].commands[0].speed");
+  expect_field([&] { parse_robot_spec(spec_with(R"({"t": 0, "waypoints": [[1, 2], [3]]})"), "robots[0]"); },
+               "robots[0].commands[0].waypoints[1]");
+  expect_field([&] { parse_robot_spec(spec_with(R"({"t": 0, "velocity": [1, 0, 0], "torque": [0, 0, 0]})"), "robots[0]"); },
+               "robots[0].commands[0].torque");
+  expect_field([&] { parse_robot_spec(nlohmann::json::parse(R"({"id": "r", "controller": {"kp": -1}})"), "robots[0]"); },
+               "robots[0].controller.kp");
+  RobotSpec r = robot("r", Drive::voltage, {});
+  r.controller.max_accel_m_s2 = 0;
+  Simulation sim(config({r}));
+  expect_field([&] { sim.send_command("r", 0, velocity({0, std::nan(""), 0})); }, "velocity");
+  expect_field([&] { sim.send_command("r", 0, path({{0, std::numeric_limits<double>::infinity(), 0, 0}}, 0.3, 0.02)); },
+               "waypoints[0][1]");
+  expect_field([&] { sim.send_command("r", 0, path({}, 0.3, 0.02)); }, "waypoints");
+  expect_field([&] { sim.send_command("r", 0, path({{1, 1, 0, 0}}, -0.3, 0.02)); }, "speed");
+  // Beyond reach is accepted, never clipped silently: the state shows the saturation.
+  sim.send_command("r", 0, velocity({5.0, 0, 0}));
+  sim.advance_to(0.5);
+  EXPECT_TRUE(sim.state("r").control.saturated);
+}
+
+}  // namespace
+}  // namespace twomr::sim
