@@ -1,6 +1,7 @@
 #pragma once
 // The one bridge from simulations to render's tracks, on the callers' side (twomr-server, twomr-sim,
 // the Python module), so that the render library stays free of simulation code.
+#include <optional>
 #include <stdexcept>
 #include <vector>
 
@@ -9,9 +10,17 @@
 
 namespace twomr::render {
 
+inline Waypoint waypoint_from(const sim::Waypoint& w) {
+  Waypoint out{w.x_m, w.y_m, std::nullopt};
+  if (w.has_theta != 0) out.theta_rad = w.theta_rad;
+  return out;
+}
+
 // The robot's geometry (L, r_w) comes from its resolved parameters; the body outline is the
-// renderer's default, since the model has no body radius.
-inline RobotTrack track_from(const sim::Trajectory& trajectory, const sim::RobotSpec& spec) {
+// renderer's default, since the model has no body radius. The odometry is the firmware's dead
+// reckoning, sampled with the true pose; `waypoints` are those of the robot's path commands.
+inline RobotTrack track_from(const sim::Trajectory& trajectory, const sim::RobotSpec& spec,
+                             const std::vector<sim::Waypoint>& waypoints) {
   const sim::RobotParams params = sim::resolve_params(spec);
   RobotTrack track;
   track.id = trajectory.id;
@@ -20,7 +29,22 @@ inline RobotTrack track_from(const sim::Trajectory& trajectory, const sim::Robot
   track.theta_rad = trajectory.theta_rad;
   track.wheel_distance_m = params.L;
   track.wheel_radius_m = params.rw;
+  track.odometry_x_m = trajectory.odometry_x_m;
+  track.odometry_y_m = trajectory.odometry_y_m;
+  for (const sim::Waypoint& w : waypoints) track.waypoints.push_back(waypoint_from(w));
   return track;
+}
+
+// The waypoints of the path commands in a robot's spec, in the spec's order (a scenario's robots
+// are given every command in their spec).
+inline std::vector<sim::Waypoint> spec_waypoints(const sim::RobotSpec& spec) {
+  std::vector<sim::Waypoint> out;
+  for (const sim::Command& command : spec.commands) {
+    if (command.kind == sim::CommandKind::waypoints) {
+      out.insert(out.end(), command.waypoints.begin(), command.waypoints.end());
+    }
+  }
+  return out;
 }
 
 // Trajectories and specs in the same order, as in a ScenarioResult and its Scenario.
@@ -32,14 +56,17 @@ inline std::vector<RobotTrack> tracks_from(const std::vector<sim::Trajectory>& t
   }
   std::vector<RobotTrack> tracks;
   tracks.reserve(trajectories.size());
-  for (std::size_t i = 0; i < trajectories.size(); ++i) tracks.push_back(track_from(trajectories[i], specs[i]));
+  for (std::size_t i = 0; i < trajectories.size(); ++i) {
+    tracks.push_back(track_from(trajectories[i], specs[i], spec_waypoints(specs[i])));
+  }
   return tracks;
 }
 
+// A live simulation: its waypoints include the path commands sent after creation.
 inline std::vector<RobotTrack> tracks_from(const sim::Simulation& simulation) {
   std::vector<RobotTrack> tracks;
   for (const sim::Trajectory& trajectory : simulation.trajectories()) {
-    tracks.push_back(track_from(trajectory, simulation.robot_spec(trajectory.id)));
+    tracks.push_back(track_from(trajectory, simulation.robot_spec(trajectory.id), simulation.waypoints(trajectory.id)));
   }
   return tracks;
 }
