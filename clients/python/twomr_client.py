@@ -311,10 +311,15 @@ class Client:
     def sim_destroy(self, sim):
         return self.call("sim.destroy", {"sim": sim})
 
-    def sim_command(self, sim, robot, torque=None, voltage=None, at=None):
-        """Wheel torques (N·m) or voltages (V) holding from sim time `at` (default now); {t}."""
-        return self.call("sim.command", _params(sim=sim, robot=robot, torque=torque,
-                                                voltage=voltage, at=at))
+    def sim_command(self, sim, robot, torque=None, voltage=None, at=None, velocity=None, frame=None,
+                    waypoints=None, speed=None, tolerance=None):
+        """One of: wheel torques (N·m) or voltages (V); a `velocity` [vx m/s, vy m/s, omega rad/s]
+        in `frame` "body" (default) or "world"; or `waypoints` [[x, y] or [x, y, theta], ...]
+        (world frame, m, rad) driven through at up to `speed` (m/s), each reached within
+        `tolerance` (m). Holds from sim time `at` (default now); {t}."""
+        return self.call("sim.command", _params(sim=sim, robot=robot, torque=torque, voltage=voltage,
+                                                velocity=velocity, frame=frame, waypoints=waypoints,
+                                                speed=speed, tolerance=tolerance, at=at))
 
     def sim_step(self, sim, dt, timeout=None):
         """Advances `dt` s of sim time; returns {t, robots: [robot state]}."""

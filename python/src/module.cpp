@@ -277,8 +277,35 @@ class PySimulation {
     return f(*simulation_);
   }
 
-  double command(py::handle robot_value, py::handle torque, py::handle voltage, py::handle at) {
+  double command(py::handle robot_value, py::handle torque, py::handle voltage, py::handle at, py::handle velocity,
+                 py::handle frame, py::handle waypoints, py::handle speed, py::handle tolerance) {
     const std::string robot = robot_id(robot_value);
+    if (!velocity.is_none() || !waypoints.is_none()) {
+      if (!torque.is_none() || !voltage.is_none()) {
+        throw sim::InputError(torque.is_none() ? "voltage" : "torque", "give one of torque, voltage, velocity or waypoints");
+      }
+      // The same reading as sim.command's: the fields as JSON, through the scenario layer's parser.
+      nlohmann::json fields = nlohmann::json::object();
+      const std::pair<const char*, py::handle> given[] = {
+          {"velocity", velocity}, {"frame", frame}, {"waypoints", waypoints}, {"speed", speed}, {"tolerance", tolerance}};
+      for (const auto& [name, value] : given) {
+        if (!value.is_none()) fields[name] = to_json(value, name);
+      }
+      sim::JsonReader reader(fields, "");
+      const std::optional<sim::Command> closed = sim::parse_closed_loop_command(reader);
+      reader.finish();
+      std::optional<double> at_s;
+      if (!at.is_none()) {
+        at_s = to_number(at, "at");
+        if (*at_s < 0) throw sim::InputError("at", "at must be >= 0");
+      }
+      return locked([&](sim::Simulation& s) {
+        s.drive(robot);  // UnknownRobot first, as the server answers
+        const double from = at_s.value_or(s.t());
+        s.send_command(robot, from, *closed);
+        return std::max(from, s.t());
+      });
+    }
     if (!torque.is_none() && !voltage.is_none()) {
       throw sim::InputError("voltage", "give torque or voltage, not both");
     }
@@ -517,16 +544,21 @@ every sample); title: the caption (default the scenario's name). The GIL is rele
       .def_property_readonly("sample_dt", &PySimulation::sample_dt, "The sample interval (s).")
       .def_property_readonly("robots", &PySimulation::robot_ids, "The robot ids, in the order given.")
       .def("command", &PySimulation::command, "robot"_a, py::kw_only(), "torque"_a = py::none(),
-           "voltage"_a = py::none(), "at"_a = py::none(),
-           R"doc(command(robot, *, torque=None | voltage=None, at=None) -> float
+           "voltage"_a = py::none(), "at"_a = py::none(), "velocity"_a = py::none(), "frame"_a = py::none(),
+           "waypoints"_a = py::none(), "speed"_a = py::none(), "tolerance"_a = py::none(),
+           R"doc(command(robot, *, torque=None | voltage=None | velocity=None | waypoints=None, at=None, frame=None, speed=None, tolerance=None) -> float
 
 Hold the robot's input at three numbers from time `at` (s, default now) until its next command:
 wheel-shaft torques (N m) for a torque-drive robot, armature voltages (V) for a voltage-drive one;
 give the one that matches the robot's drive. A command at the current time applies at once, a
-later one is scheduled. Returns the time it holds from. (velocity= comes with the velocity
-controller, not built yet.)
+later one is scheduled. Or hand the wheels to the robot's controller (docs/model.md "Control"):
+velocity=[vx m/s, vy m/s, omega rad/s] in frame "body" (default) or "world", or
+waypoints=[[x, y] or [x, y, theta], ...] (world frame, m, rad) driven through at up to speed (m/s,
+default 0.3), each reached within tolerance (m, default 0.02); the controller takes them up at its
+next tick. Returns the time it holds from.
 
-Raises UnknownRobotError for an unknown robot, InputError naming "torque", "voltage" or "at".)doc")
+Raises UnknownRobotError for an unknown robot, InputError naming "torque", "voltage", "velocity",
+"frame", "waypoints[i][k]", "speed", "tolerance" or "at".)doc")
       .def("step", &PySimulation::step, "dt"_a,
            R"doc(step(dt) -> float
 
