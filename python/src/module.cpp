@@ -107,7 +107,7 @@ py::array_t<double> rows_of_three(const std::vector<double>& a, const std::vecto
 
 struct PyTrajectory {
   std::string id;
-  py::array_t<double> t, pose, velocity, wheel_speed;
+  py::array_t<double> t, pose, velocity, wheel_speed, odometry;
 
   explicit PyTrajectory(const sim::Trajectory& trajectory)
       : id(trajectory.id),
@@ -115,7 +115,8 @@ struct PyTrajectory {
         pose(rows_of_three(trajectory.x_m, trajectory.y_m, trajectory.theta_rad)),
         velocity(rows_of_three(trajectory.vx_m_s, trajectory.vy_m_s, trajectory.omega_rad_s)),
         wheel_speed(rows_of_three(trajectory.wheel_speed_rad_s[0], trajectory.wheel_speed_rad_s[1],
-                                  trajectory.wheel_speed_rad_s[2])) {}
+                                  trajectory.wheel_speed_rad_s[2])),
+        odometry(rows_of_three(trajectory.odometry_x_m, trajectory.odometry_y_m, trajectory.odometry_theta_rad)) {}
 
   py::ssize_t size() const { return t.shape(0); }
 };
@@ -134,6 +135,21 @@ py::dict trajectories_dict(const std::vector<sim::Trajectory>& trajectories) {
 py::dict states_dict(const std::vector<sim::RobotState>& states) {
   py::dict out;
   for (const sim::RobotState& state : states) out[py::str(state.id)] = state_dict(state);
+  return out;
+}
+
+// docs/protocol.md "Events", as dicts.
+py::list events_list(const std::vector<sim::SimEvent>& events) {
+  py::list out;
+  for (const sim::SimEvent& e : events) {
+    py::dict event;
+    event["t"] = e.t_s;
+    event["robot"] = e.robot;
+    event["event"] = e.event;
+    if (e.index) event["index"] = *e.index;
+    if (e.with) event["with"] = *e.with;
+    out.append(std::move(event));
+  }
   return out;
 }
 
@@ -225,6 +241,7 @@ struct PyResult {
   double t = 0;
   py::dict trajectories;
   py::dict final;
+  py::list events;  // [{t, robot, event, index?, with?}]
   std::vector<render::RobotTrack> tracks;  // for render(), in the scenario's robot order
   std::vector<std::string> ids;
 };
@@ -246,6 +263,7 @@ PyResult run_scenario_py(py::handle scenario_value, py::handle threads_value) {
   out.t = result.t_s;
   out.trajectories = trajectories_dict(result.trajectories);
   out.final = states_dict(result.final_states);
+  out.events = events_list(result.events);
   out.tracks = std::move(tracks);
   for (const sim::RobotSpec& spec : scenario.config.robots) out.ids.push_back(spec.id);
   return out;
@@ -381,6 +399,10 @@ class PySimulation {
     return render_tracks(request, tracks);
   }
 
+  py::list events(double since) const {
+    return events_list(locked([&](sim::Simulation& s) { return s.events(since); }));
+  }
+
   py::dict stats(py::handle robot) const {
     const std::string id = robot_id(robot);
     return stats_dict(locked([&](sim::Simulation& s) { return s.stats(id); }));
@@ -479,6 +501,8 @@ one column per wheel. x, y, theta, vx, vy and omega are views of single columns.
                     "[vx m/s, vy m/s, omega rad/s] per sample, body frame, shape (n, 3).")
       .def_readonly("wheel_speed", &PyTrajectory::wheel_speed,
                     "Wheel shaft speeds (rad/s) per sample, shape (n, 3).")
+      .def_readonly("odometry", &PyTrajectory::odometry,
+                    "The firmware's dead-reckoned [X m, Y m, theta rad] per sample, shape (n, 3).")
       .def_property_readonly("x", [](const PyTrajectory& t) { return column_of(t.pose, 0); }, "pose[:, 0] (m).")
       .def_property_readonly("y", [](const PyTrajectory& t) { return column_of(t.pose, 1); }, "pose[:, 1] (m).")
       .def_property_readonly("theta", [](const PyTrajectory& t) { return column_of(t.pose, 2); },
@@ -516,6 +540,8 @@ final: {robot id: state dict}, with the members of the protocol's robot state: "
       .def_readonly("t", &PyResult::t, "The time the run reached (s): the scenario's duration.")
       .def_readonly("trajectories", &PyResult::trajectories, "{robot id: Trajectory}, in the scenario's order.")
       .def_readonly("final", &PyResult::final, "{robot id: final state dict}, in the scenario's order.")
+      .def_readonly("events", &PyResult::events,
+                    "The run's events ({t, robot, event, index?, with?}: waypoint, arrived, ...), in time order.")
       .def(
           "render",
           [](const PyResult& r, int width, int height, py::handle robots, py::handle window, py::handle title) {
@@ -588,6 +614,8 @@ The robot's samples with t >= since, every stride-th one.)doc")
 The trajectories so far drawn from above as a PNG (docs/rendering.md), as sim.render draws them.
 robots: the ids to draw (default all); window: [x0, y0, x1, y1] in metres (default: fit every
 sample); title: the caption (default the simulation's name). The GIL is released while drawing.)doc")
+      .def("events", &PySimulation::events, py::kw_only(), "since"_a = 0.0,
+           "events(*, since=0.0) -> list: the events with t >= since ({t, robot, event, index?, with?}), in time order.")
       .def("stats", &PySimulation::stats, "robot"_a,
            "stats(robot) -> dict: the robot's integrator counters (steps, rhs_evals, jacobian_evals, ...).")
       .def("drive", &PySimulation::drive, "robot"_a, "drive(robot) -> 'torque' or 'voltage'.")

@@ -11,10 +11,11 @@
 
 namespace twomr::server {
 
-// The estimate of docs/performance.md: a robot's model, integrator and state, plus the trajectory
-// columns of every recorded sample (t, x, y, theta, vx, vy, omega and three wheel speeds).
-constexpr std::size_t kBytesPerRobot = 22'500;
-constexpr std::size_t kBytesPerRecordedSample = 10 * sizeof(double);
+// The estimate of docs/performance.md: a robot's model, integrator and state (and its firmware's
+// state with the copies a roll-back keeps, one per sample of a chunk), plus the trajectory columns
+// of every recorded sample (t, x, y, theta, vx, vy, omega, three wheel speeds and the odometry).
+constexpr std::size_t kBytesPerRobot = 32'000;
+constexpr std::size_t kBytesPerRecordedSample = 13 * sizeof(double);
 
 std::size_t estimated_bytes(std::size_t robots, std::size_t recorded_samples);
 

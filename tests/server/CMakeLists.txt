@@ -1,5 +1,6 @@
 add_executable(twomr_server_tests
   concurrency_test.cpp
+  control_test.cpp
   errors_test.cpp
   lifecycle_test.cpp
   limits_test.cpp
