@@ -25,9 +25,11 @@ from twomr_client import Client, RpcError  # noqa: E402
 from server_process import ServerProcess  # noqa: E402
 
 PAPER_PARAMETER_NAMES = {"m", "Iz", "L", "mu_w", "mu_r", "g", "k_slip", "rw", "N", "Jm", "Jw",
-                         "Bm", "La", "Ra", "kt", "beta_x", "beta_y", "beta_w"}
-ROBOT_STATE_KEYS = {"id", "t", "pose", "velocity", "wheel_speed", "current", "slip", "energy"}
-TRAJECTORY_KEYS = {"id", "t", "x", "y", "theta", "vx", "vy", "omega", "wheel_speed"}
+                         "Bm", "La", "Ra", "kt", "beta_x", "beta_y", "beta_w", "V_max", "I_max"}
+ROBOT_STATE_KEYS = {"id", "t", "pose", "velocity", "wheel_speed", "current", "slip", "energy",
+                    "odometry", "target", "saturated", "control"}
+TRAJECTORY_KEYS = {"id", "t", "x", "y", "theta", "vx", "vy", "omega", "wheel_speed",
+                   "odometry_x", "odometry_y", "odometry_theta"}
 STRAIGHT_LINE_TORQUE_N_M = [0.0, 1.0, -1.0]  # docs/model.md "Experiments"
 CIRCLE_TORQUE_N_M = [0.0, 1.0, 1.0]
 
@@ -212,6 +214,27 @@ class MethodsTest(ServerTestCase):
         self.assertEqual(set(trajectory["x"]), {0.0})
         moved = self.client.sim_step(sim, 0.3)["robots"][0]
         self.assertNotEqual(moved["pose"], [0.0, 0.0, 0.0])
+
+    def test_velocity_and_waypoint_commands(self):
+        with self.connect() as c:
+            sim = c.sim_create(robots=[{"id": "r1", "drive": "voltage", "params": {"mu_w": 50}}])["sim"]
+            try:
+                c.sim_command(sim, "r1", velocity=[0.1, 0, 0], frame="world")
+                state = c.sim_step(sim, dt=2.0)["robots"][0]
+                self.assertEqual(state["control"], "velocity")
+                self.assertAlmostEqual(state["velocity"][0], 0.1, delta=1e-3)
+                c.sim_command(sim, "r1", waypoints=[[0.4, 0.1]], speed=0.3, tolerance=0.02)
+                state = c.sim_step(sim, dt=3.0)["robots"][0]
+                self.assertLess(math.hypot(state["odometry"][0] - 0.4, state["odometry"][1] - 0.1), 0.02)
+                events = c.sim_trajectory(sim)["events"]
+                self.assertEqual([e["event"] for e in events], ["waypoint", "arrived"])
+                self.assertEqual([e["index"] for e in events], [0, 0])
+                with self.assertRaises(RpcError) as caught:
+                    c.sim_command(sim, "r1", waypoints=[[0, 0]], speed=-1)
+                self.assertEqual(caught.exception.code, -32602)
+                self.assertTrue(names_field(caught.exception.data, "speed"))
+            finally:
+                c.sim_destroy(sim)
 
     def test_voltage_drive_draws_current(self):
         sim = self.create([{"id": "v", "drive": "voltage"}])

@@ -33,7 +33,7 @@ def assert_same_bits(actual, expected, what):
 def assert_same_trajectory(actual, expected, what):
     """Two twomr.Trajectory objects, bit for bit."""
     assert actual.id == expected.id
-    for field in ("t", "pose", "velocity", "wheel_speed"):
+    for field in ("t", "pose", "velocity", "wheel_speed", "odometry"):
         assert_same_bits(getattr(actual, field), getattr(expected, field), f"{what} {field}")
 
 
@@ -41,8 +41,8 @@ def assert_same_state(actual, expected, what):
     """Two state dicts, bit for bit."""
     assert actual.keys() == expected.keys(), what
     for key, value in expected.items():
-        if key == "id":
-            assert actual[key] == value
+        if key in ("id", "control", "saturated"):
+            assert actual[key] == value, f"{what} {key}"
         elif key == "energy":
             assert actual[key].keys() == value.keys()
             for name in value:

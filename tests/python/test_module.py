@@ -13,7 +13,7 @@ import twomr
 from conftest import (SCENARIOS, assert_same_bits, assert_same_state, assert_same_trajectory,
                       load_scenario)
 
-STATE_VECTORS = ("pose", "velocity", "wheel_speed", "current", "slip")
+STATE_VECTORS = ("pose", "velocity", "wheel_speed", "current", "slip", "odometry", "target")
 
 
 def run_twomr_sim(twomr_sim, path, tmp_path):
@@ -46,6 +46,7 @@ def test_run_scenario_equals_twomr_sim_bit_for_bit(path, twomr_sim, tmp_path):
             assert_same_bits(state[key], robot[key], f"{robot['id']} {key}")
         for key, joules in robot["energy"].items():
             assert_same_bits(state["energy"][key], joules, f"{robot['id']} energy.{key}")
+        assert state["control"] == robot["control"] and state["saturated"] == robot["saturated"]
 
     assert list(result.trajectories) == [t["id"] for t in expected["trajectories"]]
     for columns in expected["trajectories"]:
@@ -61,6 +62,10 @@ def test_run_scenario_equals_twomr_sim_bit_for_bit(path, twomr_sim, tmp_path):
         assert_same_bits(trajectory.velocity, np.column_stack([columns["vx"], columns["vy"], columns["omega"]]),
                          "velocity")
         assert_same_bits(trajectory.wheel_speed, np.column_stack(columns["wheel_speed"]), "wheel_speed")
+        assert_same_bits(trajectory.odometry,
+                         np.column_stack([columns["odometry_x"], columns["odometry_y"], columns["odometry_theta"]]),
+                         "odometry")
+    assert result.events == expected["events"]
 
 
 @pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: p.stem)
@@ -197,3 +202,19 @@ def test_help_shows_the_docstrings():
         assert name in text
     assert twomr.Simulation.__module__ == "twomr"
     assert twomr.__version__.count(".") == 2
+
+
+def test_velocity_and_waypoint_commands_through_the_module():
+    sim = twomr.Simulation([{"id": "r", "drive": "voltage", "params": {"mu_w": 50}}])
+    sim.command("r", velocity=[0.1, 0, 0], frame="world")
+    sim.step(2.0)
+    state = sim.state("r")
+    assert state["control"] == "velocity"
+    assert abs(state["velocity"][0] - 0.1) < 1e-3
+    sim.command("r", waypoints=[[0.4, 0.1]], speed=0.3, tolerance=0.02)
+    sim.step(3.0)
+    assert [e["event"] for e in sim.events()] == ["waypoint", "arrived"]
+    assert np.hypot(*(sim.state("r")["odometry"][:2] - [0.4, 0.1])) < 0.02
+    with pytest.raises(twomr.InputError) as caught:
+        sim.command("r", waypoints=[[0, 0]], speed=-1)
+    assert caught.value.field == "speed"
