@@ -84,6 +84,22 @@ class CallTest(ClientProcessTest):
         self.assertLess(state["robots"][0]["pose"][1], 0.0)  # straight line: along body -y
         self.assertExit(self.run_client("call", "sim.destroy", json.dumps({"sim": sim})), 0)
 
+    def test_velocity_and_waypoint_commands(self):
+        created = self.run_client("call", "sim.create", '{"robots": [{"id": "r1", "drive": "voltage"}]}')
+        self.assertExit(created, 0)
+        sim = json.loads(created.stdout)["sim"]
+        command = json.dumps({"sim": sim, "robot": "r1", "waypoints": [[0.2, 0]], "speed": 0.3})
+        self.assertExit(self.run_client("call", "sim.command", command), 0)
+        stepped = json.loads(self.run_client("call", "sim.step", json.dumps({"sim": sim, "dt": 3.0})).stdout)
+        self.assertEqual(stepped["robots"][0]["control"], "path")
+        trajectory = json.loads(self.run_client("call", "sim.trajectory", json.dumps({"sim": sim})).stdout)
+        self.assertEqual([e["event"] for e in trajectory["events"]], ["waypoint", "arrived"])
+        bad = self.run_client("call", "sim.command", json.dumps({"sim": sim, "robot": "r1", "velocity": [1, 0, 0],
+                                                                 "frame": "robot"}))
+        self.assertExit(bad, 1)
+        self.assertEqual(json.loads(bad.stderr.strip().splitlines()[-1])["data"], "frame")
+        self.assertExit(self.run_client("call", "sim.destroy", json.dumps({"sim": sim})), 0)
+
     def test_rpc_error_goes_to_stderr_with_status_1(self):
         completed = self.run_client("call", "sim.step",
                                     '{"sim": "no-such-sim", "dt": -1}')
