@@ -253,11 +253,11 @@ TEST(StatesText, RealSimulationStatesKeepTheirBytes) {
   }
   // The order nlohmann's sorted objects dump in, spelled out once for the reader.
   const std::string text = states_result_text(simulation.t(), {simulation.states().at(0)});
-  EXPECT_EQ(text.rfind(R"({"robots":[{"current":[)", 0), 0u) << text;
+  EXPECT_EQ(text.rfind(R"({"robots":[{"control":"open-loop","current":[)", 0), 0u) << text;
   std::size_t at = 0;
-  for (const char* key : {"\"current\":", "\"energy\":{\"dissipated\":", "\"stored\":", "\"supplied\":",
-                          "\"id\":\"r1\"", "\"pose\":", "\"slip\":", "\"t\":", "\"velocity\":", "\"wheel_speed\":",
-                          "],\"t\":"}) {
+  for (const char* key : {"\"control\":", "\"current\":", "\"energy\":{\"dissipated\":", "\"stored\":", "\"supplied\":",
+                          "\"id\":\"r1\"", "\"odometry\":", "\"pose\":", "\"saturated\":false", "\"slip\":", "\"t\":",
+                          "\"target\":", "\"velocity\":", "\"wheel_speed\":", "],\"t\":"}) {
     const std::size_t next = text.find(key, at);
     ASSERT_NE(next, std::string::npos) << key << " after " << at << " in " << text;
     at = next;

@@ -35,7 +35,10 @@ TEST(Shapes, RobotStateHasProtocolShape) {
   state.obs.slip_m_s = {-1, 0, 1};
   state.obs.energy = {10, 20, 12};
   const json j = to_json(state);
-  EXPECT_EQ(keys(j), (std::set<std::string>{"id", "t", "pose", "velocity", "wheel_speed", "current", "slip", "energy"}));
+  EXPECT_EQ(keys(j), (std::set<std::string>{"id", "t", "pose", "velocity", "wheel_speed", "current", "slip", "energy",
+                                            "odometry", "target", "saturated", "control"}));
+  EXPECT_EQ(j["control"], "open-loop");
+  EXPECT_EQ(j["saturated"], false);
   EXPECT_EQ(j["id"], "r1");
   EXPECT_EQ(j["t"], 0.5);
   EXPECT_EQ(j["pose"], json::parse("[1, 2, 3]"));
@@ -81,20 +84,25 @@ TEST(Shapes, TrajectoryAndScenarioResultHaveProtocolShape) {
   tr.omega_rad_s = {0, 6};
   tr.wheel_speed_rad_s = {std::vector<double>{0, 7}, {0, 8}, {0, 9}};
   const json j = to_json(tr);
-  EXPECT_EQ(keys(j), (std::set<std::string>{"id", "t", "x", "y", "theta", "vx", "vy", "omega", "wheel_speed"}));
+  EXPECT_EQ(keys(j), (std::set<std::string>{"id", "t", "x", "y", "theta", "vx", "vy", "omega", "wheel_speed",
+                                            "odometry_x", "odometry_y", "odometry_theta"}));
   EXPECT_EQ(j["wheel_speed"], json::parse("[[0, 7], [0, 8], [0, 9]]"));
   EXPECT_EQ(j["omega"], json::parse("[0, 6]"));
 
   sim::ScenarioResult result;
   result.name = "demo";
   result.t_s = 2;
-  result.final_states.push_back(sim::RobotState{"r1", 2, {}});
+  result.final_states.push_back(sim::RobotState{"r1", 2, {}, {}});
   result.trajectories.push_back(tr);
+  result.events.push_back(sim::SimEvent{1.5, "r1", "waypoint", 2, std::nullopt});
+  result.events.push_back(sim::SimEvent{1.75, "r1", "contact", std::nullopt, std::string("r2")});
   const json r = to_json(result);
-  EXPECT_EQ(keys(r), (std::set<std::string>{"name", "t", "robots", "trajectories"}));
+  EXPECT_EQ(keys(r), (std::set<std::string>{"name", "t", "robots", "trajectories", "events"}));
   EXPECT_EQ(r["robots"][0]["id"], "r1");
   EXPECT_EQ(r["trajectories"][0], j);
-  EXPECT_EQ(keys(to_json(result, false)), (std::set<std::string>{"name", "t", "robots"}));
+  EXPECT_EQ(r["events"], json::parse(R"([{"t": 1.5, "robot": "r1", "event": "waypoint", "index": 2},
+                                          {"t": 1.75, "robot": "r1", "event": "contact", "with": "r2"}])"));
+  EXPECT_EQ(keys(to_json(result, false)), (std::set<std::string>{"name", "t", "robots", "events"}));
 }
 
 TEST(Shapes, ParamsAndNumbersRoundTrip) {
@@ -120,12 +128,14 @@ TEST(Shapes, ScenarioRunAndTwomrSimGiveTheSameResult) {
   const sim::ScenarioResult run = sim::run_scenario(scenario);
   const json cli = to_json(run);
   EXPECT_EQ(cli.at("name"), "straight");
-  const json server = scenario_result(std::nullopt, run.name, run.t_s, run.final_states, &run.trajectories, nullptr);
+  const json server =
+      scenario_result(std::nullopt, run.name, run.t_s, run.final_states, &run.trajectories, nullptr, run.events);
   EXPECT_EQ(server, cli);
-  EXPECT_EQ(scenario_result(std::nullopt, run.name, run.t_s, run.final_states, nullptr, nullptr), to_json(run, false));
+  EXPECT_EQ(scenario_result(std::nullopt, run.name, run.t_s, run.final_states, nullptr, nullptr, run.events),
+            to_json(run, false));
   const std::string png = "PNG";
-  const json kept = scenario_result(std::string("s1"), run.name, run.t_s, run.final_states, nullptr, &png);
-  EXPECT_EQ(keys(kept), (std::set<std::string>{"sim", "name", "t", "robots", "png"}));
+  const json kept = scenario_result(std::string("s1"), run.name, run.t_s, run.final_states, nullptr, &png, run.events);
+  EXPECT_EQ(keys(kept), (std::set<std::string>{"sim", "name", "t", "robots", "png", "events"}));
 }
 
 }  // namespace

@@ -11,7 +11,8 @@ namespace {
 
 TEST(RobotParams, NamesFollowModelSpecOrder) {
   const std::vector<std::string> expected = {"m",  "Iz", "L",  "mu_w", "mu_r", "g",      "k_slip", "rw",    "N",
-                                             "Jm", "Jw", "Bm", "La",   "Ra",   "kt",     "beta_x", "beta_y", "beta_w"};
+                                             "Jm", "Jw", "Bm", "La",   "Ra",   "kt",     "beta_x", "beta_y", "beta_w",
+                                             "V_max", "I_max"};
   EXPECT_EQ(RobotParams::names(), expected);
   EXPECT_EQ(RobotParams{}.to_map().size(), expected.size());
 }
@@ -21,7 +22,8 @@ TEST(RobotParams, PaperPresetIsModelSpecSection5) {
   const std::map<std::string, double> table = {
       {"m", 9.5},     {"Iz", 0.17},   {"L", 0.05},     {"mu_w", 0.26},   {"mu_r", 0.09},   {"g", 9.81},
       {"k_slip", 1000}, {"rw", 0.04}, {"N", 16},       {"Jm", 1.0e-5},   {"Jw", 2.4e-4},   {"Bm", 5.0e-6},
-      {"La", 5.0e-4}, {"Ra", 1.3},    {"kt", 0.04},    {"beta_x", 1.0},  {"beta_y", 1.0},  {"beta_w", 0.1}};
+      {"La", 5.0e-4}, {"Ra", 1.3},    {"kt", 0.04},    {"beta_x", 1.0},  {"beta_y", 1.0},  {"beta_w", 0.1},
+      {"V_max", 12.0}, {"I_max", 5.0}};
   EXPECT_EQ(p.to_map(), table);
   EXPECT_NO_THROW(p.validate());
   EXPECT_EQ(presets().count("paper"), 1u);
