@@ -144,11 +144,16 @@ TEST_F(Render, TitleAndOneGivenSide) {
   EXPECT_EQ(c->error("sim.render", {{"sim", sim}, {"title", 5}}).at("data"), "title");
   const json scenario{{"name", "one"}, {"duration", 0.5}, {"robots", {robot("a", "newton-euler", 0, 1, -1)}}};
   EXPECT_EQ(c->error("scenario.run", {{"scenario", scenario}, {"render", {{"title", false}}}}).at("data"), "render.title");
-  const json run = c->result("scenario.run", {{"scenario", scenario}, {"render", {{"height", 200}, {"title", "caption"}}},
+  const json run = c->result("scenario.run", {{"scenario", scenario}, {"render", {{"width", 300}, {"height", 300}, {"title", "caption"}}},
                                               {"trajectory", false}});
   const render::Image picture = render::decode_png(base64_decode(run.at("png")));
-  EXPECT_EQ(picture.height_px, 200);
+  EXPECT_EQ(picture.height_px, 300);
   EXPECT_GT(title_band_ink(picture), 30u);
+  // Only one side given: the picture follows the scene (a straight run is far from square).
+  const json sized = c->result("scenario.run", {{"scenario", scenario}, {"render", {{"height", 300}}}, {"trajectory", false}});
+  const render::Image one_side = render::decode_png(base64_decode(sized.at("png")));
+  EXPECT_EQ(one_side.height_px, 300);
+  EXPECT_NE(one_side.width_px, 300);
 }
 
 }  // namespace
