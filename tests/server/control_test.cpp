@@ -82,7 +82,9 @@ TEST_F(Control, VelocityCommandsInBothFramesAndScenarioEvents) {
 
 TEST_F(Control, BadCommandsNameTheField) {
   auto c = connect();
-  const std::string sim = sim_of(c->result("sim.create", {{"robots", {voltage_robot("r")}}}));
+  json fast = voltage_robot("fast");
+  fast["controller"] = {{"max_angular_accel_rad_s2", 0}};
+  const std::string sim = sim_of(c->result("sim.create", {{"robots", {voltage_robot("r"), fast}}}));
   auto data_of = [&](json params) {
     params["sim"] = sim;
     params["robot"] = "r";
@@ -104,8 +106,8 @@ TEST_F(Control, BadCommandsNameTheField) {
   EXPECT_EQ(answer.at("error").at("code"), -32602);
   EXPECT_EQ(answer.at("error").at("data"), "velocity[1]");
   // Beyond what the motors reach: accepted, and the state shows it.
-  c->result("sim.command", {{"sim", sim}, {"robot", "r"}, {"velocity", {0, 0, 50}}});
-  EXPECT_EQ(c->result("sim.step", {{"sim", sim}, {"dt", 1.0}}).at("robots").at(0).at("saturated"), true);
+  c->result("sim.command", {{"sim", sim}, {"robot", "fast"}, {"velocity", {0, 0, 50}}});
+  EXPECT_EQ(c->result("sim.step", {{"sim", sim}, {"dt", 1.0}}).at("robots").at(1).at("saturated"), true);
   c->result("sim.destroy", {{"sim", sim}});
 }
 

@@ -42,7 +42,8 @@ class TwomrSimCli(unittest.TestCase):
         result = json.load(open(out))
         # The shape scenario.run answers with, the scenario's name included.
         self.assertEqual(result["name"], json.load(open(os.path.join(SCENARIOS, "paper-straight.json")))["name"])
-        self.assertEqual(set(result), {"name", "t", "robots", "trajectories"})
+        self.assertEqual(set(result), {"name", "t", "robots", "trajectories", "events"})
+        self.assertEqual(result["events"], [])
         self.assertAlmostEqual(result["t"], 2.0, places=12)
         for robot in result["robots"]:
             x, y, theta = robot["pose"]
