@@ -45,7 +45,9 @@ TEST_F(Control, WaypointsGiveEventsToSubscribersAndInTheTrajectory) {
     EXPECT_EQ(events[i].at("robot"), "r");
     EXPECT_EQ(events[i].at("event"), kinds[i]);
     EXPECT_EQ(events[i].at("index"), indices[i]);
-    if (i > 0) EXPECT_GE(events[i].at("t").get<double>(), events[i - 1].at("t").get<double>());
+    if (i > 0) {
+      EXPECT_GE(events[i].at("t").get<double>(), events[i - 1].at("t").get<double>());
+    }
   }
   const json trajectory = c->result("sim.trajectory", {{"sim", sim}, {"robot", "r"}});
   ASSERT_EQ(trajectory.at("events").size(), 3u);
