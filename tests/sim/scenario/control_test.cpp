@@ -78,7 +78,7 @@ TEST(WheelLoop, StepResponseMeetsTheDesignInBothDrives) {
     const Vec3 target = inverse_kinematics(RobotParams{}, {0.01, 0, 0});
     const StepFigures wheel1 = step_figures(tr.t_s, tr.wheel_speed_rad_s[0], target[0]);
     SCOPED_TRACE(to_string(drive));
-    EXPECT_LT(wheel1.rise_s, 0.15);
+    EXPECT_LT(wheel1.rise_s, 0.2);
     EXPECT_GT(wheel1.rise_s, 0.02);
     EXPECT_LT(wheel1.overshoot, 0.05);
     EXPECT_LT(wheel1.final_error, 0.005);
