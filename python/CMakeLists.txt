@@ -45,7 +45,7 @@ function(twomr_python_position_independent target)
 endfunction()
 
 # NO_EXTRAS: no link-time optimisation of the bindings (the work is in the libraries).
-pybind11_add_module(twomr_python MODULE NO_EXTRAS src/module.cpp src/convert.cpp)
+pybind11_add_module(twomr_python MODULE NO_EXTRAS src/module.cpp src/convert.cpp src/observed.cpp)
 set_target_properties(twomr_python PROPERTIES
   OUTPUT_NAME _twomr
   LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/twomr)

@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "convert.hpp"
+#include "observed.hpp"
 #include "twomr/scene/tracks.hpp"
 #include "twomr/core/errors.hpp"
 #include "twomr/ode/integrator.hpp"
@@ -108,6 +109,10 @@ py::array_t<double> rows_of_three(const std::vector<double>& a, const std::vecto
 struct PyTrajectory {
   std::string id;
   py::array_t<double> t, pose, velocity, wheel_speed;
+  // The rest of the state at each sample: run_scenario's trajectories have them; a Simulation
+  // records the motion only, and these stay None there.
+  py::object current = py::none(), slip = py::none();
+  py::object energy_stored = py::none(), energy_supplied = py::none(), energy_dissipated = py::none();
 
   explicit PyTrajectory(const sim::Trajectory& trajectory)
       : id(trajectory.id),
@@ -116,6 +121,14 @@ struct PyTrajectory {
         velocity(rows_of_three(trajectory.vx_m_s, trajectory.vy_m_s, trajectory.omega_rad_s)),
         wheel_speed(rows_of_three(trajectory.wheel_speed_rad_s[0], trajectory.wheel_speed_rad_s[1],
                                   trajectory.wheel_speed_rad_s[2])) {}
+
+  PyTrajectory(const sim::Trajectory& trajectory, const StateColumns& states) : PyTrajectory(trajectory) {
+    current = rows_of_three(states.current_A[0], states.current_A[1], states.current_A[2]);
+    slip = rows_of_three(states.slip_m_s[0], states.slip_m_s[1], states.slip_m_s[2]);
+    energy_stored = column(states.energy_stored_J);
+    energy_supplied = column(states.energy_supplied_J);
+    energy_dissipated = column(states.energy_dissipated_J);
+  }
 
   py::ssize_t size() const { return t.shape(0); }
 };
@@ -233,23 +246,48 @@ PyResult run_scenario_py(py::handle scenario_value, py::handle threads_value) {
   const nlohmann::json document = to_json(scenario_value, "");
   const sim::Scenario scenario = sim::parse_scenario(document);
   const std::size_t threads = read_threads(threads_value);
-  sim::ScenarioResult result;
+  ObservedRun run;
   std::vector<render::RobotTrack> tracks;
   {
     py::gil_scoped_release nogil;
     const std::unique_ptr<sim::ThreadPool> pool = make_pool(threads);
-    result = sim::run_scenario(scenario, pool.get());
-    tracks = render::tracks_from(result.trajectories, scenario.config.robots);
+    run = run_observed(scenario, pool.get());
+    tracks = render::tracks_from(run.result.trajectories, scenario.config.robots);
   }
+  const sim::ScenarioResult& result = run.result;
   PyResult out;
   out.name = result.name;
   out.t = result.t_s;
-  out.trajectories = trajectories_dict(result.trajectories);
+  for (std::size_t i = 0; i < result.trajectories.size(); ++i) {
+    out.trajectories[py::str(result.trajectories[i].id)] = PyTrajectory(result.trajectories[i], run.states[i]);
+  }
   out.final = states_dict(result.final_states);
   out.tracks = std::move(tracks);
   for (const sim::RobotSpec& spec : scenario.config.robots) out.ids.push_back(spec.id);
   return out;
 }
+
+// ---- twomr.sweep's helpers ----------------------------------------------------------------------
+
+// [(id, t, X, Y, theta, path_length_m, energy_supplied_J, energy_dissipated_J, max_slip_m_s)] per
+// robot, in the scenario's order.
+py::list summarize_py(py::handle scenario_value) {
+  const sim::Scenario scenario = sim::parse_scenario(to_json(scenario_value, ""));
+  std::vector<RunSummary> summaries;
+  {
+    py::gil_scoped_release nogil;
+    summaries = summarize(scenario, nullptr);
+  }
+  py::list out;
+  for (const RunSummary& s : summaries) {
+    out.append(py::make_tuple(s.id, s.t_s, s.pose[0], s.pose[1], s.pose[2], s.path_length_m, s.energy_supplied_J,
+                              s.energy_dissipated_J, s.max_slip_m_s));
+  }
+  return out;
+}
+
+// Reads the scenario as run_scenario would, without building or running anything.
+void check_scenario_py(py::handle scenario_value) { sim::parse_scenario(to_json(scenario_value, "")); }
 
 // ---- Simulation ----------------------------------------------------------------------------------
 
@@ -444,7 +482,11 @@ PYBIND11_MODULE(_twomr, m) {
 
 Attributes are NumPy arrays: t (n,) in s; pose (n, 3) as [X m, Y m, theta rad] in the world frame;
 velocity (n, 3) as [vx m/s, vy m/s, omega rad/s] in the body frame; wheel_speed (n, 3) in rad/s,
-one column per wheel. x, y, theta, vx, vy and omega are views of single columns.)doc")
+one column per wheel. x, y, theta, vx, vy and omega are views of single columns.
+
+run_scenario's trajectories also have the rest of the state at each sample: current (n, 3) in A,
+slip (n, 3) in m/s, energy_stored, energy_supplied and energy_dissipated (n,) in J. A Simulation
+records the motion only: there these five are None.)doc")
       .def_readonly("id", &PyTrajectory::id, "The robot's id.")
       .def_readonly("t", &PyTrajectory::t, "Sample times (s), shape (n,).")
       .def_readonly("pose", &PyTrajectory::pose, "[X m, Y m, theta rad] per sample, shape (n, 3).")
@@ -452,6 +494,19 @@ one column per wheel. x, y, theta, vx, vy and omega are views of single columns.
                     "[vx m/s, vy m/s, omega rad/s] per sample, body frame, shape (n, 3).")
       .def_readonly("wheel_speed", &PyTrajectory::wheel_speed,
                     "Wheel shaft speeds (rad/s) per sample, shape (n, 3).")
+      .def_readonly("current", &PyTrajectory::current,
+                    "Armature currents (A) per sample, shape (n, 3); zero in torque drive. None for a Simulation's "
+                    "trajectory (it records the motion only).")
+      .def_readonly("slip", &PyTrajectory::slip,
+                    "Slip velocity (m/s) of each wheel along its drive direction per sample, shape (n, 3); None for a "
+                    "Simulation's trajectory.")
+      .def_readonly("energy_stored", &PyTrajectory::energy_stored,
+                    "Kinetic + magnetic energy (J) per sample, shape (n,); None for a Simulation's trajectory.")
+      .def_readonly("energy_supplied", &PyTrajectory::energy_supplied,
+                    "Energy supplied by the sources since t = 0 (J) per sample, shape (n,); None for a Simulation's "
+                    "trajectory.")
+      .def_readonly("energy_dissipated", &PyTrajectory::energy_dissipated,
+                    "Energy dissipated since t = 0 (J) per sample, shape (n,); None for a Simulation's trajectory.")
       .def_property_readonly("x", [](const PyTrajectory& t) { return column_of(t.pose, 0); }, "pose[:, 0] (m).")
       .def_property_readonly("y", [](const PyTrajectory& t) { return column_of(t.pose, 1); }, "pose[:, 1] (m).")
       .def_property_readonly("theta", [](const PyTrajectory& t) { return column_of(t.pose, 2); },
@@ -472,9 +527,20 @@ one column per wheel. x, y, theta, vx, vy and omega are views of single columns.
             for (int k = 0; k < 3; ++k) columns[names[k]] = column_of(t.pose, k);
             for (int k = 0; k < 3; ++k) columns[names[3 + k]] = column_of(t.velocity, k);
             for (int k = 0; k < 3; ++k) columns[py::str("wheel_speed_" + std::to_string(k + 1))] = column_of(t.wheel_speed, k);
+            if (!t.current.is_none()) {
+              const auto& current = t.current.cast<const py::array_t<double>&>();
+              const auto& slip = t.slip.cast<const py::array_t<double>&>();
+              for (int k = 0; k < 3; ++k) columns[py::str("current_" + std::to_string(k + 1))] = column_of(current, k);
+              for (int k = 0; k < 3; ++k) columns[py::str("slip_" + std::to_string(k + 1))] = column_of(slip, k);
+              columns["energy_stored"] = t.energy_stored;
+              columns["energy_supplied"] = t.energy_supplied;
+              columns["energy_dissipated"] = t.energy_dissipated;
+            }
             return py::module_::import("pandas").attr("DataFrame")(columns);
           },
-          "to_dataframe() -> pandas.DataFrame\n\nThe samples as a pandas DataFrame: columns t, x, y, theta, vx, vy, omega, wheel_speed_1..3.")
+          "to_dataframe() -> pandas.DataFrame\n\nThe samples as a pandas DataFrame: columns t, x, y, theta, vx, vy, omega, "
+          "wheel_speed_1..3, and for run_scenario's trajectories current_1..3, slip_1..3, energy_stored, "
+          "energy_supplied, energy_dissipated.")
       .def("__repr__", [](const PyTrajectory& t) {
         return "<twomr.Trajectory '" + t.id + "' with " + std::to_string(t.size()) + " samples>";
       });
@@ -508,6 +574,12 @@ every sample); title: the caption (default the scenario's name). The GIL is rele
       });
 
   m.def("run_scenario", &run_scenario_py, "scenario"_a, "threads"_a = 1, kRunScenarioDoc);
+  m.def("_summarize", &summarize_py, "scenario"_a,
+        "_summarize(scenario) -> [(id, t, X, Y, theta, path_length_m, energy_supplied_J, energy_dissipated_J, "
+        "max_slip_m_s)]\n\nThe scenario run to its end without trajectories; what twomr.sweep reports per robot.");
+  m.def("_check_scenario", &check_scenario_py, "scenario"_a,
+        "_check_scenario(scenario) -> None\n\nReads the scenario as run_scenario does (InputError naming the field), "
+        "without running it.");
 
   py::class_<PySimulation>(m, "Simulation", kSimulationDoc)
       .def(py::init<py::handle, py::handle, py::handle, py::handle, py::handle>(), "robots"_a, py::kw_only(),
