@@ -57,7 +57,7 @@ target_compile_definitions(twomr_python PRIVATE TWOMR_VERSION="${PROJECT_VERSION
 
 # The pure-Python part of the package, copied next to the extension (configure_file re-runs
 # CMake when one of them changes, so the build tree never holds a stale copy).
-set(twomr_python_files __init__.py _errors.py)
+set(twomr_python_files __init__.py _errors.py sweep/__init__.py sweep/__main__.py)
 foreach(file ${twomr_python_files})
   configure_file(twomr/${file} ${CMAKE_CURRENT_BINARY_DIR}/twomr/${file} COPYONLY)
 endforeach()
@@ -71,5 +71,7 @@ execute_process(
 set(TWOMR_PYTHON_INSTALL_DIR "${twomr_python_site}" CACHE STRING
     "Where `cmake --install` puts the twomr package, relative to CMAKE_INSTALL_PREFIX")
 install(TARGETS twomr_python LIBRARY DESTINATION ${TWOMR_PYTHON_INSTALL_DIR}/twomr COMPONENT python)
-list(TRANSFORM twomr_python_files PREPEND twomr/)
-install(FILES ${twomr_python_files} DESTINATION ${TWOMR_PYTHON_INSTALL_DIR}/twomr COMPONENT python)
+foreach(file ${twomr_python_files})
+  get_filename_component(folder ${file} DIRECTORY)
+  install(FILES twomr/${file} DESTINATION ${TWOMR_PYTHON_INSTALL_DIR}/twomr/${folder} COMPONENT python)
+endforeach()
