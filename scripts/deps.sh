@@ -3,7 +3,8 @@
 set -euo pipefail
 # libomp-14-dev: SUNDIALS' CMake config asks for OpenMP, and clang (scripts/fuzz.sh) has its own.
 # python3-dev, pybind11-dev: the Python module (python/); pytest, pandas and matplotlib: its tests
-# and the worked example of docs/python.md; setuptools, pip and venv: `pip install ./python`.
+# and the worked example of docs/python.md; distributed (Dask): twomr.sweep; setuptools, pip and
+# venv: `pip install ./python`.
 packages=(
   build-essential cmake pkg-config git
   libeigen3-dev libsundials-dev libboost-dev nlohmann-json3-dev
@@ -11,7 +12,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   python3 python3-numpy python3-scipy
   python3-dev pybind11-dev python3-pybind11 python3-pytest python3-pandas python3-matplotlib
-  python3-setuptools python3-pip python3-venv
+  python3-distributed python3-setuptools python3-pip python3-venv
   clang libclang-rt-14-dev libomp-14-dev redis-server netcat-openbsd
 )
 missing=()

@@ -33,7 +33,7 @@ import time
 
 __all__ = [
     "Client", "Batch", "Notification", "RpcError", "TransportError", "RpcTimeout",
-    "write_trajectory_csv", "DEFAULT_HOST", "DEFAULT_PORT",
+    "write_trajectory_csv", "read_token_file", "DEFAULT_HOST", "DEFAULT_PORT",
     "PARSE_ERROR", "INVALID_REQUEST", "METHOD_NOT_FOUND", "INVALID_PARAMS",
     "UNKNOWN_SIMULATION", "UNKNOWN_ROBOT", "SOLVER_FAILURE", "UNAUTHORIZED", "BUSY",
     "LIMIT_EXCEEDED",
@@ -255,8 +255,14 @@ class Client:
     def wait_notification(self, method=None, timeout=None, predicate=None):
         """Returns (and removes) the first queued or incoming notification that matches.
 
-        `method`: its name (e.g. "sim.finished"); `predicate(params) -> bool`: a further test.
+        `method`: its name (e.g. "sim.finished"), or None for any. `predicate`: a further test,
+        called with the notification's params dict (not the Notification), e.g. for `sim.state`
+        {"sim", "subscription", "t", "robots": [robot state]} and for `sim.finished`
+        {"sim", "t", "reason"} (docs/protocol.md "Notifications"); it returns true to take that
+        notification. It runs with the client's lock held: it must not call the client.
         Notifications that do not match stay queued. Raises RpcTimeout when none arrives in time.
+
+            client.wait_notification("sim.state", predicate=lambda params: params["t"] >= 1.0)
         """
         deadline = self._deadline(timeout)
 
@@ -295,9 +301,10 @@ class Client:
         """{presets: {name: {param: value}}}"""
         return self.call("model.presets")
 
-    def model_describe(self, preset=None, drive=None):
-        """The robot's bond graph: elements, bonds, causality, states."""
-        return self.call("model.describe", _params(preset=preset, drive=drive))
+    def model_describe(self, preset=None, drive=None, params=None):
+        """The robot's bond graph: elements, bonds, causality, states. `params`: overrides of the
+        preset's parameters, {name: value} as in a robot spec (errors name "params.<name>")."""
+        return self.call("model.describe", _params(preset=preset, drive=drive, params=params))
 
     def sim_create(self, robots, name=None, sample_dt=None, solver=None):
         """Creates a simulation of `robots` (robot specs); returns {sim, t, robots}."""
@@ -676,15 +683,35 @@ def _decode_png(result, method):
     return data
 
 
+def read_token_file(path):
+    """The token of a token file: its first line, surrounding white space stripped, as the server
+    and the C++ client read it. Raises OSError if it cannot be read, ValueError if it is empty."""
+    with open(path, encoding="utf-8") as handle:
+        token = handle.readline().strip(" \t\r\n\f\v")
+    if not token:
+        raise ValueError(f"token file '{path}' is empty")
+    return token
+
+
 def _main(argv=None):
-    """python3 twomr_client.py [--host H] [--port P] [--token T] METHOD [PARAMS_JSON]"""
+    """python3 twomr_client.py [--host H] [--port P] [--token-file F | --token T] METHOD [PARAMS_JSON]
+
+    Exit status: 0 success, 1 the server answered with an error, 2 a bad command line or an
+    unreadable token file, 3 a connection or transport failure."""
     import argparse
     import sys
 
-    parser = argparse.ArgumentParser(description="Send one JSON-RPC call to twomr-server.")
+    parser = argparse.ArgumentParser(
+        description="Send one JSON-RPC call to twomr-server.",
+        epilog="--token puts the secret on the command line, where every user of the machine can "
+               "read it (ps, /proc/PID/cmdline); prefer --token-file.")
     parser.add_argument("--host", default=DEFAULT_HOST)
     parser.add_argument("--port", type=int, default=DEFAULT_PORT)
-    parser.add_argument("--token", default=None)
+    secret = parser.add_mutually_exclusive_group()
+    secret.add_argument("--token-file", metavar="F", default=None,
+                        help="send auth with the first line of F first (as the server's --token-file)")
+    secret.add_argument("--token", metavar="T", default=None,
+                        help="send auth with T first; visible to other users in ps: prefer --token-file")
     parser.add_argument("--timeout", type=float, default=120.0)
     parser.add_argument("method")
     parser.add_argument("params", nargs="?", default=None, help="JSON object or array")
@@ -693,8 +720,15 @@ def _main(argv=None):
         params = None if args.params is None else json.loads(args.params)
     except ValueError as error:
         parser.error(f"PARAMS_JSON is not valid JSON: {error}")
+    token = args.token
+    if args.token_file is not None:
+        try:
+            token = read_token_file(args.token_file)
+        except (OSError, ValueError) as error:
+            print(f"twomr_client: cannot read token file: {error}", file=sys.stderr)
+            return 2
     try:
-        with Client(args.host, args.port, token=args.token, timeout=args.timeout) as client:
+        with Client(args.host, args.port, token=token, timeout=args.timeout) as client:
             print(json.dumps(client.call(args.method, params), indent=2))
     except RpcError as error:
         print(f"twomr_client: {error}", file=sys.stderr)

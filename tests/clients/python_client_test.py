@@ -136,6 +136,15 @@ class MethodsTest(ServerTestCase):
         self.assertRpcError(twomr_client.INVALID_PARAMS, self.client.model_describe,
                             preset="no-such-preset", field="preset")
 
+    def test_model_describe_takes_params(self):
+        # The documented overrides of the preset: accepted, and checked by the server.
+        heavier = self.client.model_describe(params={"m": 12.0})
+        self.assertEqual(heavier, self.client.model_describe(preset="paper", params={"m": 12.0}))
+        self.assertNotEqual(heavier, self.client.model_describe())
+        self.assertIn("12", json.dumps(heavier))
+        self.assertRpcError(twomr_client.INVALID_PARAMS, self.client.model_describe,
+                            params={"m": -1.0}, field="params.m")
+
     def test_simulation_lifecycle(self):
         created = self.client.sim_create([{"id": "r1"}, {"id": "r2", "pose": [1.0, 0.0, 0.0]}],
                                          name="lifecycle", sample_dt=0.01)
@@ -493,6 +502,22 @@ class NotificationsTest(ServerTestCase):
         self.assertEqual(finished["reason"], "done")
         self.assertAlmostEqual(finished["t"], 0.4, places=12)
 
+    def test_the_predicate_receives_the_params_dict(self):
+        subscription = self.client.sim_subscribe(self.sim, 0.1)["subscription"]
+        seen = []
+
+        def late_enough(params):
+            seen.append(params)
+            return params["subscription"] == subscription and params["t"] >= 0.3 - 1e-9
+
+        self.client.sim_step(self.sim, 0.5)
+        notification = self.client.wait_notification("sim.state", timeout=30, predicate=late_enough)
+        self.assertTrue(seen and all(type(params) is dict for params in seen))
+        self.assertIs(seen[-1], notification.params)
+        self.assertAlmostEqual(notification.params["t"], 0.3, places=12)
+        # The ones it refused stay queued, in order, for the next call.
+        self.assertAlmostEqual(self.client.wait_notification("sim.state", timeout=30).params["t"], 0.1, places=12)
+
     def test_destroy_ends_a_run(self):
         sim = self.client.sim_create([{"id": "r1"}])["sim"]
         self.client.sim_run(sim, rate=1.0)  # real time, until paused: still running below
@@ -555,6 +580,63 @@ class AuthTest(ServerTestCase):
         late = self.connect()
         self.assertEqual(late.auth(self.TOKEN), {})
         self.assertIn("presets", late.model_presets())
+
+
+class CommandLineTest(ServerTestCase):
+    """python3 twomr_client.py: --token-file as the C++ client takes it, --token still working."""
+
+    CLIENT = os.path.join(HERE, "..", "..", "clients", "python", "twomr_client.py")
+    TOKEN = AuthTest.TOKEN
+
+    @classmethod
+    def setUpClass(cls):
+        cls.token_dir = tempfile.TemporaryDirectory()
+        token_file = os.path.join(cls.token_dir.name, "token")
+        with open(token_file, "w", encoding="utf-8") as handle:
+            handle.write(cls.TOKEN + "\n")
+        cls.server_args = ("--token-file", token_file)
+        super().setUpClass()
+
+    @classmethod
+    def tearDownClass(cls):
+        super().tearDownClass()
+        cls.token_dir.cleanup()
+
+    def run_client(self, *args):
+        import subprocess
+        return subprocess.run([sys.executable, self.CLIENT, "--port", str(self.server.port), *args],
+                              capture_output=True, text=True, timeout=120)
+
+    def secret_file(self, text):
+        path = os.path.join(self.token_dir.name, f"client-{len(text)}-{abs(hash(text))}")
+        with open(path, "w", encoding="utf-8") as handle:
+            handle.write(text)
+        return path
+
+    def test_token_file_opens_the_connection(self):
+        done = self.run_client("--token-file", self.secret_file(f"\t{self.TOKEN}  \r\nnot this\n"), "server.info")
+        self.assertEqual(done.returncode, 0, done.stderr)
+        self.assertEqual(json.loads(done.stdout)["protocol"], 1)
+        self.assertEqual(twomr_client.read_token_file(self.secret_file(self.TOKEN)), self.TOKEN)
+
+    def test_token_still_works_and_without_one_it_is_refused(self):
+        done = self.run_client("--token", self.TOKEN, "model.presets")
+        self.assertEqual(done.returncode, 0, done.stderr)
+        self.assertIn("paper", json.loads(done.stdout)["presets"])
+        refused = self.run_client("server.info")
+        self.assertEqual(refused.returncode, 1)
+        self.assertIn(str(twomr_client.UNAUTHORIZED), refused.stderr)
+        wrong = self.run_client("--token-file", self.secret_file("wrong\n"), "server.info")
+        self.assertEqual(wrong.returncode, 1)
+
+    def test_bad_token_files_and_both_options_are_usage_errors(self):
+        for args in (("--token-file", os.path.join(self.token_dir.name, "missing")),
+                     ("--token-file", self.secret_file("  \n")),
+                     ("--token-file", self.secret_file(self.TOKEN), "--token", self.TOKEN)):
+            done = self.run_client(*args, "server.info")
+            self.assertEqual(done.returncode, 2, (args, done.stderr))
+            self.assertIn("token", done.stderr)
+        self.assertIn("ps", self.run_client("--help").stdout)
 
 
 class ConnectionTest(unittest.TestCase):
