@@ -528,8 +528,8 @@ records the motion only: there these five are None.)doc")
             for (int k = 0; k < 3; ++k) columns[names[3 + k]] = column_of(t.velocity, k);
             for (int k = 0; k < 3; ++k) columns[py::str("wheel_speed_" + std::to_string(k + 1))] = column_of(t.wheel_speed, k);
             if (!t.current.is_none()) {
-              const auto& current = t.current.cast<const py::array_t<double>&>();
-              const auto& slip = t.slip.cast<const py::array_t<double>&>();
+              const auto current = t.current.cast<py::array_t<double>>();
+              const auto slip = t.slip.cast<py::array_t<double>>();
               for (int k = 0; k < 3; ++k) columns[py::str("current_" + std::to_string(k + 1))] = column_of(current, k);
               for (int k = 0; k < 3; ++k) columns[py::str("slip_" + std::to_string(k + 1))] = column_of(slip, k);
               columns["energy_stored"] = t.energy_stored;

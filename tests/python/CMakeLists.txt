@@ -36,7 +36,7 @@ if(TWOMR_SANITIZE)
     "LD_PRELOAD=${twomr_asan_runtime}:${twomr_cxx_runtime}"
     "ASAN_OPTIONS=detect_leaks=0:abort_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1:check_initialization_order=1")
 endif()
-foreach(suite module threads errors install example sweep)
+foreach(suite module threads errors install example sweep state_columns)
   add_test(NAME python.${suite}
     COMMAND ${TWOMR_PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider
             ${CMAKE_CURRENT_SOURCE_DIR}/test_${suite}.py)
