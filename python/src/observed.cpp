@@ -3,33 +3,13 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#include <functional>
+#include <exception>
+#include <optional>
+
+#include "twomr/scenario/thread_pool.hpp"
 
 namespace twomr::python {
 namespace {
-
-// Calls visit(states) at t = 0, at every sample time k * sample_dt up to the duration and at the
-// duration itself when it is not a sample time. Returns the simulation's final states.
-void walk_samples(sim::Simulation& simulation, double duration_s, sim::ThreadPool* pool,
-                  const std::function<void(const std::vector<sim::RobotState>&)>& visit) {
-  visit(simulation.states());
-  const double dt = simulation.sample_dt();
-  // advance_to snaps an end within round-off of a sample to it, as run_scenario's single call
-  // does; the loop stops at the last sample before the duration and the last call goes there.
-  for (std::int64_t k = 1;; ++k) {
-    const double t_k = static_cast<double>(k) * dt;
-    if (t_k >= duration_s) break;
-    simulation.advance_to(t_k, pool);
-    if (simulation.t() >= duration_s) break;  // t_k snapped onto the duration
-    visit(simulation.states());
-  }
-  if (simulation.t() < duration_s) {
-    simulation.advance_to(duration_s, pool);
-    visit(simulation.states());
-  } else {
-    visit(simulation.states());
-  }
-}
 
 void require_duration(const sim::Scenario& scenario) {
   if (!(scenario.duration_s > 0) || !std::isfinite(scenario.duration_s)) {
@@ -37,23 +17,80 @@ void require_duration(const sim::Scenario& scenario) {
   }
 }
 
+// Calls visit(state, is_sample) at t = 0, at every sample time k * sample_dt before the duration,
+// and at the duration (is_sample when that is a sample time too).
+template <class Visit>
+void walk_samples(sim::Simulation& simulation, const std::string& id, double duration_s, Visit&& visit) {
+  visit(simulation.state(id), true);
+  const double dt = simulation.sample_dt();
+  for (std::int64_t k = 1;; ++k) {
+    const double t_k = static_cast<double>(k) * dt;
+    if (t_k >= duration_s) break;
+    simulation.advance_to(t_k);
+    visit(simulation.state(id), true);
+    if (simulation.t() >= duration_s) return;
+  }
+  const double before = simulation.t();
+  simulation.advance_to(duration_s);
+  if (simulation.t() == before) return;  // the duration snapped onto the sample just visited
+  const double t = simulation.t();
+  visit(simulation.state(id), t == std::round(t / dt) * dt);
+}
+
+// Each robot of a simulation moves on its own (they never interact), so a robot run alone in a
+// simulation of its own gives its bits; robot after robot keeps each one's data in the cache
+// while the run is cut at every sample. The whole config is checked first, so that errors name
+// the robot's place in the scenario. A solver failure is the one a simulation of all the robots
+// would report: the first in sim time (the lowest index among equals), with the time every robot
+// would be back at.
+template <class PerRobot>
+void for_each_robot(const sim::Scenario& scenario, sim::ThreadPool* pool, PerRobot&& per_robot) {
+  require_duration(scenario);
+  { const sim::Simulation check(scenario.config); }
+  const std::size_t n = scenario.config.robots.size();
+  std::vector<std::exception_ptr> errors(n);
+  std::vector<double> reached(n, 0.0);
+  auto task = [&](std::size_t i) {
+    sim::SimulationConfig alone = scenario.config;
+    alone.robots = {scenario.config.robots[i]};
+    try {
+      sim::Simulation simulation(std::move(alone));
+      per_robot(i, simulation);
+    } catch (const sim::SolverError& e) {
+      errors[i] = std::current_exception();
+      reached[i] = e.t_reached_s();
+    } catch (...) {
+      errors[i] = std::current_exception();
+      reached[i] = -1;  // not a solver failure: reported first
+    }
+  };
+  if (pool != nullptr && n > 1) {
+    pool->parallel_for(n, task);
+  } else {
+    for (std::size_t i = 0; i < n; ++i) task(i);
+  }
+  std::optional<std::size_t> first;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (errors[i] && (!first || reached[i] < reached[*first])) first = i;
+  }
+  if (first) std::rethrow_exception(errors[*first]);
+}
+
 }  // namespace
 
 ObservedRun run_observed(const sim::Scenario& scenario, sim::ThreadPool* pool) {
-  require_duration(scenario);
-  sim::Simulation simulation(scenario.config);
+  const std::size_t n = scenario.config.robots.size();
   ObservedRun out;
-  out.states.resize(simulation.robot_ids().size());
-  double last_t = -1;
-  walk_samples(simulation, scenario.duration_s, pool, [&](const std::vector<sim::RobotState>& states) {
-    // The trajectory holds the samples (k * sample_dt) and nothing at an end between two of them.
-    const double t = states.front().t_s;
-    const double k = std::round(t / simulation.sample_dt());
-    if (t == last_t || t != k * simulation.sample_dt()) return;
-    last_t = t;
-    for (std::size_t i = 0; i < states.size(); ++i) {
-      const sim::RobotObservation& o = states[i].obs;
-      StateColumns& c = out.states[i];
+  out.states.resize(n);
+  out.result.trajectories.resize(n);
+  out.result.final_states.resize(n);
+  std::vector<double> end(n, 0.0);
+  for_each_robot(scenario, pool, [&](std::size_t i, sim::Simulation& simulation) {
+    const std::string& id = scenario.config.robots[i].id;
+    StateColumns& c = out.states[i];
+    walk_samples(simulation, id, scenario.duration_s, [&c](const sim::RobotState& state, bool is_sample) {
+      if (!is_sample) return;  // the trajectory holds samples only
+      const sim::RobotObservation& o = state.obs;
       for (std::size_t w = 0; w < 3; ++w) {
         c.current_A[w].push_back(o.current_A[w]);
         c.slip_m_s[w].push_back(o.slip_m_s[w]);
@@ -61,34 +98,35 @@ ObservedRun run_observed(const sim::Scenario& scenario, sim::ThreadPool* pool) {
       c.energy_stored_J.push_back(o.energy.stored_J);
       c.energy_supplied_J.push_back(o.energy.supplied_J);
       c.energy_dissipated_J.push_back(o.energy.dissipated_J);
-    }
+    });
+    out.result.final_states[i] = simulation.state(id);
+    if (scenario.config.record_trajectory) out.result.trajectories[i] = simulation.trajectory(id);
+    end[i] = simulation.t();
   });
-  out.result.name = simulation.name();
-  out.result.t_s = simulation.t();
-  out.result.final_states = simulation.states();
-  if (scenario.config.record_trajectory) out.result.trajectories = simulation.trajectories();
+  out.result.name = scenario.config.name;
+  out.result.t_s = n > 0 ? end.front() : 0.0;
+  if (!scenario.config.record_trajectory) out.result.trajectories.clear();
   return out;
 }
 
 std::vector<RunSummary> summarize(sim::Scenario scenario, sim::ThreadPool* pool) {
-  require_duration(scenario);
   scenario.config.record_trajectory = false;  // only the running measures are kept
-  sim::Simulation simulation(scenario.config);
-  std::vector<RunSummary> out(simulation.robot_ids().size());
-  bool first = true;
-  walk_samples(simulation, scenario.duration_s, pool, [&](const std::vector<sim::RobotState>& states) {
-    for (std::size_t i = 0; i < states.size(); ++i) {
-      const sim::RobotObservation& o = states[i].obs;
-      RunSummary& s = out[i];
-      if (!first) s.path_length_m += std::hypot(o.pose[0] - s.pose[0], o.pose[1] - s.pose[1]);
-      for (double slip : o.slip_m_s) s.max_slip_m_s = std::max(s.max_slip_m_s, std::abs(slip));
-      s.id = states[i].id;
-      s.t_s = states[i].t_s;
-      s.pose = o.pose;
-      s.energy_supplied_J = o.energy.supplied_J;
-      s.energy_dissipated_J = o.energy.dissipated_J;
-    }
-    first = false;
+  std::vector<RunSummary> out(scenario.config.robots.size());
+  for_each_robot(scenario, pool, [&](std::size_t i, sim::Simulation& simulation) {
+    RunSummary& s = out[i];
+    bool first = true;
+    walk_samples(simulation, scenario.config.robots[i].id, scenario.duration_s,
+                 [&](const sim::RobotState& state, bool) {
+                   const sim::RobotObservation& o = state.obs;
+                   if (!first) s.path_length_m += std::hypot(o.pose[0] - s.pose[0], o.pose[1] - s.pose[1]);
+                   first = false;
+                   for (double slip : o.slip_m_s) s.max_slip_m_s = std::max(s.max_slip_m_s, std::abs(slip));
+                   s.id = state.id;
+                   s.t_s = state.t_s;
+                   s.pose = o.pose;
+                   s.energy_supplied_J = o.energy.supplied_J;
+                   s.energy_dissipated_J = o.energy.dissipated_J;
+                 });
   });
   return out;
 }

@@ -4,8 +4,9 @@
 // (currents, slips, energies), and the running measures of twomr.sweep (path length, maximum
 // slip), which would otherwise need the whole trajectory in Python and a loop per sample there.
 //
-// The run advances sample by sample (Simulation::advance_to at each k * sample_dt): where a run is
-// cut never changes a bit of it, so the samples are those of `twomr-sim run` on the same scenario.
+// Each robot runs in a simulation of its own, sample by sample (Simulation::advance_to at each
+// k * sample_dt): robots never interact and where a run is cut never changes a bit of it, so the
+// samples are those of `twomr-sim run` on the same scenario. Robots are spread over the pool.
 #include <array>
 #include <string>
 #include <vector>

@@ -78,3 +78,22 @@ def test_dataframe_columns_and_a_simulation_s_trajectory():
     recorded = sim.trajectory("r")
     assert recorded.current is None and recorded.energy_supplied is None
     assert "slip_1" not in recorded.to_dataframe().columns
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_a_solver_failure_is_the_one_a_simulation_of_all_the_robots_reports(threads):
+    # From rest with no input the solver takes long steps; a command restarts it from a tiny step,
+    # which the step budget does not allow: the robot commanded at 0.3 s fails there, before the
+    # one commanded at 0.5 s (listed earlier), and every robot is back at 0.3 s.
+    robots = [{"id": "a"}, {"id": "late", "commands": [{"t": 0.5, "torque": [0, 1, 1]}]},
+              {"id": "early", "commands": [{"t": 0.3, "torque": [0, 1, 1]}]}]
+    solver = {"max_num_steps": 20}
+    with pytest.raises(twomr.SolverError) as from_run:
+        twomr.run_scenario({"duration": 1.0, "robots": robots, "solver": solver}, threads=threads)
+    simulation = twomr.Simulation(robots, solver=solver)
+    with pytest.raises(twomr.SolverError) as from_step:
+        simulation.step(1.0)
+    assert str(from_run.value) == str(from_step.value)
+    assert str(from_run.value).startswith("robot 'early'")
+    assert from_run.value.t == from_step.value.t == simulation.t == pytest.approx(0.3, abs=1e-12)
+    assert from_run.value.cvode_flag == from_step.value.cvode_flag
