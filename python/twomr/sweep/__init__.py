@@ -315,7 +315,7 @@ def _noop(_):
     return None
 
 
-def measure_task_overhead(client, tasks=200):
+def measure_task_overhead(client, tasks=50):
     """Dask's cost per task (s): the time a batch of empty tasks takes through the cluster, per task."""
     start = time.perf_counter()
     futures = client.map(_noop, range(tasks), key=[f"twomr-overhead-{os.getpid()}-{time.time_ns()}-{k}"
@@ -425,9 +425,13 @@ def run(spec, scheduler=None, *, runs_per_task=None, progress=False, stats=None)
         workers = max(1, len(client.scheduler_info().get("workers", {})))
         if runs_per_task is None:
             overhead = measure_task_overhead(client)
-            start = time.perf_counter()
-            _run_one(sweep, 0)  # this machine's time for one run, for the task size only
-            run_s = time.perf_counter() - start
+            # This machine's time for one run, for the task size only: the fastest of three, as
+            # the first pays for warming up (caches, the model's first build).
+            run_s = math.inf
+            for _ in range(3):
+                start = time.perf_counter()
+                _run_one(sweep, 0)
+                run_s = min(run_s, time.perf_counter() - start)
             runs_per_task = task_size(sweep.size, workers, overhead, run_s)
             if stats is not None:
                 stats.update(task_overhead_s=overhead, run_s=run_s)
@@ -443,9 +447,10 @@ def run(spec, scheduler=None, *, runs_per_task=None, progress=False, stats=None)
         first_of = {future.key: first for future, first in zip(futures, firsts)}
         results = {}
         bar = _progress(progress, sweep.size)
-        for future in as_completed(futures):
+        # with_results: results come back in batches as tasks finish, not one round trip each.
+        for future, rows in as_completed(futures, with_results=True):
             first = first_of[future.key]
-            results[first] = future.result()
+            results[first] = rows
             if bar:
                 bar.update(min(runs_per_task, sweep.size - first))
         if bar:
