@@ -18,8 +18,12 @@ results as NumPy arrays. The numbers are bit for bit those of ``twomr-sim run``.
 Contents:
     run_scenario(scenario, threads=1) -> Result   a scenario dict run to its end
     Simulation(robots, sample_dt=, solver=, ...)  step by step: command, step, state, trajectory, render
-    Result, Trajectory                            what they return
+    Result, Trajectory                            what they return (run_scenario's trajectories
+                                                  also hold current, slip and energy_* per sample)
     InputError (a ValueError, with .field), UnknownRobotError, SolverError (with .t), RenderError
+    twomr.sweep (import it)                       grid and Monte Carlo sweeps of a scenario on Dask:
+                                                  twomr.sweep.run(spec, scheduler=None) -> DataFrame,
+                                                  python3 -m twomr.sweep SWEEP.json
 
 Bad input raises InputError naming the field at fault (e.g. "robots[0].params.m"), checked by the
 same code as the server's. The GIL is released while integrating and drawing, so Python threads

@@ -163,6 +163,23 @@ def test_failed_runs_are_rows_with_their_error():
     assert solver[list(sweep.RESULT_COLUMNS)].isna().all().all()
 
 
+def test_the_example_sweep_is_valid():
+    from conftest import SOURCE_DIR
+    with open(SOURCE_DIR / "python" / "examples" / "friction-sweep.json", encoding="utf-8") as handle:
+        parsed = sweep.parse(json.load(handle))
+    assert parsed.size == 200 and parsed.pointers == ["/robots/0/params/mu_w", "/robots/0/params/m"]
+    assert 0.2 <= parsed.scenario_of(199)["robots"][0]["params"]["mu_w"] < 0.3
+
+
+def test_help_shows_the_sweep_docs():
+    import pydoc
+    text = pydoc.render_doc(sweep, renderer=pydoc.plaintext)
+    for words in ("JSON Pointer", "grid", "uniform", "normal", "choice", "SeedSequence", "LocalCluster",
+                  "tcp://host:8786", "max_slip_m_s", "path_length_m", "python3 -m twomr.sweep", "run(spec"):
+        assert words in text
+    assert "twomr.sweep" in pydoc.render_doc(twomr, renderer=pydoc.plaintext)
+
+
 def test_task_size_follows_the_measured_overhead():
     # 20 times the overhead per task, capped so that each worker gets several tasks.
     assert sweep.task_size(10_000, 2, overhead_s=0.002, run_s=0.001) == 40
