@@ -6,8 +6,9 @@ Starts a `dask scheduler` and then 1, then 2 single-threaded `dask worker` proce
 on each cluster: measures Dask's per-task overhead (empty tasks, pipelined), then runs a Monte
 Carlo sweep of --runs runs of the paper's circle (one bond-graph robot, 2 s at sample_dt 0.01,
 mass and wheel friction drawn at random) with the task size twomr.sweep chooses. Also times the
-same sweep serially in this process. Prints one JSON object: runs per second of each, the
-overhead, the task size, and whether every table equals the serial one.
+same sweep serially in this process. Prints one JSON object: runs per second of each (wall), runs
+per CPU second of the workers (steadier on a shared machine), the CPU time of the scheduler and
+this client, the overhead, the task size, and whether the tables equal the serial one.
 
     PYTHONPATH=build/python /usr/bin/python3 bench/sweep_throughput.py --runs 10000
 """
@@ -34,6 +35,12 @@ def spec(runs):
                        "/robots/0/params/mu_w": {"normal": [0.26, 0.02]}}}
 
 
+def cpu_seconds(pid):
+    # utime + stime of a process, from /proc (the workers are other processes).
+    fields = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def dask(*args):
     return [sys.executable, "-m", "distributed.cli.dask_" + args[0], *args[1:]]
 
@@ -54,10 +61,14 @@ def start_cluster(folder, workers):
 
 
 def stop(processes):
+    # Workers first, then the scheduler; a worker still closing after 20 s is killed.
     for process in reversed(processes):
         process.terminate()
-    for process in processes:
-        process.wait(timeout=30)
+        try:
+            process.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait()
 
 
 def main():
@@ -68,9 +79,11 @@ def main():
     from distributed import Client
 
     report = {"runs": args.runs}
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     serial = sweep.run(spec(args.serial_runs), scheduler="serial")
     report["serial_runs_per_s"] = args.serial_runs / (time.perf_counter() - start)
+    report["serial_runs_per_cpu_s"] = args.serial_runs / (time.process_time() - cpu)
+    print(json.dumps({"serial_runs_per_s": report["serial_runs_per_s"]}), file=sys.stderr, flush=True)
     with tempfile.TemporaryDirectory() as folder:
         for workers in (1, 2):
             address, processes = start_cluster(folder, workers)
@@ -79,15 +92,23 @@ def main():
                     client.wait_for_workers(workers)
                     overhead = min(sweep.measure_task_overhead(client, 1000) for _ in range(3))
                     stats = {}
+                    cpu_before = [cpu_seconds(p.pid) for p in processes]
+                    here_before = time.process_time()
                     start = time.perf_counter()
                     frame = sweep.run(spec(args.runs), scheduler=client, stats=stats)
                     elapsed = time.perf_counter() - start
+                    here = time.process_time() - here_before
+                    cpu = [cpu_seconds(p.pid) - b for p, b in zip(processes, cpu_before)]
                 report[f"workers_{workers}"] = {
                     "runs_per_s": args.runs / elapsed, "seconds": elapsed, "task_overhead_s": overhead,
+                    "run_task_overhead_s": stats["task_overhead_s"],
                     "runs_per_task": stats["runs_per_task"], "tasks": stats["tasks"],
                     "one_run_s": stats["run_s"],
+                    "cpu_s": {"scheduler": cpu[0], "workers": cpu[1:], "client": here},
+                    "runs_per_worker_cpu_s": args.runs / sum(cpu[1:]),
                     "first_runs_equal_serial": bool(frame.iloc[:len(serial)].reset_index(drop=True).equals(serial)),
                 }
+                print(json.dumps({f"workers_{workers}": report[f"workers_{workers}"]}), file=sys.stderr, flush=True)
             finally:
                 stop(processes)
     report["speed_up_2_over_1"] = report["workers_2"]["runs_per_s"] / report["workers_1"]["runs_per_s"]

@@ -243,10 +243,10 @@ class Sweep:
                 values.append(_copy(options[int(generator.integers(len(options)))]))
         return values
 
-    def scenario_of(self, i):
-        """The scenario of run i: the base scenario with run i's values in place."""
+    def scenario_of(self, i, values=None):
+        """The scenario of run i: the base scenario with run i's values (values_of(i)) in place."""
         scenario = _copy(self.scenario)
-        for tokens, value in zip(self.tokens, self.values_of(i)):
+        for tokens, value in zip(self.tokens, self.values_of(i) if values is None else values):
             _set(scenario, tokens, value)
         return scenario
 
@@ -291,7 +291,7 @@ def _run_one(sweep, i):
     """The rows of run i: [run, values..., robot, t, X, Y, theta, ..., error] per robot."""
     from .._twomr import _summarize
     values = sweep.values_of(i)
-    scenario = sweep.scenario_of(i)
+    scenario = sweep.scenario_of(i, values)
     try:
         summaries = _summarize(scenario)
     except (InputError, SolverError) as e:
