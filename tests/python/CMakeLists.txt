@@ -43,3 +43,6 @@ foreach(suite module threads errors install example sweep state_columns)
   set_tests_properties(python.${suite} PROPERTIES
     ENVIRONMENT "${twomr_python_test_env}" TIMEOUT 120 LABELS python)
 endforeach()
+# python.sweep starts Dask processes (a scheduler, workers, a LocalCluster), slow to import on a
+# loaded machine and slower under the sanitizer.
+set_tests_properties(python.sweep PROPERTIES TIMEOUT 400)

@@ -188,13 +188,16 @@ def test_task_size_follows_the_measured_overhead():
     assert sweep.task_size(1, 8, overhead_s=1.0, run_s=0.001) == 1
 
 
-def test_the_command_line_writes_the_table(tmp_path):
+def test_the_command_line_writes_the_table_from_a_local_cluster(tmp_path):
+    # Without --scheduler: a LocalCluster of worker processes on this machine, the default of run().
     path = tmp_path / "sweep.json"
     path.write_text(json.dumps(GRID))
     out = tmp_path / "results.csv"
-    done = subprocess.run([sys.executable, "-m", "twomr.sweep", str(path), "--scheduler", "serial", "--out", str(out)],
+    done = subprocess.run([sys.executable, "-m", "twomr.sweep", str(path), "--out", str(out)],
                           capture_output=True, text=True, check=True)
-    assert "6/6 runs" in done.stderr and "6 runs, 0 failed" in done.stderr
+    assert "6/6 runs" in done.stderr
+    assert f"6 runs, {math.ceil(6 / int(done.stderr.split(' tasks of ')[1].split()[0]))} tasks" in done.stderr
+    assert f"on {os.cpu_count() or 1} workers, 0 failed" in done.stderr
     table = pd.read_csv(out, float_precision="round_trip")
     expected = sweep.run(GRID, scheduler="serial")
     pd.testing.assert_frame_equal(table.drop(columns="error"), expected.drop(columns="error"))
@@ -282,20 +285,3 @@ def test_killing_a_worker_part_way_still_gives_every_row_identical(cluster):
     workers[0].wait(timeout=20)
     assert workers[0].returncode == -signal.SIGKILL
     pd.testing.assert_frame_equal(frame, sweep.run(spec, scheduler="serial"))
-
-
-def test_the_default_is_a_local_cluster(tmp_path):
-    # run() with no scheduler starts (and closes) a LocalCluster of worker processes, which
-    # import this process's main module: run from a file, as a user's script would be.
-    script = tmp_path / "local.py"
-    script.write_text("import json, sys\nimport twomr.sweep\n"
-                      "if __name__ == '__main__':\n"
-                      "    stats = {}\n"
-                      "    frame = twomr.sweep.run(json.loads(sys.argv[1]), stats=stats)\n"
-                      "    frame.to_pickle(sys.argv[2])\n"
-                      "    print(stats['workers'])\n")
-    out = tmp_path / "frame.pkl"
-    done = subprocess.run([sys.executable, str(script), json.dumps(GRID), str(out)], capture_output=True, text=True,
-                          check=True)
-    assert int(done.stdout.split()[-1]) == (os.cpu_count() or 1)
-    pd.testing.assert_frame_equal(pd.read_pickle(out), sweep.run(GRID, scheduler="serial"))
