@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdint>
 #include <exception>
+#include <iterator>
 #include <optional>
 
 #include "twomr/scenario/thread_pool.hpp"
@@ -37,8 +38,8 @@ void walk_samples(sim::Simulation& simulation, const std::string& id, double dur
   visit(simulation.state(id), t == std::round(t / dt) * dt);
 }
 
-// Each robot of a simulation moves on its own (they never interact), so a robot run alone in a
-// simulation of its own gives its bits; robot after robot keeps each one's data in the cache
+// Each robot of a simulation moves on its own (they never interact: no contact between robots is
+// modelled), so a robot run alone in a simulation of its own gives its bits, and its events; robot after robot keeps each one's data in the cache
 // while the run is cut at every sample. The whole config is checked first, so that errors name
 // the robot's place in the scenario. A solver failure is the one a simulation of all the robots
 // would report: the first in sim time (the lowest index among equals), with the time every robot
@@ -85,6 +86,7 @@ ObservedRun run_observed(const sim::Scenario& scenario, sim::ThreadPool* pool) {
   out.result.trajectories.resize(n);
   out.result.final_states.resize(n);
   std::vector<double> end(n, 0.0);
+  std::vector<std::vector<sim::SimEvent>> events(n);
   for_each_robot(scenario, pool, [&](std::size_t i, sim::Simulation& simulation) {
     const std::string& id = scenario.config.robots[i].id;
     StateColumns& c = out.states[i];
@@ -101,8 +103,16 @@ ObservedRun run_observed(const sim::Scenario& scenario, sim::ThreadPool* pool) {
     });
     out.result.final_states[i] = simulation.state(id);
     if (scenario.config.record_trajectory) out.result.trajectories[i] = simulation.trajectory(id);
+    events[i] = simulation.events();
     end[i] = simulation.t();
   });
+  // The simulation's order: by time, equal times in robot order, then in the order found.
+  for (std::vector<sim::SimEvent>& robot_events : events) {
+    out.result.events.insert(out.result.events.end(), std::make_move_iterator(robot_events.begin()),
+                             std::make_move_iterator(robot_events.end()));
+  }
+  std::stable_sort(out.result.events.begin(), out.result.events.end(),
+                   [](const sim::SimEvent& a, const sim::SimEvent& b) { return a.t_s < b.t_s; });
   out.result.name = scenario.config.name;
   out.result.t_s = n > 0 ? end.front() : 0.0;
   if (!scenario.config.record_trajectory) out.result.trajectories.clear();

@@ -41,8 +41,8 @@ def assert_same_state(actual, expected, what):
     """Two state dicts, bit for bit."""
     assert actual.keys() == expected.keys(), what
     for key, value in expected.items():
-        if key == "id":
-            assert actual[key] == value
+        if isinstance(value, (str, bool)):  # id, and the controller's mode and saturation flag
+            assert actual[key] == value and type(actual[key]) is type(value), f"{what} {key}"
         elif key == "energy":
             assert actual[key].keys() == value.keys()
             for name in value:

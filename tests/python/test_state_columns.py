@@ -97,3 +97,30 @@ def test_a_solver_failure_is_the_one_a_simulation_of_all_the_robots_reports(thre
     assert str(from_run.value).startswith("robot 'early'")
     assert from_run.value.t == from_step.value.t == simulation.t == pytest.approx(0.3, abs=1e-12)
     assert from_run.value.cvode_flag == from_step.value.cvode_flag
+
+
+def test_closed_loop_robots_give_the_bits_of_twomr_sim(twomr_sim, tmp_path):
+    # Velocity and waypoint commands (the wheel-speed controller ticking at its own period): each
+    # robot observed on its own still gives the bits of the whole simulation.
+    import json
+    import subprocess
+    scenario = {"name": "closed-loop", "duration": 1.5, "sample_dt": 0.01, "robots": [
+        {"id": "v", "drive": "voltage", "commands": [{"t": 0, "velocity": [0.2, 0, 0.5]},
+                                                     {"t": 0.8, "velocity": [0, 0.1, 0], "frame": "world"}]},
+        {"id": "w", "drive": "voltage", "pose": [1, 0, 0],
+         "commands": [{"t": 0.1, "waypoints": [[1.1, 0.0], [1.1, 0.1]], "speed": 0.2}]},
+        {"id": "t", "commands": [{"t": 0, "torque": [0, 1, -1]}]}]}
+    path = tmp_path / "scenario.json"
+    path.write_text(json.dumps(scenario))
+    out = tmp_path / "result.json"
+    subprocess.run([twomr_sim, "run", str(path), "--out", str(out)], check=True)
+    expected = json.loads(out.read_text())
+    result = twomr.run_scenario(scenario, threads=2)
+    for robot in expected["robots"]:
+        for key in ("pose", "velocity", "wheel_speed", "current", "slip"):
+            assert_same_bits(result.final[robot["id"]][key], robot[key], f"{robot['id']} {key}")
+    for columns in expected["trajectories"]:
+        traj = result.trajectories[columns["id"]]
+        assert_same_bits(traj.pose, np.column_stack([columns["x"], columns["y"], columns["theta"]]), "pose")
+        assert_same_bits(traj.wheel_speed, np.column_stack(columns["wheel_speed"]), "wheel_speed")  # one list per wheel
+        assert_same_bits(traj.slip[-1], result.final[columns["id"]]["slip"], "last slip")
