@@ -108,7 +108,7 @@ py::array_t<double> rows_of_three(const std::vector<double>& a, const std::vecto
 
 struct PyTrajectory {
   std::string id;
-  py::array_t<double> t, pose, velocity, wheel_speed;
+  py::array_t<double> t, pose, velocity, wheel_speed, odometry;
   // The rest of the state at each sample: run_scenario's trajectories have them; a Simulation
   // records the motion only, and these stay None there.
   py::object current = py::none(), slip = py::none();
@@ -120,7 +120,8 @@ struct PyTrajectory {
         pose(rows_of_three(trajectory.x_m, trajectory.y_m, trajectory.theta_rad)),
         velocity(rows_of_three(trajectory.vx_m_s, trajectory.vy_m_s, trajectory.omega_rad_s)),
         wheel_speed(rows_of_three(trajectory.wheel_speed_rad_s[0], trajectory.wheel_speed_rad_s[1],
-                                  trajectory.wheel_speed_rad_s[2])) {}
+                                  trajectory.wheel_speed_rad_s[2])),
+        odometry(rows_of_three(trajectory.odometry_x_m, trajectory.odometry_y_m, trajectory.odometry_theta_rad)) {}
 
   PyTrajectory(const sim::Trajectory& trajectory, const StateColumns& states) : PyTrajectory(trajectory) {
     current = rows_of_three(states.current_A[0], states.current_A[1], states.current_A[2]);
@@ -147,6 +148,21 @@ py::dict trajectories_dict(const std::vector<sim::Trajectory>& trajectories) {
 py::dict states_dict(const std::vector<sim::RobotState>& states) {
   py::dict out;
   for (const sim::RobotState& state : states) out[py::str(state.id)] = state_dict(state);
+  return out;
+}
+
+// docs/protocol.md "Events", as dicts.
+py::list events_list(const std::vector<sim::SimEvent>& events) {
+  py::list out;
+  for (const sim::SimEvent& e : events) {
+    py::dict event;
+    event["t"] = e.t_s;
+    event["robot"] = e.robot;
+    event["event"] = e.event;
+    if (e.index) event["index"] = *e.index;
+    if (e.with) event["with"] = *e.with;
+    out.append(std::move(event));
+  }
   return out;
 }
 
@@ -238,6 +254,7 @@ struct PyResult {
   double t = 0;
   py::dict trajectories;
   py::dict final;
+  py::list events;  // [{t, robot, event, index?, with?}]
   std::vector<render::RobotTrack> tracks;  // for render(), in the scenario's robot order
   std::vector<std::string> ids;
 };
@@ -262,6 +279,7 @@ PyResult run_scenario_py(py::handle scenario_value, py::handle threads_value) {
     out.trajectories[py::str(result.trajectories[i].id)] = PyTrajectory(result.trajectories[i], run.states[i]);
   }
   out.final = states_dict(result.final_states);
+  out.events = events_list(result.events);
   out.tracks = std::move(tracks);
   for (const sim::RobotSpec& spec : scenario.config.robots) out.ids.push_back(spec.id);
   return out;
@@ -315,8 +333,35 @@ class PySimulation {
     return f(*simulation_);
   }
 
-  double command(py::handle robot_value, py::handle torque, py::handle voltage, py::handle at) {
+  double command(py::handle robot_value, py::handle torque, py::handle voltage, py::handle at, py::handle velocity,
+                 py::handle frame, py::handle waypoints, py::handle speed, py::handle tolerance) {
     const std::string robot = robot_id(robot_value);
+    if (!velocity.is_none() || !waypoints.is_none()) {
+      if (!torque.is_none() || !voltage.is_none()) {
+        throw sim::InputError(torque.is_none() ? "voltage" : "torque", "give one of torque, voltage, velocity or waypoints");
+      }
+      // The same reading as sim.command's: the fields as JSON, through the scenario layer's parser.
+      nlohmann::json fields = nlohmann::json::object();
+      const std::pair<const char*, py::handle> given[] = {
+          {"velocity", velocity}, {"frame", frame}, {"waypoints", waypoints}, {"speed", speed}, {"tolerance", tolerance}};
+      for (const auto& [name, value] : given) {
+        if (!value.is_none()) fields[name] = to_json(value, name);
+      }
+      sim::JsonReader reader(fields, "");
+      const std::optional<sim::Command> closed = sim::parse_closed_loop_command(reader);
+      reader.finish();
+      std::optional<double> at_s;
+      if (!at.is_none()) {
+        at_s = to_number(at, "at");
+        if (*at_s < 0) throw sim::InputError("at", "at must be >= 0");
+      }
+      return locked([&](sim::Simulation& s) {
+        s.drive(robot);  // UnknownRobot first, as the server answers
+        const double from = at_s.value_or(s.t());
+        s.send_command(robot, from, *closed);
+        return std::max(from, s.t());
+      });
+    }
     if (!torque.is_none() && !voltage.is_none()) {
       throw sim::InputError("voltage", "give torque or voltage, not both");
     }
@@ -390,6 +435,10 @@ class PySimulation {
     const std::vector<render::RobotTrack> tracks =
         locked([](sim::Simulation& s) { return render::tracks_from(s); });
     return render_tracks(request, tracks);
+  }
+
+  py::list events(double since) const {
+    return events_list(locked([&](sim::Simulation& s) { return s.events(since); }));
   }
 
   py::dict stats(py::handle robot) const {
@@ -494,6 +543,8 @@ records the motion only: there these five are None.)doc")
                     "[vx m/s, vy m/s, omega rad/s] per sample, body frame, shape (n, 3).")
       .def_readonly("wheel_speed", &PyTrajectory::wheel_speed,
                     "Wheel shaft speeds (rad/s) per sample, shape (n, 3).")
+      .def_readonly("odometry", &PyTrajectory::odometry,
+                    "The firmware's dead-reckoned [X m, Y m, theta rad] per sample, shape (n, 3).")
       .def_readonly("current", &PyTrajectory::current,
                     "Armature currents (A) per sample, shape (n, 3); zero in torque drive. None for a Simulation's "
                     "trajectory (it records the motion only).")
@@ -555,6 +606,8 @@ final: {robot id: state dict}, with the members of the protocol's robot state: "
       .def_readonly("t", &PyResult::t, "The time the run reached (s): the scenario's duration.")
       .def_readonly("trajectories", &PyResult::trajectories, "{robot id: Trajectory}, in the scenario's order.")
       .def_readonly("final", &PyResult::final, "{robot id: final state dict}, in the scenario's order.")
+      .def_readonly("events", &PyResult::events,
+                    "The run's events ({t, robot, event, index?, with?}: waypoint, arrived, ...), in time order.")
       .def(
           "render",
           [](const PyResult& r, int width, int height, py::handle robots, py::handle window, py::handle title) {
@@ -589,16 +642,21 @@ every sample); title: the caption (default the scenario's name). The GIL is rele
       .def_property_readonly("sample_dt", &PySimulation::sample_dt, "The sample interval (s).")
       .def_property_readonly("robots", &PySimulation::robot_ids, "The robot ids, in the order given.")
       .def("command", &PySimulation::command, "robot"_a, py::kw_only(), "torque"_a = py::none(),
-           "voltage"_a = py::none(), "at"_a = py::none(),
-           R"doc(command(robot, *, torque=None | voltage=None, at=None) -> float
+           "voltage"_a = py::none(), "at"_a = py::none(), "velocity"_a = py::none(), "frame"_a = py::none(),
+           "waypoints"_a = py::none(), "speed"_a = py::none(), "tolerance"_a = py::none(),
+           R"doc(command(robot, *, torque=None | voltage=None | velocity=None | waypoints=None, at=None, frame=None, speed=None, tolerance=None) -> float
 
 Hold the robot's input at three numbers from time `at` (s, default now) until its next command:
 wheel-shaft torques (N m) for a torque-drive robot, armature voltages (V) for a voltage-drive one;
 give the one that matches the robot's drive. A command at the current time applies at once, a
-later one is scheduled. Returns the time it holds from. (velocity= comes with the velocity
-controller, not built yet.)
+later one is scheduled. Or hand the wheels to the robot's controller (docs/model.md "Control"):
+velocity=[vx m/s, vy m/s, omega rad/s] in frame "body" (default) or "world", or
+waypoints=[[x, y] or [x, y, theta], ...] (world frame, m, rad) driven through at up to speed (m/s,
+default 0.3), each reached within tolerance (m, default 0.02); the controller takes them up at its
+next tick. Returns the time it holds from.
 
-Raises UnknownRobotError for an unknown robot, InputError naming "torque", "voltage" or "at".)doc")
+Raises UnknownRobotError for an unknown robot, InputError naming "torque", "voltage", "velocity",
+"frame", "waypoints[i][k]", "speed", "tolerance" or "at".)doc")
       .def("step", &PySimulation::step, "dt"_a,
            R"doc(step(dt) -> float
 
@@ -628,6 +686,8 @@ The robot's samples with t >= since, every stride-th one.)doc")
 The trajectories so far drawn from above as a PNG (docs/rendering.md), as sim.render draws them.
 robots: the ids to draw (default all); window: [x0, y0, x1, y1] in metres (default: fit every
 sample); title: the caption (default the simulation's name). The GIL is released while drawing.)doc")
+      .def("events", &PySimulation::events, py::kw_only(), "since"_a = 0.0,
+           "events(*, since=0.0) -> list: the events with t >= since ({t, robot, event, index?, with?}), in time order.")
       .def("stats", &PySimulation::stats, "robot"_a,
            "stats(robot) -> dict: the robot's integrator counters (steps, rhs_evals, jacobian_evals, ...).")
       .def("drive", &PySimulation::drive, "robot"_a, "drive(robot) -> 'torque' or 'voltage'.")
