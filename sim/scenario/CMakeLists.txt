@@ -2,6 +2,7 @@
 # scenario files that describe them.
 add_library(twomr_scenario
   src/json.cpp
+  src/sample_window.cpp
   src/simulation.cpp
   src/thread_pool.cpp)
 target_include_directories(twomr_scenario PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include

@@ -16,6 +16,7 @@
 #include <limits>
 #include <set>
 
+#include "sample_window.hpp"
 #include "twomr/core/format.hpp"
 #include "twomr/scenario/thread_pool.hpp"
 
@@ -53,11 +54,11 @@ struct Simulation::Robot {
   std::unique_ptr<RobotModel> model;      // destroyed after the integrator that refers to it
   std::unique_ptr<Integrator> integrator;
   std::map<double, Vec3> commands;  // from the one in force at the last sample on; time -> value
-  Trajectory trajectory;
+  SampleWindow samples;             // the recorded trajectory, or its latest window
   std::vector<double> sample_state;  // x at the last sample before the chunk, for roll-back
   std::vector<double> chunk_states;  // x at each sample of the chunk so far, one row per sample
   std::int64_t chunk_samples = 0;    // samples of the chunk this robot has reached
-  std::size_t chunk_start_size = 0;  // trajectory samples before the chunk
+  std::uint64_t chunk_start_size = 0;  // samples recorded before the chunk (held or dropped)
   std::exception_ptr error;          // the failure that stopped it in the chunk, if any
 
   // Input in force at t: the last command at or before t, zero before the first.
@@ -68,26 +69,11 @@ struct Simulation::Robot {
   }
 
   void record(double t_s, const RobotMotion& obs, bool keep_trajectory) {
-    if (!keep_trajectory) return;
-    trajectory.t_s.push_back(t_s);
-    trajectory.x_m.push_back(obs.pose[0]);
-    trajectory.y_m.push_back(obs.pose[1]);
-    trajectory.theta_rad.push_back(obs.pose[2]);
-    trajectory.vx_m_s.push_back(obs.velocity[0]);
-    trajectory.vy_m_s.push_back(obs.velocity[1]);
-    trajectory.omega_rad_s.push_back(obs.velocity[2]);
-    for (std::size_t k = 0; k < 3; ++k) trajectory.wheel_speed_rad_s[k].push_back(obs.wheel_speed_rad_s[k]);
+    if (keep_trajectory) samples.push(t_s, obs);
   }
 
-  // Keeps the first `keep` samples of the trajectory (every column, even if a failure left one
-  // longer than the others).
-  void cut_trajectory(std::size_t keep) {
-    for (auto* column : {&trajectory.t_s, &trajectory.x_m, &trajectory.y_m, &trajectory.theta_rad,
-                         &trajectory.vx_m_s, &trajectory.vy_m_s, &trajectory.omega_rad_s}) {
-      column->resize(keep);
-    }
-    for (auto& column : trajectory.wheel_speed_rad_s) column.resize(keep);
-  }
+  // Keeps the samples recorded before the `keep`-th one (a roll-back within the chunk).
+  void cut_trajectory(std::uint64_t keep) { samples.truncate_to_recorded(keep); }
 
   // Commands before the one in force at t can no longer matter, not even for a roll-back to t.
   void forget_commands_before(double t_s) {
@@ -137,7 +123,6 @@ Simulation::Simulation(SimulationConfig config) : config_(std::move(config)) {
     const RobotSpec& spec = config_.robots[i];
     auto robot = std::make_unique<Robot>();
     robot->spec = spec;
-    robot->trajectory.id = spec.id;
     robot->model = make_robot_model(spec.model, spec.drive, params[i]);
     // Sorted, so a later command at the same time replaces an earlier one.
     for (const Command& command : spec.commands) robot->commands[snap_to_sample(command.t_s)] = command.value;
@@ -256,7 +241,7 @@ void Simulation::integrate_robot_to(Robot& r, double t_s) const {
 
 void Simulation::advance_robot(Robot& r, std::int64_t k_first, std::int64_t k_last, double t_end_s) const {
   r.chunk_samples = 0;
-  r.chunk_start_size = r.trajectory.size();
+  r.chunk_start_size = r.samples.recorded();
   r.error = nullptr;
   try {
     const std::size_t n = r.sample_state.size();
@@ -300,6 +285,7 @@ void Simulation::advance_chunk(std::int64_t k_first, std::int64_t k_last, double
         const auto row = robot->chunk_states.begin() + static_cast<std::ptrdiff_t>((robot->chunk_samples - 1) * size);
         std::copy(row, row + static_cast<std::ptrdiff_t>(size), robot->sample_state.begin());
         robot->forget_commands_before(t_sample);
+        robot->samples.trim();
       }
     }
     t_s_ = t_end_s;
@@ -316,7 +302,10 @@ void Simulation::advance_chunk(std::int64_t k_first, std::int64_t k_last, double
       const auto row = robot->chunk_states.begin() + static_cast<std::ptrdiff_t>((reached - 1) * size);
       std::copy(row, row + static_cast<std::ptrdiff_t>(size), robot->sample_state.begin());
     }
-    if (config_.record_trajectory) robot->cut_trajectory(robot->chunk_start_size + static_cast<std::size_t>(reached));
+    if (config_.record_trajectory) {
+      robot->cut_trajectory(robot->chunk_start_size + static_cast<std::uint64_t>(reached));
+      robot->samples.trim();
+    }
     robot->model->set_input(robot->input_at(t_sample));
     robot->integrator->reset(t_sample, robot->sample_state);
     robot->forget_commands_before(t_sample);
@@ -351,21 +340,7 @@ Trajectory Simulation::trajectory(const std::string& robot_id, double since_s, s
   const Robot& r = robot(robot_id);
   if (!std::isfinite(since_s)) throw InputError("since", "since must be finite");
   if (stride == 0) throw InputError("stride", "stride must be >= 1");
-  const Trajectory& all = r.trajectory;
-  Trajectory out;
-  out.id = all.id;
-  const auto first = std::lower_bound(all.t_s.begin(), all.t_s.end(), since_s - time_tolerance(since_s));
-  for (auto i = static_cast<std::size_t>(first - all.t_s.begin()); i < all.size(); i += stride) {
-    out.t_s.push_back(all.t_s[i]);
-    out.x_m.push_back(all.x_m[i]);
-    out.y_m.push_back(all.y_m[i]);
-    out.theta_rad.push_back(all.theta_rad[i]);
-    out.vx_m_s.push_back(all.vx_m_s[i]);
-    out.vy_m_s.push_back(all.vy_m_s[i]);
-    out.omega_rad_s.push_back(all.omega_rad_s[i]);
-    for (std::size_t k = 0; k < 3; ++k) out.wheel_speed_rad_s[k].push_back(all.wheel_speed_rad_s[k][i]);
-  }
-  return out;
+  return r.samples.extract(r.spec.id, since_s - time_tolerance(since_s), stride);
 }
 
 std::vector<Trajectory> Simulation::trajectories(double since_s, std::size_t stride) const {
@@ -377,6 +352,20 @@ std::vector<Trajectory> Simulation::trajectories(double since_s, std::size_t str
 
 IntegratorStats Simulation::stats(const std::string& robot_id) const {
   return robot(robot_id).integrator->stats();
+}
+
+void Simulation::keep_latest_samples(std::size_t samples_per_robot) {
+  // A chunk records up to kChunkSamples before its trim: the ring has room for them.
+  for (auto& robot : robots_) robot->samples.set_window(samples_per_robot, static_cast<std::size_t>(kChunkSamples));
+}
+
+std::size_t Simulation::max_samples_held() const {
+  return robots_.empty() ? 0 : robots_.front()->samples.capacity();
+}
+
+double Simulation::first_sample_time() const {
+  if (robots_.empty() || robots_.front()->samples.size() == 0) return t_s_;
+  return robots_.front()->samples.t_at(0);
 }
 
 ScenarioResult run_scenario(const Scenario& scenario, ThreadPool* pool,

@@ -502,5 +502,107 @@ TEST(Scenarios, EveryScenarioFileParsesAndRuns) {
   }
 }
 
+
+// ---- A window of the latest samples (simulations that run for days in bounded memory). ----
+
+std::string dump_trajectories(const std::vector<Trajectory>& trajectories) { return dump(0, {}, trajectories); }
+
+SimulationConfig windowed_config() {
+  return config_of({ne_robot("a", Drive::torque, {{0.0, {0, 1, -1}}, {0.237, {1, 0, 0}}}),
+                    ne_robot("b", Drive::voltage, {{0.1, {1, 2, 3}}})},
+                   0.01);
+}
+
+TEST(Simulation, AWindowHoldsTheLatestSamplesBitForBitWhateverTheCuts) {
+  Simulation whole(windowed_config());
+  whole.advance_to(2.0);
+  const std::vector<double> all_t = whole.trajectory("a").t_s;
+  ASSERT_EQ(all_t.size(), 201u);
+  const std::vector<std::vector<double>> cuts = {{2.0}, {0.013, 0.5, 0.77, 1.3331, 2.0}, {0.3, 0.31, 0.32, 1.999, 2.0}};
+  for (const std::size_t window : {1u, 7u, 32u, 50u, 150u, 1000u}) {
+    for (const auto& ends : cuts) {
+      Simulation sim(windowed_config());
+      sim.keep_latest_samples(window);
+      for (const double end : ends) {
+        sim.advance_to(end);
+        // After every advance: at most the window, the latest samples, each as the whole run has it.
+        const std::size_t held = sim.trajectory("a").size();
+        EXPECT_LE(held, window);
+        EXPECT_LE(held, sim.max_samples_held());
+        const Trajectory whole_so_far = [&] {
+          Simulation reference(windowed_config());
+          reference.advance_to(end);
+          return reference.trajectory("a");
+        }();
+        EXPECT_EQ(held, std::min(window, whole_so_far.size())) << window << " at " << end;
+        EXPECT_EQ(sim.first_sample_time(), whole_so_far.t_s[whole_so_far.size() - held]);
+      }
+      const std::size_t held = std::min<std::size_t>(window, all_t.size());
+      const double from = all_t[all_t.size() - held];
+      EXPECT_EQ(sim.first_sample_time(), from) << window;
+      EXPECT_EQ(dump(sim), dump(whole.t(), whole.states(), whole.trajectories(from))) << window;
+      // since and stride act on what is held; a since before the window gives it all.
+      EXPECT_EQ(dump_trajectories(sim.trajectories(0.0, 3)), dump_trajectories(whole.trajectories(from, 3)));
+      EXPECT_EQ(dump_trajectories(sim.trajectories(1.905)), dump_trajectories(whole.trajectories(std::max(from, 1.905))));
+    }
+  }
+}
+
+TEST(Simulation, AWindowChangesNoStateAndGrowsAndShrinks) {
+  Simulation whole(windowed_config());
+  Simulation sim(windowed_config());
+  sim.keep_latest_samples(10);
+  EXPECT_EQ(sim.max_samples_held(), 10u + 32u);  // the window and one chunk in flight
+  for (int k = 1; k <= 40; ++k) {
+    whole.advance_to(0.05 * k);
+    sim.advance_to(0.05 * k);
+    EXPECT_EQ(dump(sim.t(), sim.states(), {}), dump(whole.t(), whole.states(), {})) << k;
+  }
+  EXPECT_EQ(sim.trajectory("b").size(), 10u);
+  // A larger window keeps what is held and fills up as time goes; a smaller one drops at once.
+  sim.keep_latest_samples(25);
+  EXPECT_EQ(sim.trajectory("b").size(), 10u);
+  sim.advance_to(2.2);
+  whole.advance_to(2.2);
+  EXPECT_EQ(sim.trajectory("b").size(), 25u);
+  sim.keep_latest_samples(4);
+  EXPECT_EQ(sim.trajectory("b").size(), 4u);
+  EXPECT_EQ(sim.first_sample_time(), whole.trajectory("b").t_s[221 - 4]);
+  // Keeping everything again: nothing dropped comes back, nothing new is dropped.
+  sim.keep_latest_samples(std::numeric_limits<std::size_t>::max());
+  EXPECT_EQ(sim.max_samples_held(), std::numeric_limits<std::size_t>::max());
+  sim.advance_to(3.0);
+  whole.advance_to(3.0);
+  EXPECT_EQ(sim.trajectory("b").size(), 4u + 80u);
+  EXPECT_EQ(dump(sim), dump(whole.t(), whole.states(), whole.trajectories(whole.trajectory("b").t_s[221 - 4])));
+}
+
+TEST(Simulation, ARollBackInsideAWindowHoldsTheLatestSamplesBeforeTheFailure) {
+  // "wild" fails at 0.355 s, inside the chunk after 0.32: the others went on to the chunk's end,
+  // past samples that a window of 5 would have dropped, and all come back to the latest 5.
+  auto config = [] {
+    return config_of({ne_robot("calm", Drive::torque, {{0.0, {0, 0.1, -0.1}}}),
+                      ne_robot("wild", Drive::voltage, {{0.355, {0, 1e200, 1e200}}}),
+                      ne_robot("busy", Drive::torque, {{0.1, {1, -1, 0.5}}, {0.9, {0, 0, 0}}})},
+                     0.01);
+  };
+  Simulation reference(config());
+  reference.advance_to(0.35);
+  for (std::size_t threads : {0u, 3u}) {
+    for (const std::size_t window : {1u, 5u, 40u}) {
+      std::optional<ThreadPool> pool;
+      if (threads > 0) pool.emplace(threads);
+      Simulation sim(config());
+      sim.keep_latest_samples(window);
+      EXPECT_THROW(sim.advance_to(1.0, pool ? &*pool : nullptr), SolverError);
+      EXPECT_EQ(sim.t(), 35 * 0.01);
+      const double from = reference.trajectory("busy").t_s[36 - std::min<std::size_t>(window, 36)];
+      EXPECT_EQ(sim.first_sample_time(), from);
+      EXPECT_EQ(dump(sim), dump(reference.t(), reference.states(), reference.trajectories(from)))
+          << threads << " threads, window " << window;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace twomr::sim

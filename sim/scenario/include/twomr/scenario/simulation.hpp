@@ -120,6 +120,16 @@ class Simulation {
   std::vector<Trajectory> trajectories(double since_s = 0, std::size_t stride = 1) const;
   IntegratorStats stats(const std::string& robot_id) const;
 
+  // From now on each robot keeps only its latest `samples_per_robot` samples (at least 1; the
+  // default keeps all): older ones are dropped as time advances, each in constant time. What is
+  // held after an advance is the latest samples whatever the cuts, and no sample's value changes.
+  void keep_latest_samples(std::size_t samples_per_robot);
+  // The most samples one robot holds at any moment (the window and the samples of one advance's
+  // chunk before the oldest go); SIZE_MAX when it keeps them all.
+  std::size_t max_samples_held() const;
+  // The time of the oldest sample held (0 until samples are dropped; t() with none recorded).
+  double first_sample_time() const;
+
  private:
   struct Robot;
   Robot& robot(const std::string& id) const;  // throws UnknownRobot
