@@ -105,7 +105,10 @@ json sim_created_result(const std::string& sim, double t_s, const std::vector<st
 json sim_list_result(const std::vector<SimulationSummary>& simulations) {
   json list = json::array();
   for (const auto& s : simulations) {
-    list.push_back(json{{"sim", s.sim}, {"name", s.name}, {"t", s.t_s}, {"robots", s.robots}, {"running", s.running}});
+    // state (extension): what it is doing, "running" a sim.run, "stepping" a sim.step part way.
+    const char* state = s.running ? "running" : s.stepping ? "stepping" : "idle";
+    list.push_back(json{{"sim", s.sim}, {"name", s.name}, {"t", s.t_s}, {"robots", s.robots}, {"running", s.running},
+                        {"state", state}});
   }
   return json{{"simulations", std::move(list)}};
 }
@@ -185,6 +188,16 @@ std::string states_result_text(double t_s, const std::vector<sim::RobotState>& s
 
 json trajectories_result(const std::vector<sim::Trajectory>& trajectories) {
   return json{{"robots", trajectory_array(trajectories)}};
+}
+
+json trajectories_result(const std::vector<sim::Trajectory>& trajectories, double from_t_s) {
+  return json{{"robots", trajectory_array(trajectories)}, {"from_t", from_t_s}};
+}
+
+json interrupted_step_result(double t_s, const std::vector<sim::RobotState>& states) {
+  json out = states_result(t_s, states);
+  out["interrupted"] = true;
+  return out;
 }
 
 json subscription_result(const std::string& subscription) { return json{{"subscription", subscription}}; }

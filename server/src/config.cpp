@@ -105,7 +105,9 @@ std::string usage() {
          "  --max-step-s S           sim seconds one sim.step or scenario.run may advance (default 3600)\n"
          "  --max-image-px N         largest picture width or height (default " + std::to_string(d.limits.max_image_px) + ")\n"
          "  --max-connections N      connections open at once (default " + std::to_string(d.limits.max_connections) + ")\n"
-         "  --max-samples N          robot-samples one simulation may record (default " + std::to_string(d.limits.max_samples) + ")\n"
+         "  --max-samples N          robot-samples one simulation keeps: its latest, older ones are dropped\n"
+         "                           (a scenario.run answer must hold all of its samples) (default " +
+         std::to_string(d.limits.max_samples) + ")\n"
          "  --memory-budget-mb N     memory all simulations together may hold, estimated from their robots\n"
          "                           and recorded samples (default: half of this machine's, here " +
          std::to_string(d.limits.memory_budget_mb) + ")\n"

@@ -86,7 +86,8 @@ void run_scenario(ServerCore& core, protocol::ScenarioRunParams params, const Re
       std::optional<RpcError> failure;
       if (!checked) {
         checked = true;
-        failure = a.admit(t_end_s);
+        // The answer's trajectories and picture need every sample, so they must fit in the window.
+        failure = a.admit(t_end_s, trajectory || picture.has_value());
       }
       if (!failure) {
         std::optional<RpcError> error;

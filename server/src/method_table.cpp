@@ -96,7 +96,7 @@ void sim_list(Session&, ServerCore& core, const json& params, Reply& reply) {
   protocol::parse_no_params(params);
   std::vector<protocol::SimulationSummary> list;
   for (const auto& actor : core.registry.all()) {
-    list.push_back({actor->id(), actor->name(), actor->t(), actor->robot_ids(), actor->running()});
+    list.push_back({actor->id(), actor->name(), actor->t(), actor->robot_ids(), actor->running(), actor->stepping()});
   }
   reply.result(protocol::sim_list_result(list));
 }

@@ -40,13 +40,33 @@ SimActor::SimActor(ServerCore& core, std::string id, std::unique_ptr<sim::Simula
       sim_(std::move(simulation)),
       charge_(std::move(charge)),
       pieces_(core.config.work_slice),
-      pacer_(*core.clock, strand_) {}
+      pacer_(*core.clock, strand_) {
+  // max_samples is the size of the window of latest samples the simulation keeps (at least one
+  // sample per robot); older samples are dropped as it goes, so a run can go on for days.
+  if (records_ && !robot_ids_.empty()) {
+    sim_->keep_latest_samples(std::max<std::size_t>(1, core.config.limits.max_samples / robot_ids_.size()));
+  }
+}
 
 SimActor::~SimActor() = default;
 
 void SimActor::enqueue(Job job) {
   asio::post(strand_, [self = shared_from_this(), job = std::move(job)]() mutable {
     self->jobs_.push_back(std::move(job));
+    self->schedule();
+  });
+}
+
+void SimActor::enqueue_interrupting(Job job) {
+  asio::post(strand_, [self = shared_from_this(), job = std::move(job)]() mutable {
+    ++self->pending_interrupts_;
+    self->jobs_.push_back([self = self.get(), job = std::move(job), counted = true]() mutable -> bool {
+      if (counted) {
+        counted = false;
+        --self->pending_interrupts_;
+      }
+      return job();
+    });
     self->schedule();
   });
 }
@@ -71,7 +91,10 @@ void SimActor::turn() {
     } catch (const std::exception& e) {
       core_.log.line("simulation " + id_ + ": job failed: " + e.what());
     }
-    if (finished) jobs_.pop_front();  // an unanswered Reply answers -32603 as it goes
+    if (finished) {
+      jobs_.pop_front();  // an unanswered Reply answers -32603 as it goes
+      stepping_.store(false);  // jobs run one at a time: no step is part way any more
+    }
   }
   schedule();
 }
@@ -96,7 +119,8 @@ std::optional<RpcError> SimActor::over_sample_limit(double t_end_s) const {
 
 std::optional<RpcError> SimActor::over_memory_budget(double t_end_s) {
   if (!records_) return std::nullopt;  // the charge taken at creation covers it all
-  const double samples = samples_at(t_end_s, sim_->sample_dt());
+  // What the window holds at most, not the whole history: older samples are dropped.
+  const double samples = std::min(samples_at(t_end_s, sim_->sample_dt()), static_cast<double>(sim_->max_samples_held()));
   const double limit = static_cast<double>(std::numeric_limits<std::size_t>::max() / 2);
   const std::size_t needed =
       estimated_bytes(robot_ids_.size(), samples < limit ? static_cast<std::size_t>(samples) : static_cast<std::size_t>(limit));
@@ -109,8 +133,10 @@ std::optional<RpcError> SimActor::over_memory_budget(double t_end_s) {
   return std::nullopt;
 }
 
-std::optional<RpcError> SimActor::admit(double t_end_s) {
-  if (auto over = over_sample_limit(t_end_s)) return over;
+std::optional<RpcError> SimActor::admit(double t_end_s, bool whole_history) {
+  if (whole_history) {
+    if (auto over = over_sample_limit(t_end_s)) return over;
+  }
   return over_memory_budget(t_end_s);
 }
 
@@ -178,7 +204,9 @@ void SimActor::run_slice() {
       if (!pacer_.due(t, next, [self = shared_from_this()] { self->schedule(); })) return;
     }
     // Paced runs take one sample at a time (the pacing above is per sample); so does a run
-    // whose next piece would pass a limit, which then stops at the last sample allowed.
+    // whose next piece would pass the memory budget, which then stops at the last sample it
+    // holds. Once the window is full the charge no longer grows, so only a budget too small for
+    // the window itself stops a run without an end.
     int samples = pacer_.paced() ? 1 : pieces_.samples(!subscriptions_.empty());
     if (samples > 1 && admit(std::min(piece_end(*sim_, samples), run_.until_s))) samples = 1;
     if (auto over = admit(sim_->next_sample_time(t))) {  // an open-ended run

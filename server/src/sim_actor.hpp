@@ -52,10 +52,15 @@ class SimActor : public std::enable_shared_from_this<SimActor> {
   // Lock-free views for sim.list and server.info (never wait behind a long step).
   double t() const { return t_.load(); }
   bool running() const { return running_.load(); }
+  bool stepping() const { return stepping_.load(); }  // a sim.step is part way
   ServerCore& core() const { return core_; }
 
   // Any thread: queues a job on the strand.
   void enqueue(Job job);
+  // Any thread: queues a job that interrupts the steps before it (sim.pause, sim.destroy): from
+  // its arrival on the strand until it runs, interrupt_pending() is true, so a step part way (or
+  // queued before it) answers at its next slice with the t it reached.
+  void enqueue_interrupting(Job job);
   void stop_run();  // server shutdown: the run ends as if paused
 
   // ---- The rest is for jobs, on the strand. ----
@@ -63,9 +68,14 @@ class SimActor : public std::enable_shared_from_this<SimActor> {
   bool destroyed() const { return destroyed_; }
   bool alive(const Reply& reply);  // false (and answers -32001) once destroyed
   bool run_active() const { return run_.active; }
-  // The -32006 error if reaching t_end_s would record more than max_samples robot-samples or take
-  // the memory budget past its end; otherwise the budget now holds what reaching it needs.
-  std::optional<protocol::RpcError> admit(double t_end_s);
+  bool interrupt_pending() const { return pending_interrupts_ > 0; }
+  // A step job says it is part way (reset when its job ends).
+  void set_stepping() { stepping_.store(true); }
+  // The -32006 error if reaching t_end_s would take the memory budget past its end (for the
+  // samples the window holds then), or, with whole_history (an answer that carries every sample,
+  // as scenario.run's), would record more than max_samples robot-samples; otherwise the budget
+  // now holds what reaching it needs.
+  std::optional<protocol::RpcError> admit(double t_end_s, bool whole_history = false);
   // Advances towards t_end_s (absolute) for at most one work slice.
   Progress advance_slice(double t_end_s, std::optional<protocol::RpcError>& error);
   // sim.run: starts the run the next turns advance; its starter hears sim.finished.
@@ -96,6 +106,7 @@ class SimActor : public std::enable_shared_from_this<SimActor> {
   Strand strand_;
   std::atomic<double> t_{0.0};
   std::atomic<bool> running_{false};
+  std::atomic<bool> stepping_{false};
 
   // Strand only from here on.
   std::unique_ptr<sim::Simulation> sim_;
@@ -104,6 +115,7 @@ class SimActor : public std::enable_shared_from_this<SimActor> {
   std::deque<Job> jobs_;
   bool turn_scheduled_ = false;
   bool last_turn_was_run_ = false;
+  int pending_interrupts_ = 0;  // interrupting jobs queued and not yet run
   PieceSizer pieces_;
 
   struct Run {

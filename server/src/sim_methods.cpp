@@ -69,6 +69,11 @@ void step(SimActor& actor, protocol::SimStepParams params, Reply reply) {
       *t_end = end;
     }
     sim = &actor.simulation();
+    if (actor.interrupt_pending()) {  // a sim.pause or sim.destroy came after it: answer where it is
+      reply.result(protocol::interrupted_step_result(sim->t(), sim->states()));
+      return true;
+    }
+    actor.set_stepping();
     std::optional<RpcError> error;
     switch (actor.advance_slice(**t_end, error)) {
       case SimActor::Progress::more: return false;
@@ -114,7 +119,7 @@ void run(SimActor& actor, protocol::SimRunParams params, Reply reply) {
 }
 
 void pause(SimActor& actor, protocol::SimRefParams, Reply reply) {
-  actor.enqueue([&actor, reply = std::move(reply)]() -> bool {
+  actor.enqueue_interrupting([&actor, reply = std::move(reply)]() -> bool {
     if (!actor.alive(reply)) return true;
     actor.finish_run(protocol::FinishReason::paused);
     reply.result(protocol::running_result(actor.simulation().t(), false));
@@ -166,9 +171,10 @@ void state(SimActor& actor, protocol::SimStateParams params, Reply reply) {
 void trajectory(SimActor& actor, protocol::SimTrajectoryParams params, Reply reply) {
   enqueue_query(actor, std::move(reply), [params = std::move(params)](const sim::Simulation& sim, Reply& reply) {
     if (!params.robot) {
-      reply.result(protocol::trajectories_result(sim.trajectories(params.since_s, params.stride)));
+      reply.result(protocol::trajectories_result(sim.trajectories(params.since_s, params.stride), sim.first_sample_time()));
     } else if (sim.has_robot(*params.robot)) {
-      reply.result(protocol::trajectories_result({sim.trajectory(*params.robot, params.since_s, params.stride)}));
+      reply.result(protocol::trajectories_result({sim.trajectory(*params.robot, params.since_s, params.stride)},
+                                                 sim.first_sample_time()));
     } else {
       reply.error(unknown_robot_in(sim, *params.robot));
     }
@@ -229,7 +235,7 @@ void unsubscribe(SimActor& actor, std::string subscription) {
 }
 
 void destroy(SimActor& actor, protocol::SimRefParams, Reply reply) {
-  actor.enqueue([&actor, reply = std::move(reply)]() -> bool {
+  actor.enqueue_interrupting([&actor, reply = std::move(reply)]() -> bool {
     if (!actor.alive(reply)) return true;
     actor.destroy();
     reply.result(protocol::empty_result());

@@ -7,7 +7,8 @@ add_executable(twomr_server_tests
   process_test.cpp
   render_test.cpp
   robustness_test.cpp
-  timing_test.cpp)
+  timing_test.cpp
+  window_test.cpp)
 target_link_libraries(twomr_server_tests PRIVATE twomr_server twomr_scenario twomr_render GTest::gtest_main)
 target_include_directories(twomr_server_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(twomr_server_tests PRIVATE

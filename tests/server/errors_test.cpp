@@ -252,21 +252,24 @@ TEST_F(Errors, LimitsExceeded) {
   auto d = connect();
   EXPECT_TRUE(d->result("sim.subscribe", {{"sim", other}, {"every", 1}}).contains("subscription"));
 
-  // Samples: 4 s at 1 ms would record 4001 > 1000; a run without an end stops at the limit.
+  // Samples: 4 s at 1 ms records 4001 > 1000. A simulation keeps the latest 1000 (window_test.cpp
+  // has runs without an end), a scenario.run must answer with all of them.
   c->result("sim.destroy", {{"sim", other}});
   const std::string fine = sim_of(c->result("sim.create", {{"robots", one}, {"sample_dt", 0.001}}));
-  e = c->error("sim.step", {{"sim", fine}, {"dt", 4}});
+  EXPECT_EQ(c->result("sim.step", {{"sim", fine}, {"dt", 4}}).at("t"), 4.0);
+  EXPECT_EQ(c->result("sim.trajectory", {{"sim", fine}}).at("robots").at(0).at("t").size(), 1000u);
+  e = c->error("scenario.run", {{"scenario", {{"duration", 4}, {"sample_dt", 0.001}, {"robots", one}}}});
   EXPECT_EQ(e.at("code"), -32006);
   EXPECT_EQ(e.at("data"), "max_samples");
-  EXPECT_EQ(c->error("sim.run", {{"sim", fine}, {"duration", 4}}).at("data"), "max_samples");
-  EXPECT_EQ(c->error("scenario.run", {{"scenario", {{"duration", 4}, {"sample_dt", 0.001}, {"robots", one}}}})
+  EXPECT_EQ(c->error("scenario.run", {{"scenario", {{"duration", 4}, {"sample_dt", 0.001}, {"robots", one}}},
+                                      {"trajectory", false}, {"render", json::object()}})
                 .at("data"),
             "max_samples");
-  c->result("sim.run", {{"sim", fine}});
-  const json finished = c->notification("sim.finished");
-  EXPECT_EQ(finished.at("params").at("reason"), "error");
-  EXPECT_EQ(finished.at("params").at("error").at("data"), "max_samples");
-  EXPECT_NEAR(finished.at("params").at("t").get<double>(), 0.999, 1e-9);  // samples 0 .. 999
+  // Kept and not answered with, its samples need not all fit: it keeps its window.
+  c->result("sim.destroy", {{"sim", fine}});
+  const json kept = c->result("scenario.run", {{"scenario", {{"duration", 4}, {"sample_dt", 0.001}, {"robots", one}}},
+                                               {"trajectory", false}, {"keep", true}});
+  EXPECT_EQ(c->result("sim.trajectory", {{"sim", kept.at("sim")}}).at("from_t"), 3001 * 0.001);
   EXPECT_EQ(c->result("server.info").at("limits").at("max_samples"), 1000);
   EXPECT_GT(c->result("server.info").at("limits").at("memory_budget_mb"), 0);
   expect_alive(*c);

@@ -42,6 +42,7 @@ struct SimulationSummary {
   double t_s = 0;
   std::vector<std::string> robots;
   bool running = false;
+  bool stepping = false;  // extension: a sim.step is part way
 };
 
 nlohmann::json server_info_result(const ServerInfo& info);
@@ -56,6 +57,12 @@ nlohmann::json states_result(double t_s, const std::vector<sim::RobotState>& sta
 // with it many thousand times a second, and the json tree was most of their cost.
 std::string states_result_text(double t_s, const std::vector<sim::RobotState>& states);
 nlohmann::json trajectories_result(const std::vector<sim::Trajectory>& trajectories);   // {robots}
+// sim.trajectory: {robots, from_t}, from_t (s) the time of the oldest sample the simulation still
+// holds (extension: older ones were dropped from its window).
+nlohmann::json trajectories_result(const std::vector<sim::Trajectory>& trajectories, double from_t_s);
+// A sim.step that a sim.pause or sim.destroy interrupted: {interrupted: true, robots, t}, t the
+// time it reached (extension).
+nlohmann::json interrupted_step_result(double t_s, const std::vector<sim::RobotState>& states);
 nlohmann::json subscription_result(const std::string& subscription);                   // {subscription}
 nlohmann::json png_result(int width_px, int height_px, const std::string& png_bytes);   // base64 inside
 

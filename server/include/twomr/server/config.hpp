@@ -25,9 +25,10 @@ struct ServerLimits {
   double max_step_s = 3600.0;                // sim time one sim.step or scenario.run advances
   int max_image_px = 4096;                   // width and height of a picture
   std::size_t max_connections = 256;         // open at once
-  // Samples one simulation may record, counted per robot: this bounds what a run without an end, a
-  // tiny sample_dt or one sim.trajectory answer can cost (kept, and again while it is written),
-  // which the memory budget does not count.
+  // Samples one simulation keeps, counted per robot: the window of its latest samples (older ones
+  // are dropped as it goes, so a run without an end never stops for it), and the most samples a
+  // scenario.run may answer with. It bounds what one sim.trajectory answer can cost (kept, and
+  // again while it is written), which the memory budget does not count.
   std::size_t max_samples = 4'000'000;
   // What all simulations together may hold, estimated from their robots and recorded samples
   // (memory_budget.hpp); past it, creating or advancing is refused naming --memory-budget-mb.
