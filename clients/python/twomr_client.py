@@ -305,7 +305,8 @@ class Client:
                                                sample_dt=sample_dt, solver=solver))
 
     def sim_list(self):
-        """{simulations: [{sim, name, t, robots, running}]}"""
+        """{simulations: [{sim, name, t, robots, running, state}]}; state is "idle", "running"
+        (a sim.run) or "stepping" (a sim.step part way)."""
         return self.call("sim.list")
 
     def sim_destroy(self, sim):
@@ -317,7 +318,8 @@ class Client:
                                                 voltage=voltage, at=at))
 
     def sim_step(self, sim, dt, timeout=None):
-        """Advances `dt` s of sim time; returns {t, robots: [robot state]}."""
+        """Advances `dt` s of sim time; returns {t, robots: [robot state]}, with
+        `interrupted: True` if a sim.pause (or sim.destroy) stopped it at `t` before the end."""
         return self.call("sim.step", {"sim": sim, "dt": dt}, timeout=timeout)
 
     def sim_run(self, sim, duration=None, until=None, rate=None):
@@ -325,7 +327,9 @@ class Client:
         return self.call("sim.run", _params(sim=sim, duration=duration, until=until, rate=rate))
 
     def sim_pause(self, sim):
-        """{t, running: false}"""
+        """{t, running: false}. Also interrupts this simulation's steps sent before it (they answer
+        with `interrupted: True` and the t they reached): send it from another connection to stop
+        a long sim_step that this one waits for."""
         return self.call("sim.pause", {"sim": sim})
 
     def sim_state(self, sim, robot=None):
@@ -333,7 +337,9 @@ class Client:
         return self.call("sim.state", _params(sim=sim, robot=robot))
 
     def sim_trajectory(self, sim, robot=None, since=None, stride=None):
-        """{robots: [trajectory]} (columnar: t, x, y, theta, vx, vy, omega, wheel_speed)."""
+        """{robots: [trajectory], events, from_t} (columnar: t, x, y, theta, vx, vy, omega,
+        wheel_speed, ...); from_t (s) is the oldest sample the server still holds (it keeps a
+        window of the latest max_samples robot-samples)."""
         return self.call("sim.trajectory", _params(sim=sim, robot=robot, since=since,
                                                    stride=stride))
 

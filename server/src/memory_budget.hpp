@@ -12,9 +12,10 @@
 namespace twomr::server {
 
 // The estimate of docs/performance.md: a robot's model, integrator and state, plus the trajectory
-// columns of every recorded sample (t, x, y, theta, vx, vy, omega and three wheel speeds).
+// columns of every sample held (t, x, y, theta, vx, vy, omega, three wheel speeds and the
+// odometry's x, y, theta).
 constexpr std::size_t kBytesPerRobot = 22'500;
-constexpr std::size_t kBytesPerRecordedSample = 10 * sizeof(double);
+constexpr std::size_t kBytesPerRecordedSample = 13 * sizeof(double);
 
 std::size_t estimated_bytes(std::size_t robots, std::size_t recorded_samples);
 

@@ -150,6 +150,7 @@ class MethodsTest(ServerTestCase):
         self.assertEqual(listed[0]["name"], "lifecycle")
         self.assertEqual(listed[0]["robots"], ["r1", "r2"])
         self.assertIs(listed[0]["running"], False)
+        self.assertEqual(listed[0]["state"], "idle")
 
         self.assertEqual(self.client.sim_command(sim, "r1", torque=STRAIGHT_LINE_TORQUE_N_M)["t"], 0)
         stepped = self.client.sim_step(sim, 0.5)
@@ -184,7 +185,9 @@ class MethodsTest(ServerTestCase):
         self.assertEqual([trajectory["x"][-1], trajectory["y"][-1], trajectory["theta"][-1]],
                          r1["pose"])
 
-        both = self.client.sim_trajectory(sim)["robots"]
+        answer = self.client.sim_trajectory(sim)
+        self.assertEqual(answer["from_t"], 0)  # nothing dropped yet: every sample from t = 0
+        both = answer["robots"]
         self.assertEqual({entry["id"] for entry in both}, {"r1", "r2"})
         later = self.client.sim_trajectory(sim, robot="r1", since=0.25, stride=5)["robots"][0]
         self.assertTrue(later["t"])
@@ -201,6 +204,29 @@ class MethodsTest(ServerTestCase):
         self.assertEqual(self.client.sim_destroy(sim), {})
         self.assertRpcError(twomr_client.UNKNOWN_SIMULATION, self.client.sim_state, sim)
         self.assertNotIn(sim, [entry["sim"] for entry in self.client.sim_list()["simulations"]])
+
+    def test_a_pause_from_another_connection_interrupts_a_long_step(self):
+        # Eight bond-graph robots sampled every millisecond: an hour of sim time takes many minutes.
+        robots = [{"id": f"r{k}", "commands": [{"t": 0, "torque": CIRCLE_TORQUE_N_M}]} for k in range(8)]
+        sim = self.create(robots, sample_dt=0.001)
+        answers = {}
+        stepper = threading.Thread(target=lambda: answers.update(step=self.client.sim_step(sim, 3600.0, timeout=120)))
+        stepper.start()
+        other = self.connect()
+        deadline = time.monotonic() + 60
+        state = None
+        while state != "stepping" and time.monotonic() < deadline:
+            state = next(e["state"] for e in other.sim_list()["simulations"] if e["sim"] == sim)
+        self.assertEqual(state, "stepping")
+        paused = other.sim_pause(sim)
+        stepper.join(120)
+        self.assertFalse(stepper.is_alive())
+        self.assertIs(answers["step"]["interrupted"], True)
+        self.assertEqual(answers["step"]["t"], paused["t"])
+        self.assertLess(paused["t"], 3600.0)
+        again = self.client.sim_step(sim, 0.25)  # a retry goes on from there: no double step
+        self.assertNotIn("interrupted", again)
+        self.assertAlmostEqual(again["t"], paused["t"] + 0.25, places=9)  # t + dt lands on a sample
 
     def test_command_at_a_later_time_holds_from_then(self):
         sim = self.create()

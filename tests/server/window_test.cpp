@@ -9,6 +9,7 @@
 #include <cmath>
 
 #include "twomr/protocol/results.hpp"
+#include "twomr/protocol/shapes.hpp"
 #include "twomr/scenario/simulation.hpp"
 
 namespace twomr::server::testing {
@@ -48,10 +49,7 @@ sim::SimulationConfig ne_config(int n, double sample_dt, sim::ModelKind model = 
 // Every sample of every robot, in the answer's shape (doubles as JSON round-trip exactly).
 json columns_of(const std::vector<sim::Trajectory>& trajectories) {
   json out = json::array();
-  for (const sim::Trajectory& t : trajectories) {
-    out.push_back(json{{"id", t.id}, {"t", t.t_s}, {"x", t.x_m}, {"y", t.y_m}, {"theta", t.theta_rad}, {"vx", t.vx_m_s},
-                       {"vy", t.vy_m_s}, {"omega", t.omega_rad_s}, {"wheel_speed", t.wheel_speed_rad_s}});
-  }
+  for (const sim::Trajectory& t : trajectories) out.push_back(protocol::to_json(t));
   return out;
 }
 
@@ -134,19 +132,19 @@ TEST_F(Window, ARunWithoutAnEndGoesOnPastMaxSamplesUntilPaused) {
 TEST_F(Window, TheMemoryBudgetIsChargedForTheWindowOnly) {
   ServerConfig config = quiet_config();
   config.limits.memory_budget_mb = 1;
-  config.limits.max_samples = 1000;  // ten robots: 100 samples each (and one chunk of 32 in flight)
+  config.limits.max_samples = 800;  // ten robots: 80 samples each (and one chunk of 32 in flight)
   config.limits.max_simulations = 8;
   start(config);
   auto c = connect();
-  // 200 s at 0.1 s records 2,001 samples of 10 robots, 1.6 MB if all were kept; the window of each
-  // of three simulations is about 0.3 MB, robots included, so all three fit and stay within it.
+  // 200 s at 0.1 s records 2,001 samples of 10 robots, 2 MB if all were kept; the window of each
+  // of three simulations is about 0.33 MB, robots included, so all three fit and stay within it.
   std::vector<std::string> sims;
   for (int k = 0; k < 3; ++k) {
     sims.push_back(sim_of(c->result("sim.create", {{"robots", ne_robots(10)}, {"sample_dt", 0.1}})));
     EXPECT_EQ(c->result("sim.step", {{"sim", sims.back()}, {"dt", 200}}).at("t"), 200.0);
     const json window = c->result("sim.trajectory", {{"sim", sims.back()}, {"robot", "r9"}});
-    EXPECT_EQ(window.at("robots").at(0).at("t").size(), 100u);
-    EXPECT_EQ(window.at("from_t"), 1901 * 0.1);  // samples 1901 .. 2000, each at k x sample_dt
+    EXPECT_EQ(window.at("robots").at(0).at("t").size(), 80u);
+    EXPECT_EQ(window.at("from_t"), 1921 * 0.1);  // samples 1921 .. 2000, each at k x sample_dt
   }
   // What is left cannot take a fourth one: the charges are real, and given back on destroy.
   EXPECT_EQ(c->error("sim.create", {{"robots", ne_robots(10)}}).at("data"), "memory_budget_mb");
@@ -208,7 +206,7 @@ TEST_F(Window, APauseInterruptsEveryStepSentBeforeItAndNoneAfter) {
   EXPECT_EQ(b.at("t"), a.at("t"));
   EXPECT_EQ(p.at("t"), a.at("t"));
   EXPECT_FALSE(d.contains("interrupted"));
-  EXPECT_EQ(d.at("t"), a.at("t").get<double>() + 0.25);
+  EXPECT_NEAR(d.at("t").get<double>(), a.at("t").get<double>() + 0.25, 1e-9);  // t + dt lands on a sample
 }
 
 TEST_F(Window, ADestroyInterruptsALongStep) {

@@ -49,7 +49,7 @@ void SampleWindow::set_window(std::size_t window, std::size_t slack) {
   if (ring_) make_ring();  // the ring's room follows the window (and gives back what it no longer needs)
 }
 
-void SampleWindow::push(double t_s, const RobotMotion& motion) {
+void SampleWindow::push(double t_s, const RobotMotion& motion, const Pose& odometry) {
   const double values[kColumns] = {t_s,
                                    motion.pose[0],
                                    motion.pose[1],
@@ -59,7 +59,10 @@ void SampleWindow::push(double t_s, const RobotMotion& motion) {
                                    motion.velocity[2],
                                    motion.wheel_speed_rad_s[0],
                                    motion.wheel_speed_rad_s[1],
-                                   motion.wheel_speed_rad_s[2]};
+                                   motion.wheel_speed_rad_s[2],
+                                   odometry[0],
+                                   odometry[1],
+                                   odometry[2]};
   if (!ring_ && window_ != kUnbounded) {
     if (size_ >= window_) {
       make_ring();
@@ -120,7 +123,10 @@ Trajectory SampleWindow::extract(const std::string& id, double t_min_s, std::siz
                                             &out.omega_rad_s,
                                             &out.wheel_speed_rad_s[0],
                                             &out.wheel_speed_rad_s[1],
-                                            &out.wheel_speed_rad_s[2]};
+                                            &out.wheel_speed_rad_s[2],
+                                            &out.odometry_x_m,
+                                            &out.odometry_y_m,
+                                            &out.odometry_theta_rad};
   const std::size_t count = lo < size_ ? (size_ - lo + stride - 1) / stride : 0;
   for (std::size_t c = 0; c < kColumns; ++c) {
     std::vector<double>& to = *outputs[c];

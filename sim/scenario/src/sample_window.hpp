@@ -32,7 +32,7 @@ class SampleWindow {
   // From now on keep the latest `window` samples (>= 1) after each trim(); `slack` is the most
   // samples one chunk records before its trim(). Drops the oldest beyond the window now.
   void set_window(std::size_t window, std::size_t slack);
-  void push(double t_s, const RobotMotion& motion);
+  void push(double t_s, const RobotMotion& motion, const Pose& odometry);
   // Keeps the samples recorded before the `recorded`-th (a roll-back); recorded >= what the last
   // trim() left dropped, which a chunk's roll-back always is.
   void truncate_to_recorded(std::uint64_t recorded);
@@ -44,8 +44,9 @@ class SampleWindow {
   Trajectory extract(const std::string& id, double t_min_s, std::size_t stride) const;
 
  private:
-  // t, x, y, theta, vx, vy, omega and the three wheel speeds, as in Trajectory.
-  static constexpr std::size_t kColumns = 10;
+  // t, x, y, theta, vx, vy, omega, the three wheel speeds and the odometry's x, y, theta, as in
+  // Trajectory.
+  static constexpr std::size_t kColumns = 13;
   std::size_t slot(std::size_t i) const {
     const std::size_t s = head_ + i;
     return s < slots_ ? s : s - slots_;

@@ -57,9 +57,10 @@ nlohmann::json states_result(double t_s, const std::vector<sim::RobotState>& sta
 // with it many thousand times a second, and the json tree was most of their cost.
 std::string states_result_text(double t_s, const std::vector<sim::RobotState>& states);
 nlohmann::json trajectories_result(const std::vector<sim::Trajectory>& trajectories);   // {robots}
-// sim.trajectory: {robots, from_t}, from_t (s) the time of the oldest sample the simulation still
-// holds (extension: older ones were dropped from its window).
-nlohmann::json trajectories_result(const std::vector<sim::Trajectory>& trajectories, double from_t_s);
+// sim.trajectory's result: {robots, events, from_t}, from_t (s) the time of the oldest sample the
+// simulation still holds (extension: older ones were dropped from its window).
+nlohmann::json trajectories_result(const std::vector<sim::Trajectory>& trajectories,
+                                   const std::vector<sim::SimEvent>& events, double from_t_s);
 // A sim.step that a sim.pause or sim.destroy interrupted: {interrupted: true, robots, t}, t the
 // time it reached (extension).
 nlohmann::json interrupted_step_result(double t_s, const std::vector<sim::RobotState>& states);
@@ -72,6 +73,13 @@ nlohmann::json scenario_result(const std::optional<std::string>& sim, const std:
                                const std::vector<sim::RobotState>& states,
                                const std::vector<sim::Trajectory>* trajectories,
                                const std::string* png_bytes);
+// The same with the run's events ({..., events}).
+nlohmann::json scenario_result(const std::optional<std::string>& sim, const std::string& name, double t_s,
+                               const std::vector<sim::RobotState>& states,
+                               const std::vector<sim::Trajectory>* trajectories, const std::string* png_bytes,
+                               const std::vector<sim::SimEvent>& events);
+// A sim.event notification's params: {sim, subscription, t, robot, event, index?, with?}.
+nlohmann::json event_notification(const std::string& sim, const std::string& subscription, const sim::SimEvent& event);
 
 // Notification params.
 nlohmann::json state_notification(const std::string& sim, const std::string& subscription, double t_s,
