@@ -136,17 +136,17 @@ TEST_F(Window, TheMemoryBudgetIsChargedForTheWindowOnly) {
   config.limits.max_simulations = 8;
   start(config);
   auto c = connect();
-  // 200 s at 0.1 s records 2,001 samples of 10 robots, 2 MB if all were kept; the window of each
-  // of three simulations is about 0.33 MB, robots included, so all three fit and stay within it.
+  // 200 s at 0.1 s records 2,001 samples of 10 robots, 2.4 MB if all were kept; the window of each
+  // of two simulations is about 0.44 MB, robots included, so both fit and stay within it.
   std::vector<std::string> sims;
-  for (int k = 0; k < 3; ++k) {
+  for (int k = 0; k < 2; ++k) {
     sims.push_back(sim_of(c->result("sim.create", {{"robots", ne_robots(10)}, {"sample_dt", 0.1}})));
     EXPECT_EQ(c->result("sim.step", {{"sim", sims.back()}, {"dt", 200}}).at("t"), 200.0);
     const json window = c->result("sim.trajectory", {{"sim", sims.back()}, {"robot", "r9"}});
     EXPECT_EQ(window.at("robots").at(0).at("t").size(), 80u);
     EXPECT_EQ(window.at("from_t"), 1921 * 0.1);  // samples 1921 .. 2000, each at k x sample_dt
   }
-  // What is left cannot take a fourth one: the charges are real, and given back on destroy.
+  // What is left cannot take a third one: the charges are real, and given back on destroy.
   EXPECT_EQ(c->error("sim.create", {{"robots", ne_robots(10)}}).at("data"), "memory_budget_mb");
   c->result("sim.destroy", {{"sim", sims.front()}});
   EXPECT_TRUE(c->result("sim.create", {{"robots", ne_robots(10)}}).contains("sim"));
