@@ -4,7 +4,9 @@
 //   the differential components of y0 are kept). Method: variable-order BDF, Newton iteration,
 //   dense direct linear solver. Jacobian: the system's dF/dy + cj dF/dy' when it has one and the
 //   options ask for it, otherwise IDA's difference quotients. Tolerances: scalar rtol, per-component
-//   atol_i = atol * system.atol_scale(i). Output: IDA_NORMAL to a stop time at the output time.
+//   atol_i = atol * system.atol_scale(i). Output: advance_to runs IDA_NORMAL to a stop time at
+//   the output time; interpolate_to steps (IDA_ONE_STEP) past it and reads IDA's interpolating
+//   polynomial (IDAGetDky), stopping only where the caller says.
 //
 // Every IDA call's return code is checked where it is made. Exceptions thrown by the model inside
 // IDA's callbacks never cross the C code: the callback records them and returns "unrecoverable".
@@ -238,6 +240,71 @@ void IdaIntegrator::advance_to(double t_out_s) {
   }
   w.t = t_out_s;
   std::copy_n(N_VGetArrayPointer(w.yy.get()), w.n, w.y.begin());
+  std::copy_n(N_VGetArrayPointer(w.yyp.get()), w.n, w.yp.begin());
+}
+
+void IdaIntegrator::interpolate_to(double t_out_s, double stop_s, double first_output_s) {
+  Impl& w = *impl_;
+  if (!std::isfinite(t_out_s) || t_out_s < w.t) {
+    throw std::invalid_argument("IdaIntegrator::interpolate_to: output time " + format_time(t_out_s) +
+                                " s is before t = " + format_time(w.t) + " s");
+  }
+  if (std::isnan(stop_s) || stop_s < t_out_s) {
+    throw std::invalid_argument("IdaIntegrator::interpolate_to: stop time " + format_time(stop_s) +
+                                " s is before the output time " + format_time(t_out_s) + " s");
+  }
+  if (t_out_s == w.t) return;
+  void* mem = w.ida.get();
+  realtype t_internal = w.t;
+  w.check(IDAGetCurrentTime(mem, &t_internal), "IDAGetCurrentTime");
+  w.callback_error = nullptr;
+  w.last_error_message.clear();
+  auto fail = [&](const std::string& what, double t_reached, int flag) {
+    std::string message = what;
+    if (w.callback_error) message += ": model evaluation failed: " + describe(w.callback_error);
+    if (!w.last_error_message.empty()) message += ": " + w.last_error_message;
+    // Back to the last good state, so that the integrator can be used again.
+    const double first = w.t + std::max(1e-9, std::abs(t_out_s - w.t));
+    try {
+      w.start(/*restart=*/true, first);
+    } catch (const SolverError&) {
+      // The last good state was consistent; a failure to restart there leaves it in y() and yp().
+    }
+    throw SolverError(message, t_reached, flag);
+  };
+  if (t_internal < t_out_s) w.check(IDASetStopTime(mem, stop_s), "IDASetStopTime");
+  // IDA sizes its first step by the distance to the tout of its first call.
+  if (!(first_output_s > w.t)) first_output_s = t_out_s;
+  realtype t_reached = t_internal;
+  long steps = 0;
+  while (t_reached < t_out_s) {
+    if (steps >= w.options.max_num_steps) {
+      fail("IDASolve failed at t = " + format_time(t_reached) + " s: IDA_TOO_MUCH_WORK: more than max_num_steps = " +
+               std::to_string(w.options.max_num_steps) + " steps on the way to t = " + format_time(t_out_s) + " s",
+           t_reached, IDA_TOO_MUCH_WORK);
+    }
+    const int flag = IDASolve(mem, first_output_s, &t_reached, w.yy.get(), w.yyp.get(), IDA_ONE_STEP);
+    ++steps;
+    if (flag < 0 || w.callback_error) {
+      fail("IDASolve failed at t = " + format_time(t_reached) + " s: " + flag_name(flag), t_reached, flag);
+    }
+    if (flag == IDA_TSTOP_RETURN) break;
+  }
+  // At a stop IDA's own time may differ from it by round-off; the output is the stop itself.
+  if (t_reached < t_out_s && !(std::abs(t_reached - t_out_s) <= 1e-10 * std::max(1.0, std::abs(t_out_s)))) {
+    fail("IDASolve stopped at t = " + format_time(t_reached) + " s, short of t = " + format_time(t_out_s) + " s",
+         t_reached, IDA_ILL_INPUT);
+  }
+  const int dky0 = IDAGetDky(mem, t_out_s, 0, w.yy.get());
+  const int dky1 = dky0 < 0 ? dky0 : IDAGetDky(mem, t_out_s, 1, w.yyp.get());
+  if (dky1 < 0) fail("IDAGetDky failed at t = " + format_time(t_out_s) + " s: " + flag_name(dky1), t_out_s, dky1);
+  const double* y_out = N_VGetArrayPointer(w.yy.get());
+  if (!std::all_of(y_out, y_out + w.n, [](double v) { return std::isfinite(v); })) {
+    fail("IDASolve reported success at t = " + format_time(t_out_s) + " s but the state is not finite", t_out_s,
+         IDA_ILL_INPUT);
+  }
+  w.t = t_out_s;
+  std::copy_n(y_out, w.n, w.y.begin());
   std::copy_n(N_VGetArrayPointer(w.yyp.get()), w.n, w.yp.begin());
 }
 

@@ -28,6 +28,13 @@ class IdaIntegrator {
   // Integrates to exactly t_out_s (a stop time is set). Throws SolverError; on failure t(), y() and
   // yp() are those before the call.
   void advance_to(double t_out_s);
+  // Dense output, as Integrator::interpolate_to: IDA steps on (one step per IDASolve call) until
+  // its own time reaches t_out_s, never past stop_s >= t_out_s, which it lands on exactly, and
+  // y(t_out_s), y'(t_out_s) come from its interpolating polynomial (IDAGetDky). The steps depend
+  // only on restarts and stops, not on where outputs are taken. first_output_s (> t()) is the time
+  // IDA sizes its first step by after a (re)start. At most options.max_num_steps steps per call.
+  // Throws SolverError as advance_to does.
+  void interpolate_to(double t_out_s, double stop_s, double first_output_s);
   // Restart at the current time from y's differential components (after an input discontinuity):
   // the algebraic components and the derivatives are made consistent again.
   void reinit(double first_output_s);
