@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "bond_graph_internal.hpp"
+#include "plan.hpp"
 #include "twomr/bondgraph/bond_graph.hpp"
 #include "twomr/core/json_reader.hpp"
 
@@ -91,6 +92,8 @@ BondGraph bond_graph_from_json(const json& j) {
   top.known("states");  // written by to_json(CompiledBondGraph); the states follow from the graph
   top.known("drive");
   top.known("operations");
+  top.known("wheel_inertia");  // model.describe's, with the report of the path the compiler took
+  top.known("report");
   if (auto format = top.find("format"); format && format->string() != "twomr-bond-graph") {
     format->fail("must be \"twomr-bond-graph\" (got \"" + format->string() + "\")");
   }
@@ -138,7 +141,17 @@ BondGraph bond_graph_from_json(const json& j) {
   top.finish();
   g.validate();
   if (!declared_causality.empty()) {
-    const auto causality = assign_causality(g);
+    // A graph with storage in derivative causality has the causality the compiler gives it (the
+    // dependent storage sets its own effort or flow, eliminated or as an algebraic variable).
+    std::vector<EffortSetter> causality;
+    try {
+      causality = assign_causality(g);
+    } catch (const CausalityError& e) {
+      if (e.kind() == CausalityError::Kind::conflict) throw;
+      CompileOptions options;
+      options.track_energy = false;
+      causality = CompiledBondGraph::compile(g, options)->causality;
+    }
     for (const auto& [n, declared] : declared_causality) {
       const Bond& b = g.bonds()[n];
       const std::string path = "bonds." + b.name + ".causality";

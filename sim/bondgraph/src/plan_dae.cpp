@@ -264,6 +264,7 @@ BondGraphDae::~BondGraphDae() = default;
 
 const CompileReport& BondGraphDae::report() const { return impl_->plan->report; }
 const BondGraph& BondGraphDae::graph() const { return impl_->plan->graph; }
+const std::vector<EffortSetter>& BondGraphDae::causality() const { return impl_->plan->causality; }
 std::size_t BondGraphDae::state_size() const { return impl_->size(); }
 
 std::vector<bool> BondGraphDae::differential() const {

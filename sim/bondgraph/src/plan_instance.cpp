@@ -45,6 +45,7 @@ const std::shared_ptr<const CompiledBondGraph::Plan>& CompiledBondGraph::plan() 
 const BondGraph& CompiledBondGraph::graph() const { return impl_->plan->graph; }
 const std::vector<EffortSetter>& CompiledBondGraph::causality() const { return impl_->plan->causality; }
 const CompileReport& CompiledBondGraph::report() const { return impl_->plan->report; }
+const CompileReport& compile_report(const CompiledBondGraph::Plan& plan) { return plan.report; }
 std::size_t CompiledBondGraph::operation_count() const { return impl_->plan->operation_count; }
 std::size_t CompiledBondGraph::rhs_operation_count() const { return impl_->plan->folded_operation_count; }
 std::size_t CompiledBondGraph::state_size() const { return impl_->plan->state_names.size(); }

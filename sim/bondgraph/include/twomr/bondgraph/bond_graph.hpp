@@ -289,6 +289,9 @@ class CompiledBondGraph : public OdeSystem {
   std::unique_ptr<Impl> impl_;
 };
 
+// The report of a compiled plan: which of CompiledBondGraph and BondGraphDae runs it.
+const CompileReport& compile_report(const CompiledBondGraph::Plan& plan);
+
 // A graph on the DAE path (CompileReport::Path::dae), or any graph without eliminations, as
 // F(t, y, y') = 0 for an IdaIntegrator: y = [states of CompiledBondGraph (energy states included),
 // algebraic variables], with F = y' - f(t, y) on the states and, on the algebraic variables, each
@@ -310,6 +313,9 @@ class BondGraphDae : public DaeSystem {
 
   const CompileReport& report() const;
   const BondGraph& graph() const;
+  // Indexed like graph().bonds(); storage in derivative causality sets its bond's effort (I) or
+  // flow (C), as the equation it keeps does.
+  const std::vector<EffortSetter>& causality() const;
 
   std::size_t state_size() const override;
   std::vector<bool> differential() const override;
