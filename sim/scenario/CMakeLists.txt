@@ -1,6 +1,7 @@
 # twomr_scenario: simulations of many robots on one clock (samples, commands, thread pool) and the
-# scenario files that describe them.
+# scenario files that describe them; any bond graph run from a spec (bond_graph_run.hpp).
 add_library(twomr_scenario
+  src/bond_graph_run.cpp
   src/json.cpp
   src/simulation.cpp
   src/thread_pool.cpp)
