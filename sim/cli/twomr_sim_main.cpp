@@ -2,6 +2,8 @@
 // shape scenario.run answers with: {name, t, robots: [robot state], trajectories: [...]}.
 //
 //   twomr-sim run SCENARIO.json [--out RESULT.json] [--threads N] [--png OUT.png [--width W] [--height H]]
+//   twomr-sim bondgraph run GRAPH.json [--inputs INPUTS.json] --duration T [--sample-dt DT] [--out RESULT.json]
+//     (any bond graph: bondgraph_command.cpp)
 //
 // Exit status: 0 done, 1 the run failed (solver failure, output not writable, no picture could be
 // drawn), 2 bad command line or bad scenario file (the message names the flag or the field, and
@@ -31,6 +33,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "bondgraph_command.hpp"
 #include "twomr/render/errors.hpp"
 #include "twomr/render/renderer.hpp"
 #include "twomr/scene/tracks.hpp"
@@ -52,7 +55,10 @@ constexpr const char* kUsage =
     "  --threads N    robots advance on N threads (default 1); the result does not depend on N\n"
     "  --png FILE     also draw the trajectories (top view) into FILE\n"
     "  --width W      picture width in pixels (default 800)\n"
-    "  --height H     picture height in pixels (default 800)\n";
+    "  --height H     picture height in pixels (default 800)\n"
+    "\n"
+    "   or: twomr-sim bondgraph run GRAPH.json [--inputs INPUTS.json] --duration T [--sample-dt DT] [--out RESULT.json]\n"
+    "       (twomr-sim bondgraph --help)\n";
 
 struct Options {
   std::string scenario_path;
@@ -356,6 +362,9 @@ int run(const Options& options) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc >= 2 && std::string(argv[1]) == "bondgraph") {
+    return twomr::cli::bondgraph_main(std::vector<std::string>(argv + 2, argv + argc));
+  }
   try {
     return run(parse_command_line(argc, argv));
   } catch (const UsageError& e) {
