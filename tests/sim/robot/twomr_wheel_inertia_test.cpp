@@ -9,7 +9,7 @@
 // the resistors), so each run's global error in a state is at most the sum of its local errors:
 // steps * (rtol * scale + atol), scale the state's amplitude over the run (as in
 // tests/sim/bondgraph/bond_graph_linear_test.cpp); the difference of two runs, at most the sum of
-// their two bounds.
+// their two bounds. The same holds on the DAE path (IDA, the wheel shafts' torques algebraic).
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -20,6 +20,7 @@
 
 #include "test_util.hpp"
 #include "twomr/bondgraph/bond_graph.hpp"
+#include "twomr/ode/ida_integrator.hpp"
 #include "twomr/ode/integrator.hpp"
 #include "twomr/robot/robot.hpp"
 #include "twomr/robot/twomr_bond_graph.hpp"
@@ -84,6 +85,58 @@ TEST_P(TwomrWheelInertia, SeparateWheelInertiasAreEliminatedOntoTheMotorShafts) 
         << "wheel " << w;
     EXPECT_NEAR(separate.flow(separate.bond_index(Wheel("b_Jw", w))),
                 separate.flow(separate.bond_index(Wheel("b_Jm", w))) / p.N, 1e-15);
+  }
+}
+
+// The same graph on the DAE path (no elimination): each wheel shaft's inertial torque is an
+// algebraic variable, IDA integrates the motor momenta with it. The bound is the one above, with
+// IDA's steps for the separate graph's run.
+TEST_P(TwomrWheelInertia, SeparateWheelInertiasOnTheIdaPathFollowTheFoldedGraph) {
+  const Drive drive = GetParam();
+  const RobotParams& p = preset("paper");
+  CompiledBondGraph folded(build_twomr_bond_graph(drive, p));
+  CompileOptions keep;
+  keep.eliminate_dependent_storage = false;
+  BondGraphDae separate(build_twomr_bond_graph(drive, p, WheelInertia::separate), keep);
+  ASSERT_EQ(separate.report().path, CompileReport::Path::dae) << separate.report().reason;
+  ASSERT_EQ(separate.report().algebraic.size(), 3u);
+  for (int w = 1; w <= 3; ++w) {
+    const CompileReport::Algebraic& a = separate.report().algebraic[static_cast<std::size_t>(w - 1)];
+    EXPECT_EQ(a.element, Wheel("Jw", w));
+    EXPECT_EQ(a.variable, "effort");
+    EXPECT_EQ(a.cause, "derivative causality");
+  }
+  const char* input = drive == Drive::torque ? "tau" : "V";
+  const double level = drive == Drive::torque ? 0.05 : 6.0;
+  const double commands[3] = {level, -0.5 * level, 0.25 * level};
+  for (int w = 1; w <= 3; ++w) {
+    folded.set_input(folded.input_index(Wheel(input, w)), commands[w - 1]);
+    separate.set_input(separate.input_index(Wheel(input, w)), commands[w - 1]);
+  }
+  const SolverOptions options = test::TightSolver();
+  Integrator a(folded, 0.0, folded.initial_state(), options);
+  IdaIntegrator b(separate, 0.0, separate.initial_state(), separate.initial_derivative_guess(), options, 0.5);
+  // The motor shaft's state is its own momentum Jm w here, the folded inertia's (Jm + Jw/N^2) w
+  // there: those two are compared as the shaft speed w, each momentum's bound over its inertia.
+  const double J = p.Jm + p.Jw / (p.N * p.N);
+  const std::size_t n = folded.state_size();
+  std::vector<double> scale(n, 0.0), over_a(n, 1.0), over_b(n, 1.0);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (folded.state_names()[i].rfind("Jm", 0) == 0) over_a[i] = 1.0 / J, over_b[i] = 1.0 / p.Jm;
+  }
+  for (int s = 1; s <= 50; ++s) {
+    const double t = 0.01 * s;
+    a.advance_to(t);
+    b.interpolate_to(t, 0.5, 0.5);
+    const std::int64_t steps = a.stats().steps + b.stats().steps;
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::size_t j = separate.state_index(folded.state_names()[i]);
+      const double va = a.x()[i] * over_a[i], vb = b.y()[j] * over_b[i];
+      scale[i] = std::max({scale[i], std::abs(va), std::abs(vb)});
+      const double bound =
+          static_cast<double>(steps) * (options.rtol * scale[i] + options.atol * folded.atol_scale(i) * over_b[i]);
+      EXPECT_NEAR(vb, va, bound) << folded.state_names()[i] << " at t = " << t;
+    }
   }
 }
 
