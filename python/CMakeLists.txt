@@ -45,7 +45,7 @@ function(twomr_python_position_independent target)
 endfunction()
 
 # NO_EXTRAS: no link-time optimisation of the bindings (the work is in the libraries).
-pybind11_add_module(twomr_python MODULE NO_EXTRAS src/module.cpp src/convert.cpp)
+pybind11_add_module(twomr_python MODULE NO_EXTRAS src/module.cpp src/convert.cpp src/bondgraph.cpp)
 set_target_properties(twomr_python PROPERTIES
   OUTPUT_NAME _twomr
   LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/twomr)
@@ -57,7 +57,7 @@ target_compile_definitions(twomr_python PRIVATE TWOMR_VERSION="${PROJECT_VERSION
 
 # The pure-Python part of the package, copied next to the extension (configure_file re-runs
 # CMake when one of them changes, so the build tree never holds a stale copy).
-set(twomr_python_files __init__.py _errors.py)
+set(twomr_python_files __init__.py _errors.py _bondgraph.py)
 foreach(file ${twomr_python_files})
   configure_file(twomr/${file} ${CMAKE_CURRENT_BINARY_DIR}/twomr/${file} COPYONLY)
 endforeach()

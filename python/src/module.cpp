@@ -396,6 +396,8 @@ class PySimulation {
 };
 
 }  // namespace
+// bondgraph.cpp: twomr.bondgraph_simulate's compiled half.
+void register_bondgraph(py::module_& m);
 }  // namespace twomr::python
 
 namespace {
@@ -565,4 +567,5 @@ sample); title: the caption (default the simulation's name). The GIL is released
         return "<twomr.Simulation '" + s.name() + "' t=" + py::repr(py::float_(s.t())).cast<std::string>() +
                " robots=[" + ids + "]>";
       });
+  register_bondgraph(m);
 }

@@ -20,6 +20,7 @@ Contents:
     Simulation(robots, sample_dt=, solver=, ...)  step by step: command, step, state, trajectory, render
     Result, Trajectory                            what they return
     InputError (a ValueError, with .field), UnknownRobotError, SolverError (with .t), RenderError
+    bondgraph_simulate(graph, duration=, ...)     any bond graph file's graph, run (a dict of arrays)
 
 Bad input raises InputError naming the field at fault (e.g. "robots[0].params.m"), checked by the
 same code as the server's. The GIL is released while integrating and drawing, so Python threads
@@ -28,6 +29,7 @@ stepping different simulations run in parallel. docs/python.md has the whole gui
 
 from ._errors import InputError, RenderError, SolverError, UnknownRobotError
 from ._twomr import Result, Simulation, Trajectory, __version__, run_scenario
+from ._bondgraph import bondgraph_simulate
 
 __all__ = [
     "run_scenario",
@@ -39,10 +41,11 @@ __all__ = [
     "SolverError",
     "RenderError",
     "__version__",
+    "bondgraph_simulate",
 ]
 
 # The compiled classes show up as twomr.X (help(), repr(), pickling names), not twomr._twomr.X.
 for _name in ("Result", "Simulation", "Trajectory", "run_scenario",
-              "InputError", "UnknownRobotError", "SolverError", "RenderError"):
+              "InputError", "UnknownRobotError", "SolverError", "RenderError", "bondgraph_simulate"):
     globals()[_name].__module__ = __name__
 del _name
