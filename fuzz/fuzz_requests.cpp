@@ -21,6 +21,7 @@
 #include <string_view>
 #include <vector>
 
+#include "twomr/protocol/bondgraph_requests.hpp"
 #include "twomr/protocol/errors.hpp"
 #include "twomr/protocol/framing.hpp"
 #include "twomr/protocol/jsonrpc.hpp"
@@ -40,6 +41,7 @@ namespace ts = twomr::sim;
 // Small limits, so that inputs of libFuzzer's sizes reach the limit paths.
 constexpr std::size_t kMaxLineBytes = 2048;
 constexpr std::size_t kMaxRobotsToBuild = 8;
+constexpr std::size_t kMaxElementsToBuild = 64;  // compiling is the same per element
 
 [[noreturn]] void fail(const char* contract, const std::string& detail) {
   std::fprintf(stderr, "contract broken: %s: %s\n", contract, detail.c_str());
@@ -72,6 +74,17 @@ void build_simulation(ts::SimulationConfig config) {
   }
 }
 
+// bondgraph.simulate's worker compiles the graph and resolves the outputs before it runs.
+void build_bond_graph_run(ts::BondGraphRunSpec spec) {
+  if (spec.graph.elements().size() > kMaxElementsToBuild) return;
+  try {
+    ts::BondGraphRun run(std::move(spec));
+    (void)run.sample_count();
+  } catch (const ts::InputError& e) {
+    if (e.field().empty()) fail("4 bond-graph error names the field", e.what());
+  }
+}
+
 void validate(Method method, const nlohmann::json& params, const tp::RequestLimits& limits) {
   switch (method) {
     case Method::auth: (void)tp::parse_auth(params); break;
@@ -91,6 +104,7 @@ void validate(Method method, const nlohmann::json& params, const tp::RequestLimi
     case Method::sim_subscribe: (void)tp::parse_sim_subscribe(params); break;
     case Method::sim_unsubscribe: (void)tp::parse_sim_unsubscribe(params); break;
     case Method::scenario_run: build_simulation(tp::parse_scenario_run(params, limits).scenario.config); break;
+    case Method::bondgraph_simulate: build_bond_graph_run(tp::parse_bondgraph_simulate(params, limits).spec); break;
   }
 }
 

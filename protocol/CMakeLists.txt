@@ -1,5 +1,6 @@
 # twomr_protocol: NDJSON framing, JSON-RPC 2.0 envelopes, typed requests and results. No I/O.
 add_library(twomr_protocol
+  src/bondgraph_requests.cpp
   src/errors.cpp
   src/framing.cpp
   src/jsonrpc.cpp

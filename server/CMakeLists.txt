@@ -1,5 +1,6 @@
 # twomr_server: sockets, sessions, strands, the simulation registry, scheduling (no physics).
 add_library(twomr_server
+  src/bondgraph_method.cpp
   src/clock.cpp
   src/config.cpp
   src/connections.cpp

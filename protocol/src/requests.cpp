@@ -17,7 +17,7 @@ using sim::InputError;
 using sim::JsonReader;
 using sim::JsonValue;
 
-constexpr std::array<std::pair<Method, std::string_view>, 17> kMethodNames{{
+constexpr std::array<std::pair<Method, std::string_view>, 18> kMethodNames{{
     {Method::auth, "auth"},
     {Method::server_info, "server.info"},
     {Method::model_presets, "model.presets"},
@@ -35,6 +35,7 @@ constexpr std::array<std::pair<Method, std::string_view>, 17> kMethodNames{{
     {Method::sim_subscribe, "sim.subscribe"},
     {Method::sim_unsubscribe, "sim.unsubscribe"},
     {Method::scenario_run, "scenario.run"},
+    {Method::bondgraph_simulate, "bondgraph.simulate"},
 }};
 
 // The params object of a request; anything else is -32602 naming "params".
@@ -144,6 +145,9 @@ ModelDescribeParams parse_model_describe(const json& params) {
       for (const auto& [name, value] : overrides->json().items()) {
         out.params[name] = JsonValue(value, names.field(name)).number();
       }
+    }
+    if (auto wheel = fields.find("wheel_inertia")) {
+      out.wheel_inertia = static_cast<sim::WheelInertia>(wheel->one_of({"folded", "separate"}, "wheel inertia"));
     }
     fields.finish();
     out.resolved = sim::resolve_robot_params(out.preset, out.params).get();

@@ -3,6 +3,7 @@
 #include <array>
 #include <chrono>
 
+#include "bondgraph_method.hpp"
 #include "core.hpp"
 #include "creation.hpp"
 #include "on_workers.hpp"
@@ -84,7 +85,8 @@ void model_presets(Session&, ServerCore&, const json& params, Reply& reply) {
 void model_describe(Session&, ServerCore& core, const json& params, Reply& reply) {
   auto p = protocol::parse_model_describe(params);
   on_workers(core, reply, [p = std::move(p)](Reply& reply) {
-    reply.result(sim::describe_twomr_bond_graph(p.drive, p.resolved));
+    reply.result(p.wheel_inertia ? sim::describe_twomr_bond_graph(p.drive, p.resolved, *p.wheel_inertia)
+                                 : sim::describe_twomr_bond_graph(p.drive, p.resolved));
   });
 }
 
@@ -153,6 +155,7 @@ constexpr std::array kMethods{
                                sim_methods::subscribe>},
     MethodEntry{Method::sim_unsubscribe, &sim_unsubscribe},
     MethodEntry{Method::scenario_run, &scenario_run},
+    MethodEntry{Method::bondgraph_simulate, &bondgraph_simulate},
 };
 
 constexpr bool methods_are_their_own_index() {

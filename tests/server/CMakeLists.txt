@@ -1,4 +1,5 @@
 add_executable(twomr_server_tests
+  bondgraph_test.cpp
   concurrency_test.cpp
   errors_test.cpp
   lifecycle_test.cpp

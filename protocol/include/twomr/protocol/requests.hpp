@@ -18,6 +18,7 @@
 
 #include "twomr/protocol/errors.hpp"
 #include "twomr/robot/robot.hpp"
+#include "twomr/robot/twomr_bond_graph.hpp"
 #include "twomr/scenario/simulation.hpp"
 
 namespace twomr::protocol {
@@ -40,6 +41,7 @@ enum class Method {
   sim_subscribe,
   sim_unsubscribe,
   scenario_run,
+  bondgraph_simulate,
 };
 
 std::optional<Method> find_method(std::string_view name);
@@ -67,6 +69,8 @@ struct ModelDescribeParams {
   sim::Drive drive = sim::Drive::torque;
   std::map<std::string, double> params;  // overrides of the preset (docs/protocol.md "model.describe")
   sim::RobotParams resolved;             // preset + overrides, validated
+  // Extension: "separate" describes the graph as the paper draws it (wheel and motor inertias).
+  std::optional<sim::WheelInertia> wheel_inertia;
 };
 
 struct SimCreateParams {
