@@ -264,4 +264,24 @@ nlohmann::json describe_twomr_bond_graph(Drive drive, const RobotParams& params)
   return j;
 }
 
+nlohmann::json describe_twomr_bond_graph(Drive drive, const RobotParams& params, WheelInertia wheel_inertia) {
+  if (wheel_inertia == WheelInertia::folded) {
+    nlohmann::json j = describe_twomr_bond_graph(drive, params);
+    CompiledBondGraph plan(build_twomr_bond_graph(drive, params));
+    j["wheel_inertia"] = "folded";
+    j["report"] = to_json(plan.report());
+    return j;
+  }
+  BondGraph drawn = build_twomr_bond_graph(drive, params, WheelInertia::separate);
+  CompiledBondGraph plan(drawn);
+  // The graph as drawn, not as compiled (where each eliminated inertia is a null source).
+  nlohmann::json j = to_json(drawn, &plan.causality());
+  j["states"] = to_json(plan).at("states");
+  j["drive"] = to_string(drive);
+  j["operations"] = plan.operation_count();
+  j["wheel_inertia"] = "separate";
+  j["report"] = to_json(plan.report());
+  return j;
+}
+
 }  // namespace twomr::sim

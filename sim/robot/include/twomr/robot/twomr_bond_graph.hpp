@@ -35,5 +35,12 @@ const BondGraphRobotPlan* shared_plan_of(const RobotModel& model);
 // The engine's JSON exchange format of the robot's bond graph, with assigned causality and states
 // (docs/bondgraph-format.md); what model.describe returns.
 nlohmann::json describe_twomr_bond_graph(Drive drive, const RobotParams& params);
+// The same with the wheel inertia as the paper draws it (WheelInertia::separate: an I on each
+// wheel shaft and one on each motor shaft, joined by the gear): the graph as drawn, with the
+// causality the compiler assigned (each wheel inertia in derivative causality), the states it
+// integrates, and its report (path "eliminated", each wheel inertia reflected onto its motor
+// shaft: ratio 1/N, reflected Jw/N^2, total Jm + Jw/N^2, the inertia the folded graph is given).
+// Members "wheel_inertia" ("folded" or "separate") and "report" come on top of the folded one's.
+nlohmann::json describe_twomr_bond_graph(Drive drive, const RobotParams& params, WheelInertia wheel_inertia);
 
 }  // namespace twomr::sim
