@@ -32,7 +32,7 @@ void expect_invalid(const std::string& field, const RpcError& e) {
 }
 
 TEST(Methods, NamesRoundTrip) {
-  EXPECT_EQ(all_methods().size(), 17u);
+  EXPECT_EQ(all_methods().size(), 18u);  // scenario.run, then bondgraph.simulate last
   for (Method m : all_methods()) EXPECT_EQ(find_method(method_name(m)), m);
   EXPECT_FALSE(find_method("sim.explode").has_value());
   EXPECT_FALSE(find_method("").has_value());
