@@ -325,8 +325,11 @@ TEST(BondGraphRun, StructuralErrorsNameTheElementAndTheRemedy) {
     std::string field;
     const std::string message = ErrorOf(c.spec, &field);
     ASSERT_FALSE(message.empty()) << c.what << ": accepted";
-    if (!c.field.empty()) EXPECT_EQ(field, c.field) << c.what << ": " << message;
-    if (c.field.empty()) EXPECT_EQ(field.rfind("graph", 0), 0u) << c.what << ": field " << field << ": " << message;
+    if (!c.field.empty()) {
+      EXPECT_EQ(field, c.field) << c.what << ": " << message;
+    } else {
+      EXPECT_EQ(field.rfind("graph", 0), 0u) << c.what << ": field " << field << ": " << message;
+    }
     for (const std::string& word : c.mentioned) {
       EXPECT_NE(message.find(word), std::string::npos) << c.what << ": '" << word << "' missing from: " << message;
     }
