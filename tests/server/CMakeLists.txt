@@ -1,6 +1,7 @@
 add_executable(twomr_server_tests
   bondgraph_test.cpp
   concurrency_test.cpp
+  control_test.cpp
   errors_test.cpp
   lifecycle_test.cpp
   limits_test.cpp
