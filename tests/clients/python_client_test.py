@@ -25,7 +25,7 @@ from twomr_client import Client, RpcError  # noqa: E402
 from server_process import ServerProcess  # noqa: E402
 
 PAPER_PARAMETER_NAMES = {"m", "Iz", "L", "mu_w", "mu_r", "g", "k_slip", "rw", "N", "Jm", "Jw",
-                         "Bm", "La", "Ra", "kt", "beta_x", "beta_y", "beta_w"}
+                         "Bm", "La", "Ra", "kt", "beta_x", "beta_y", "beta_w", "body_radius"}
 ROBOT_STATE_KEYS = {"id", "t", "pose", "velocity", "wheel_speed", "current", "slip", "energy"}
 TRAJECTORY_KEYS = {"id", "t", "x", "y", "theta", "vx", "vy", "omega", "wheel_speed"}
 STRAIGHT_LINE_TORQUE_N_M = [0.0, 1.0, -1.0]  # docs/model.md "Experiments"

@@ -127,7 +127,7 @@ TEST(Hints, UnknownPresetDriveAndParameterListTheValidOnes) {
   const auto param = error_of([] { parse_model_describe(params_of(R"({"params":{"mass":1}})")); });
   expect_invalid("params.mass", param);
   EXPECT_EQ(std::string(param.what()),
-            "unknown robot parameter 'mass' (valid: Bm, Iz, Jm, Jw, L, La, N, Ra, beta_w, beta_x, beta_y, g, k_slip, "
+            "unknown robot parameter 'mass' (valid: Bm, Iz, Jm, Jw, L, La, N, Ra, beta_w, beta_x, beta_y, body_radius, g, k_slip, "
             "kt, m, mu_r, mu_w, rw)");
   RequestLimits limits;
   const auto in_robot = error_of([&] {

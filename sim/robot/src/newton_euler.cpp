@@ -95,6 +95,17 @@ class NewtonEulerRobot final : public RobotModel {
 
   void jacobian(double /*t*/, std::span<const double> x, std::span<double> jac) override;
 
+  BodyMotion body_motion(std::span<const double> x) const override {
+    return {{x[kX], x[kY], x[kTheta]}, x[kXdot], x[kYdot], x[kThetadot]};
+  }
+  // m Xddot = F_X + F_contact,X, ...: the world-frame equations take the force as it is.
+  void add_body_wrench(std::span<const double> /*x*/, std::span<double> xdot, double force_X_N, double force_Y_N,
+                       double torque_z_Nm) const override {
+    xdot[kXdot] += force_X_N / params_.m;
+    xdot[kYdot] += force_Y_N / params_.m;
+    xdot[kThetadot] += torque_z_Nm / params_.Iz;
+  }
+
   RobotObservation observe(double /*t*/, std::span<const double> x) override {
     const Evaluation e = evaluate(x);
     RobotObservation obs;

@@ -25,6 +25,7 @@ constexpr ParamInfo kParams[] = {
     {"La", &RobotParams::La, false},         {"Ra", &RobotParams::Ra, false},
     {"kt", &RobotParams::kt, false},         {"beta_x", &RobotParams::beta_x, true},
     {"beta_y", &RobotParams::beta_y, true},  {"beta_w", &RobotParams::beta_w, true},
+    {"body_radius", &RobotParams::body_radius, false},
 };
 
 const ParamInfo* find_param(const std::string& name) {

@@ -152,6 +152,9 @@ struct BondGraphRobotPlan {
     x = probe.state_index("X");
     y = probe.state_index("Y");
     theta = probe.state_index("theta");
+    p_x = probe.state_index("m_x");
+    p_y = probe.state_index("m_y");
+    p_theta = probe.state_index("Iz");
     supplied = *probe.supplied_energy_index();
     dissipated = *probe.dissipated_energy_index();
     initial = probe.initial_state();
@@ -166,6 +169,7 @@ struct BondGraphRobotPlan {
   std::shared_ptr<const CompiledBondGraph::FlowProbe> motion;  // body and wheel speeds only
   std::size_t input[3]{}, wheel_bond[3]{}, slip_bond[3]{}, current_bond[3]{};
   std::size_t vx_bond = 0, vy_bond = 0, w_bond = 0, x = 0, y = 0, theta = 0, supplied = 0, dissipated = 0;
+  std::size_t p_x = 0, p_y = 0, p_theta = 0;  // momenta of I:m_x, I:m_y (body frame) and I:Iz
 };
 
 namespace {
@@ -208,6 +212,21 @@ class BondGraphRobot final : public RobotModel {
     m.velocity = {plan_.flow(s_.vx_bond), plan_.flow(s_.vy_bond), plan_.flow(s_.w_bond)};
     for (int w = 0; w < 3; ++w) m.wheel_speed_rad_s[w] = plan_.flow(s_.wheel_bond[w]);
     return m;
+  }
+
+  // The body's momenta are body-frame (1_vx, 1_vy with linear I:m_x, I:m_y, I:Iz): an external force
+  // enters them as efforts on those junctions, rotated into the body frame.
+  BodyMotion body_motion(std::span<const double> x) const override {
+    const double th = x[s_.theta], c = std::cos(th), s = std::sin(th);
+    const double vx = x[s_.p_x] / s_.params.m, vy = x[s_.p_y] / s_.params.m;
+    return {{x[s_.x], x[s_.y], th}, c * vx - s * vy, s * vx + c * vy, x[s_.p_theta] / s_.params.Iz};
+  }
+  void add_body_wrench(std::span<const double> x, std::span<double> xdot, double force_X_N, double force_Y_N,
+                       double torque_z_Nm) const override {
+    const double th = x[s_.theta], c = std::cos(th), s = std::sin(th);
+    xdot[s_.p_x] += c * force_X_N + s * force_Y_N;
+    xdot[s_.p_y] += -s * force_X_N + c * force_Y_N;
+    xdot[s_.p_theta] += torque_z_Nm;
   }
 
   RobotObservation observe(double t, std::span<const double> x) override {

@@ -11,7 +11,8 @@ namespace {
 
 TEST(RobotParams, NamesFollowModelSpecOrder) {
   const std::vector<std::string> expected = {"m",  "Iz", "L",  "mu_w", "mu_r", "g",      "k_slip", "rw",    "N",
-                                             "Jm", "Jw", "Bm", "La",   "Ra",   "kt",     "beta_x", "beta_y", "beta_w"};
+                                             "Jm", "Jw", "Bm", "La",   "Ra",   "kt",     "beta_x", "beta_y", "beta_w",
+                                             "body_radius"};
   EXPECT_EQ(RobotParams::names(), expected);
   EXPECT_EQ(RobotParams{}.to_map().size(), expected.size());
 }
@@ -21,7 +22,8 @@ TEST(RobotParams, PaperPresetIsModelSpecSection5) {
   const std::map<std::string, double> table = {
       {"m", 9.5},     {"Iz", 0.17},   {"L", 0.05},     {"mu_w", 0.26},   {"mu_r", 0.09},   {"g", 9.81},
       {"k_slip", 1000}, {"rw", 0.04}, {"N", 16},       {"Jm", 1.0e-5},   {"Jw", 2.4e-4},   {"Bm", 5.0e-6},
-      {"La", 5.0e-4}, {"Ra", 1.3},    {"kt", 0.04},    {"beta_x", 1.0},  {"beta_y", 1.0},  {"beta_w", 0.1}};
+      {"La", 5.0e-4}, {"Ra", 1.3},    {"kt", 0.04},    {"beta_x", 1.0},  {"beta_y", 1.0},  {"beta_w", 0.1},
+      {"body_radius", 0.10}};
   EXPECT_EQ(p.to_map(), table);
   EXPECT_NO_THROW(p.validate());
   EXPECT_EQ(presets().count("paper"), 1u);
@@ -45,7 +47,7 @@ TEST(RobotParams, UnknownNameIsInputErrorNamingIt) {
   } catch (const InputError& e) {
     EXPECT_EQ(e.field(), "mass");
     EXPECT_EQ(std::string(e.what()),
-              "unknown robot parameter 'mass' (valid: Bm, Iz, Jm, Jw, L, La, N, Ra, beta_w, beta_x, beta_y, g, "
+              "unknown robot parameter 'mass' (valid: Bm, Iz, Jm, Jw, L, La, N, Ra, beta_w, beta_x, beta_y, body_radius, g, "
               "k_slip, kt, m, mu_r, mu_w, rw)");
   }
   try {
@@ -111,7 +113,7 @@ TEST(RobotParams, ResolveNamesTheFieldUnderThePath) {
            {"paper", {{"N", -4000060}}, "", "params.N", "parameter N must be positive (got -4000060)"},
            {"paper", {{"Ra", std::nan("")}}, "", "params.Ra", "parameter Ra must be finite (got nan)"},
            {"paper", {{"friction", 0.2}}, "robots[0]", "robots[0].params.friction",
-            "unknown robot parameter 'friction' (valid: Bm, Iz, Jm, Jw, L, La, N, Ra, beta_w, beta_x, beta_y, g, k_slip, kt, "
+            "unknown robot parameter 'friction' (valid: Bm, Iz, Jm, Jw, L, La, N, Ra, beta_w, beta_x, beta_y, body_radius, g, k_slip, kt, "
             "m, mu_r, mu_w, rw)"}}) {
     try {
       resolve_robot_params(c.preset, c.overrides, c.path);

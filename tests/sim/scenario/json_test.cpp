@@ -143,7 +143,7 @@ TEST(Json, ErrorsSayHowToFixTheMistake) {
             "model, params, pose, preset)");
   EXPECT_EQ(message_of(R"({"duration": 1, "robots": [{"id": "a", "params": {"mass": 3}}]})"),
             "robots[0].params.mass: unknown robot parameter 'mass' (valid: Bm, Iz, Jm, Jw, L, La, N, Ra, beta_w, "
-            "beta_x, beta_y, g, k_slip, kt, m, mu_r, mu_w, rw)");
+            "beta_x, beta_y, body_radius, g, k_slip, kt, m, mu_r, mu_w, rw)");
   EXPECT_EQ(message_of(R"({"duration": 1, "robots": [{"id": "a", "params": {"Ra ": 3}}]})")
                 .rfind("robots[0].params.Ra : unknown robot parameter 'Ra ' (did you mean 'Ra'? valid: Bm,", 0),
             0u);

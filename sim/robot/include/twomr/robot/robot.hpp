@@ -35,6 +35,7 @@ struct RobotParams {
   double beta_x = 1.0;    // body viscous friction along x (N s/m)
   double beta_y = 1.0;    // body viscous friction along y (N s/m)
   double beta_w = 0.1;    // body viscous friction in yaw (N m s/rad)
+  double body_radius = 0.10;  // radius of the body's disc footprint, for contact (m)
 
   // Named access in the order of docs/model.md "Parameters".
   static const std::vector<std::string>& names();
@@ -111,6 +112,13 @@ struct RobotMotion {
   Vec3 wheel_speed_rad_s{};  // phi_dot_i of each wheel shaft
 };
 
+// The body as a rigid disc sees it, for contact (docs/model.md "Contact between bodies").
+struct BodyMotion {
+  Pose pose{};                 // [X m, Y m, theta rad]
+  double vX_m_s = 0, vY_m_s = 0;  // centre's velocity, world frame
+  double omega_rad_s = 0;      // yaw rate
+};
+
 // One robot as an ODE. The input is the wheel-shaft torque (N m) in torque drive or the armature
 // voltage (V) in voltage drive, held constant until the next set_input.
 class RobotModel : public OdeSystem {
@@ -129,6 +137,11 @@ class RobotModel : public OdeSystem {
     const RobotObservation o = observe(t, x);
     return {o.pose, o.velocity, o.wheel_speed_rad_s};
   }
+  // The body's port to the world: its pose and velocity, and what an external force (world frame,
+  // through the centre) and yaw torque add to xdot. Each model writes it in its own frame.
+  virtual BodyMotion body_motion(std::span<const double> x) const = 0;
+  virtual void add_body_wrench(std::span<const double> x, std::span<double> xdot, double force_X_N,
+                               double force_Y_N, double torque_z_Nm) const = 0;
 };
 
 // Builds a validated model; throws InputError naming the parameter at fault. Bond-graph robots of

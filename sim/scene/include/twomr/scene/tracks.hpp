@@ -9,8 +9,7 @@
 
 namespace twomr::render {
 
-// The robot's geometry (L, r_w) comes from its resolved parameters; the body outline is the
-// renderer's default, since the model has no body radius.
+// The robot's geometry (L, r_w, the body's footprint radius) comes from its resolved parameters.
 inline RobotTrack track_from(const sim::Trajectory& trajectory, const sim::RobotSpec& spec) {
   const sim::RobotParams params = sim::resolve_params(spec);
   RobotTrack track;
@@ -20,6 +19,7 @@ inline RobotTrack track_from(const sim::Trajectory& trajectory, const sim::Robot
   track.theta_rad = trajectory.theta_rad;
   track.wheel_distance_m = params.L;
   track.wheel_radius_m = params.rw;
+  track.body_radius_m = params.body_radius;
   return track;
 }
 
