@@ -2,6 +2,7 @@
 # parameter errors with their full field path), so the suite links the scenario library too.
 add_executable(twomr_robot_tests
   bond_graph_probe_test.cpp
+  contact_test.cpp
   newton_euler_test.cpp
   robot_params_test.cpp
   robot_plan_sharing_test.cpp
