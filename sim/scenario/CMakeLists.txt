@@ -1,6 +1,7 @@
 # twomr_scenario: simulations of many robots on one clock (samples, commands, thread pool) and the
 # scenario files that describe them.
 add_library(twomr_scenario
+  src/contact_islands.cpp
   src/json.cpp
   src/simulation.cpp
   src/thread_pool.cpp)

@@ -38,6 +38,7 @@ SimulationConfig parse_config_fields(JsonReader& reader) {
   config.name = reader.optional<std::string>("name", "");
   if (auto value = reader.find("sample_dt")) config.sample_dt_s = value->positive();
   if (auto value = reader.find("solver")) config.solver = parse_solver(value->json(), value->path());
+  if (auto value = reader.find("world")) config.world = parse_world(value->json(), value->path());
   std::set<std::string> ids;
   for (const JsonValue& robot : reader.required("robots").elements("robot specs")) {
     RobotSpec spec = parse_robot_spec(robot.json(), robot.path());
@@ -91,6 +92,66 @@ SolverOptions parse_solver(const json& j, const std::string& path) {
     throw e.within(path);
   }
   return options;
+}
+
+namespace {
+
+Point2 parse_point(const JsonValue& value) { return value.numbers<2>(); }
+
+}  // namespace
+
+World parse_world(const json& j, const std::string& path) {
+  JsonReader reader(j, path, "world");
+  World world;
+  if (auto value = reader.find("arena")) world.arena = value->numbers<4>();
+  if (auto value = reader.find("walls")) {
+    for (const JsonValue& item : value->elements("walls")) {
+      JsonReader wall(item);
+      Wall w;
+      w.name = wall.required("name").string();
+      w.from = parse_point(wall.required("from"));
+      w.to = parse_point(wall.required("to"));
+      wall.finish();
+      world.walls.push_back(std::move(w));
+    }
+  }
+  if (auto value = reader.find("obstacles")) {
+    for (const JsonValue& item : value->elements("obstacles")) {
+      JsonReader obstacle(item);
+      Obstacle o;
+      o.name = obstacle.required("name").string();
+      const bool disc = obstacle.contains("disc"), polygon = obstacle.contains("polygon");
+      if (disc == polygon) {
+        throw InputError(item.path(), item.path() + " needs exactly one of \"disc\" and \"polygon\"");
+      }
+      if (disc) {
+        JsonReader d = obstacle.object("disc");
+        o.center = parse_point(d.required("center"));
+        o.radius_m = d.required("radius").number();
+        d.finish();
+      } else {
+        const std::vector<JsonValue> corners = obstacle.required("polygon").elements("corners");
+        for (const JsonValue& corner : corners) o.polygon.push_back(parse_point(corner));
+        if (o.polygon.empty()) throw InputError(item.path() + ".polygon", item.path() + ".polygon has no corners");
+      }
+      obstacle.known("disc");
+      obstacle.finish();
+      world.obstacles.push_back(std::move(o));
+    }
+  }
+  if (auto value = reader.find("contact")) {
+    JsonReader law(*value);
+    ContactLaw& c = world.contact;
+    c.stiffness = law.optional<double>("stiffness", c.stiffness);
+    c.exponent = law.optional<double>("exponent", c.exponent);
+    c.damping_s_m = law.optional<double>("damping", c.damping_s_m);
+    c.friction = law.optional<double>("friction", c.friction);
+    c.k_slip_s_m = law.optional<double>("k_slip", c.k_slip_s_m);
+    law.finish();
+  }
+  reader.finish();
+  validate_world(world, path);
+  return world;
 }
 
 SimulationConfig parse_simulation_config(const json& j, const std::string& path) {

@@ -16,6 +16,7 @@
 #include <limits>
 #include <set>
 
+#include "contact_islands.hpp"
 #include "twomr/core/format.hpp"
 #include "twomr/scenario/thread_pool.hpp"
 
@@ -133,6 +134,8 @@ Simulation::Simulation(SimulationConfig config) : config_(std::move(config)) {
                      [](const Command& a, const Command& b) { return a.t_s < b.t_s; });
   }
 
+  if (config_.world) check_world(*config_.world, config_.robots, params);
+
   for (std::size_t i = 0; i < config_.robots.size(); ++i) {
     const RobotSpec& spec = config_.robots[i];
     auto robot = std::make_unique<Robot>();
@@ -150,6 +153,7 @@ Simulation::Simulation(SimulationConfig config) : config_(std::move(config)) {
     ids_.push_back(spec.id);
     robots_.push_back(std::move(robot));
   }
+  if (config_.world) contact_ = std::make_unique<ContactIslands>(*config_.world, robots_.size());
 }
 
 Simulation::~Simulation() = default;
@@ -204,6 +208,10 @@ void Simulation::command(const std::string& robot_id, double at_s, const Vec3& v
   if (at_s == t_s_) {
     r.model->set_input(value);
     r.integrator->reinit();
+    if (contact_) {
+      const std::ptrdiff_t island = contact_->island_of[index_.at(robot_id)];
+      if (island >= 0) contact_->islands[static_cast<std::size_t>(island)].integrator->reinit();
+    }
   }
 }
 
@@ -230,8 +238,12 @@ void Simulation::advance_to(double t_end_s, ThreadPool* pool) {
   const std::int64_t k_end = last_sample_at_or_before(t_end_s);
   while (t_s_ < t_end_s) {
     const std::int64_t k_first = last_sample_ + 1;
-    const std::int64_t k_last = std::min(k_end, k_first + kChunkSamples - 1);
-    const double chunk_end = k_last == k_end ? t_end_s : static_cast<double>(k_last) * config_.sample_dt_s;
+    // With a world, robots are regrouped into contact islands at every sample boundary.
+    const std::int64_t k_last = std::min(k_end, k_first + (contact_ ? 1 : kChunkSamples) - 1);
+    // With a world a chunk that takes a sample ends there, so that the regrouping at that sample
+    // comes before anything after it, wherever the advance ends.
+    const bool to_end = k_last == k_end && !(contact_ && k_last >= k_first);
+    const double chunk_end = to_end ? t_end_s : static_cast<double>(k_last) * config_.sample_dt_s;
     advance_chunk(k_first, k_last, chunk_end, pool);
   }
 }
@@ -252,6 +264,58 @@ void Simulation::integrate_robot_to(Robot& r, double t_s) const {
     integrator.reinit();
   }
   if (t_s > integrator.t()) go_to(t_s);
+}
+
+void Simulation::integrate_island_to(Island& island, double t_s) const {
+  Integrator& integrator = *island.integrator;
+  auto go_to = [&](double t_out_s) {
+    integrator.interpolate_to(t_out_s, std::numeric_limits<double>::infinity(), next_sample_time(integrator.t()));
+  };
+  // Every member's command times, in time order, as integrate_robot_to takes one robot's.
+  for (;;) {
+    double next = std::numeric_limits<double>::infinity();
+    for (std::size_t i : island.members) {
+      const auto& commands = robots_[i]->commands;
+      const auto it = commands.upper_bound(integrator.t());
+      if (it != commands.end() && it->first <= t_s) next = std::min(next, it->first);
+    }
+    if (next == std::numeric_limits<double>::infinity()) break;
+    go_to(next);
+    for (std::size_t i : island.members) {
+      const auto it = robots_[i]->commands.find(next);
+      if (it != robots_[i]->commands.end()) robots_[i]->model->set_input(it->second);
+    }
+    integrator.reinit();
+  }
+  if (t_s > integrator.t()) go_to(t_s);
+}
+
+void Simulation::advance_island(Island& island, std::int64_t k_first, std::int64_t k_last, double t_end_s) const {
+  for (std::size_t i : island.members) {
+    Robot& r = *robots_[i];
+    r.chunk_samples = 0;
+    r.chunk_start_size = r.trajectory.size();
+    r.error = nullptr;
+  }
+  try {
+    for (std::int64_t k = k_first; k <= k_last; ++k) {
+      const double t_k = static_cast<double>(k) * config_.sample_dt_s;
+      integrate_island_to(island, t_k);
+      island.integrator->reset_step_budget();
+      const auto x = island.integrator->x();
+      for (std::size_t m = 0; m < island.members.size(); ++m) {
+        Robot& r = *robots_[island.members[m]];
+        const auto state = island.system->member_state(x, m);
+        std::copy(state.begin(), state.end(),
+                  r.chunk_states.begin() + static_cast<std::ptrdiff_t>(r.chunk_samples * state.size()));
+        if (config_.record_trajectory) r.record(t_k, r.model->observe_motion(t_k, state), true);
+        ++r.chunk_samples;
+      }
+    }
+    integrate_island_to(island, t_end_s);
+  } catch (...) {
+    for (std::size_t i : island.members) robots_[i]->error = std::current_exception();
+  }
 }
 
 void Simulation::advance_robot(Robot& r, std::int64_t k_first, std::int64_t k_last, double t_end_s) const {
@@ -278,11 +342,33 @@ void Simulation::advance_robot(Robot& r, std::int64_t k_first, std::int64_t k_la
 
 void Simulation::advance_chunk(std::int64_t k_first, std::int64_t k_last, double t_end_s, ThreadPool* pool) {
   const std::size_t n = robots_.size();
-  auto task = [&](std::size_t i) { advance_robot(*robots_[i], k_first, k_last, t_end_s); };
-  if (pool != nullptr && n > 1) {
-    pool->parallel_for(n, task);
+  // With a world, the units of work are the robots in no island, then the islands.
+  std::vector<std::size_t> units;
+  std::vector<Integrator*> own;
+  if (contact_) {
+    for (auto& robot : robots_) own.push_back(robot->integrator.get());
+    const double boundary = static_cast<double>(last_sample_) * config_.sample_dt_s;
+    if (t_s_ == boundary && contact_->grouped_at != last_sample_) {
+      std::vector<RobotModel*> models;
+      for (auto& robot : robots_) models.push_back(robot->model.get());
+      regroup(*contact_, models, own, t_s_, config_.sample_dt_s, solver_);
+      contact_->grouped_at = last_sample_;
+    }
+    for (std::size_t i = 0; i < n; ++i) {
+      if (contact_->island_of[i] < 0) units.push_back(i);
+    }
+    for (std::size_t k = 0; k < contact_->islands.size(); ++k) units.push_back(n + k);
+  }
+  auto task = [&](std::size_t u) {
+    if (!contact_) return advance_robot(*robots_[u], k_first, k_last, t_end_s);
+    if (units[u] < n) return advance_robot(*robots_[units[u]], k_first, k_last, t_end_s);
+    advance_island(contact_->islands[units[u] - n], k_first, k_last, t_end_s);
+  };
+  const std::size_t tasks = contact_ ? units.size() : n;
+  if (pool != nullptr && tasks > 1) {
+    pool->parallel_for(tasks, task);
   } else {
-    for (std::size_t i = 0; i < n; ++i) task(i);
+    for (std::size_t u = 0; u < tasks; ++u) task(u);
   }
 
   // The failure that came first in sim time decides where everyone goes back to (the lowest
@@ -303,7 +389,12 @@ void Simulation::advance_chunk(std::int64_t k_first, std::int64_t k_last, double
       }
     }
     t_s_ = t_end_s;
+    if (contact_) hand_back_states(*contact_, own);
     return;
+  }
+  if (contact_) {
+    dissolve_all(*contact_);  // every robot goes back on its own; the next advance regroups
+    contact_->grouped_at = -1;
   }
 
   // Back to the last sample every robot reached: the failed robot's last one.

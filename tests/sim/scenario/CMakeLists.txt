@@ -1,4 +1,5 @@
 add_executable(twomr_scenario_tests
+  contact_simulation_test.cpp
   json_test.cpp
   simulation_test.cpp
   thread_pool_test.cpp)

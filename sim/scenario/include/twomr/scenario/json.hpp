@@ -14,7 +14,8 @@ namespace twomr::sim {
 
 RobotSpec parse_robot_spec(const nlohmann::json& j, const std::string& path);      // "robots[0]"
 SolverOptions parse_solver(const nlohmann::json& j, const std::string& path);      // "solver"
-// {name?, robots, sample_dt?, solver?} as in sim.create; duplicate robot ids are an InputError.
+World parse_world(const nlohmann::json& j, const std::string& path);               // "world", validated
+// {name?, robots, sample_dt?, solver?, world?} as in sim.create; duplicate robot ids are an InputError.
 SimulationConfig parse_simulation_config(const nlohmann::json& j, const std::string& path = "");
 Scenario parse_scenario(const nlohmann::json& j);  // adds "duration" (and "description")
 

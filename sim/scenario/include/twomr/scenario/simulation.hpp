@@ -19,10 +19,13 @@
 #include "twomr/core/format.hpp"
 #include "twomr/ode/integrator.hpp"
 #include "twomr/robot/robot.hpp"
+#include "twomr/robot/world.hpp"
 
 namespace twomr::sim {
 
 class ThreadPool;
+struct ContactIslands;
+struct Island;
 
 struct Command {
   double t_s = 0;   // holds from this sim time until the next command
@@ -45,6 +48,9 @@ struct SimulationConfig {
   SolverOptions solver;
   std::vector<RobotSpec> robots;
   bool record_trajectory = true;  // false keeps only the current state (large batch benchmarks)
+  // Walls, obstacles and the contact law (docs/model.md "Contact between bodies"). Without one,
+  // robots pass through each other as they always have, on exactly the same path.
+  std::optional<World> world;
 };
 
 struct RobotState {
@@ -135,6 +141,9 @@ class Simulation {
   void advance_robot(Robot& robot, std::int64_t k_first, std::int64_t k_last, double t_end_s) const;
   // Takes robot r to t_s: exact stops at its command times on the way, then dense output at t_s.
   void integrate_robot_to(Robot& robot, double t_s) const;
+  // The same for a contact island (sim/scenario/src/contact_islands.hpp) and its members.
+  void advance_island(Island& island, std::int64_t k_first, std::int64_t k_last, double t_end_s) const;
+  void integrate_island_to(Island& island, double t_s) const;
 
   SimulationConfig config_;
   ValidSolverOptions solver_;  // config_.solver, checked
@@ -143,6 +152,7 @@ class Simulation {
   std::map<std::string, std::size_t> index_;  // robot id -> position in robots_
   double t_s_ = 0;
   std::int64_t last_sample_ = 0;  // k of the last sample all robots reached (at k * sample_dt)
+  std::unique_ptr<ContactIslands> contact_;  // with a world only; destroyed before the robots
 };
 
 // A scenario file (docs/protocol.md "Scenario"): a simulation config plus a duration.

@@ -1,0 +1,229 @@
+// Contact islands: the grouping rule and the regrouping at sample boundaries (contact_islands.hpp).
+#include "contact_islands.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <optional>
+#include <string>
+#include <utility>
+
+#include "twomr/core/errors.hpp"
+#include "twomr/core/format.hpp"
+
+namespace twomr::sim {
+namespace {
+
+// Union-find whose root is always the lowest index, so that the groups do not depend on the order
+// in which pairs are found.
+struct Groups {
+  std::vector<std::size_t> parent;
+  explicit Groups(std::size_t n) : parent(n) { std::iota(parent.begin(), parent.end(), 0); }
+  std::size_t root(std::size_t i) {
+    while (parent[i] != i) i = parent[i] = parent[parent[i]];
+    return i;
+  }
+  void join(std::size_t a, std::size_t b) {
+    a = root(a);
+    b = root(b);
+    if (a != b) parent[std::max(a, b)] = std::min(a, b);
+  }
+};
+
+// The largest step an island's integrator may take: a body at the island's top speed (plus the
+// slack) covers a twentieth of the smallest radius, far less than any overlap the law allows.
+constexpr double kStepPerRadius = 0.05;
+
+}  // namespace
+
+void check_start_poses(const World& world, std::span<const Pose> poses, std::span<const double> radii_m,
+                       std::span<const std::string> ids) {
+  const std::size_t n = poses.size();
+  auto field = [](std::size_t i) { return "robots[" + std::to_string(i) + "].pose"; };
+  std::vector<std::size_t> order(n);
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    const double ka = poses[a][0] - radii_m[a], kb = poses[b][0] - radii_m[b];
+    return ka < kb || (ka == kb && a < b);
+  });
+  // The pair reported is the one whose later robot comes first in the list, for a stable message.
+  std::optional<std::pair<std::size_t, std::size_t>> worst;
+  for (std::size_t u = 0; u < n; ++u) {
+    const std::size_t a = order[u];
+    for (std::size_t w = u + 1; w < n; ++w) {
+      const std::size_t b = order[w];
+      if (poses[b][0] - radii_m[b] >= poses[a][0] + radii_m[a]) break;
+      if (std::hypot(poses[b][0] - poses[a][0], poses[b][1] - poses[a][1]) < radii_m[a] + radii_m[b]) {
+        const auto pair = std::minmax(a, b);
+        const std::pair<std::size_t, std::size_t> key{pair.second, pair.first};
+        if (!worst || key < *worst) worst = key;
+      }
+    }
+  }
+  if (worst) {
+    const auto [later, earlier] = *worst;
+    const double d = std::hypot(poses[later][0] - poses[earlier][0], poses[later][1] - poses[earlier][1]);
+    throw InputError(field(later), field(later) + ": robot '" + ids[later] + "' starts overlapping robot '" + ids[earlier] +
+                                       "' (centres " + format_number(d) + " m apart, body radii " +
+                                       format_number(radii_m[earlier]) + " + " + format_number(radii_m[later]) + " m)");
+  }
+  const std::size_t elements = world_element_count(world);
+  for (std::size_t i = 0; i < n; ++i) {
+    for (std::size_t e = 0; e < elements; ++e) {
+      const WorldProximity p = world_proximity(world, e, {poses[i][0], poses[i][1]});
+      if (p.distance_m < radii_m[i]) {
+        const std::string& name = world_element_name(world, e);
+        const std::string where = name == "arena" ? "is not inside the arena" :
+                                  p.distance_m < 0 ? "starts inside world element '" + name + "'" :
+                                                     "starts touching world element '" + name + "'";
+        throw InputError(field(i), field(i) + ": robot '" + ids[i] + "' " + where + " (body radius " +
+                                       format_number(radii_m[i]) + " m)");
+      }
+    }
+  }
+}
+
+void check_world(World& world, const std::vector<RobotSpec>& robots, const std::vector<ValidRobotParams>& params) {
+  validate_world(world, "world");
+  std::vector<Pose> poses;
+  std::vector<double> radii;
+  std::vector<std::string> ids;
+  for (std::size_t i = 0; i < robots.size(); ++i) {
+    poses.push_back(robots[i].pose);
+    radii.push_back(params[i]->body_radius);
+    ids.push_back(robots[i].id);
+  }
+  check_start_poses(world, poses, radii, ids);
+}
+
+std::vector<std::vector<std::size_t>> contact_groups(const World& world, std::span<RobotModel* const> models,
+                                                     std::span<const std::span<const double>> states,
+                                                     double sample_dt_s) {
+  const std::size_t n = models.size();
+  struct Body {
+    double x, y, reach;
+  };
+  std::vector<Body> bodies(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const BodyMotion m = models[i]->body_motion(states[i]);
+    const RobotParams& p = models[i]->params();
+    const double speed = std::hypot(m.vX_m_s, m.vY_m_s);
+    const double accel = (p.mu_w + p.mu_r) * p.g;
+    bodies[i] = {m.pose[0], m.pose[1],
+                 p.body_radius + (2 * speed + kSlackSpeed_m_s) * sample_dt_s + 0.5 * accel * sample_dt_s * sample_dt_s};
+  }
+  Groups groups(n);
+  std::vector<bool> grouped(n, false);
+  // Sweep along x: pairs whose x-intervals [x - reach, x + reach] overlap are checked.
+  std::vector<std::size_t> order(n);
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    const double ka = bodies[a].x - bodies[a].reach, kb = bodies[b].x - bodies[b].reach;
+    return ka < kb || (ka == kb && a < b);
+  });
+  for (std::size_t u = 0; u < n; ++u) {
+    const Body& a = bodies[order[u]];
+    for (std::size_t w = u + 1; w < n; ++w) {
+      const Body& b = bodies[order[w]];
+      if (b.x - b.reach > a.x + a.reach) break;
+      if (std::hypot(b.x - a.x, b.y - a.y) < a.reach + b.reach) {
+        groups.join(order[u], order[w]);
+        grouped[order[u]] = grouped[order[w]] = true;
+      }
+    }
+  }
+  const std::size_t elements = world_element_count(world);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (grouped[i]) continue;
+    for (std::size_t e = 0; e < elements; ++e) {
+      if (world_proximity(world, e, {bodies[i].x, bodies[i].y}).distance_m < bodies[i].reach) {
+        grouped[i] = true;
+        break;
+      }
+    }
+  }
+  std::vector<std::vector<std::size_t>> result;
+  std::vector<std::ptrdiff_t> slot(n, -1);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!grouped[i]) continue;
+    const std::size_t r = groups.root(i);
+    if (slot[r] < 0) {
+      slot[r] = static_cast<std::ptrdiff_t>(result.size());
+      result.emplace_back();
+    }
+    result[static_cast<std::size_t>(slot[r])].push_back(i);
+  }
+  return result;
+}
+
+void regroup(ContactIslands& contact, std::span<RobotModel* const> models, std::span<Integrator* const> own, double t_s,
+             double sample_dt_s, const ValidSolverOptions& solver) {
+  const std::size_t n = models.size();
+  std::vector<std::span<const double>> states(n);
+  // An island member's own integrator holds the island's state at t_s (hand_back_states).
+  for (std::size_t i = 0; i < n; ++i) states[i] = own[i]->x();
+  std::vector<std::vector<std::size_t>> groups = contact_groups(contact.world, models, states, sample_dt_s);
+
+  std::vector<Island> next;
+  next.reserve(groups.size());
+  std::vector<bool> kept(contact.islands.size(), false);
+  for (std::vector<std::size_t>& members : groups) {
+    const std::ptrdiff_t before = contact.island_of[members.front()];
+    if (before >= 0 && contact.islands[static_cast<std::size_t>(before)].members == members) {
+      kept[static_cast<std::size_t>(before)] = true;
+      next.push_back(std::move(contact.islands[static_cast<std::size_t>(before)]));
+      continue;
+    }
+    Island island;
+    std::vector<RobotModel*> member_models;
+    std::vector<std::span<const double>> member_states;
+    double top_speed = 0, smallest_radius = std::numeric_limits<double>::infinity();
+    for (std::size_t i : members) {
+      member_models.push_back(models[i]);
+      member_states.push_back(states[i]);
+      const BodyMotion m = models[i]->body_motion(states[i]);
+      top_speed = std::max(top_speed, std::hypot(m.vX_m_s, m.vY_m_s));
+      smallest_radius = std::min(smallest_radius, models[i]->params().body_radius);
+    }
+    island.members = std::move(members);
+    island.system = std::make_unique<ContactIsland>(contact.world, member_models);
+    SolverOptions options = solver;
+    const double step = kStepPerRadius * smallest_radius / (2 * top_speed + kSlackSpeed_m_s);
+    options.max_step_s = options.max_step_s > 0 ? std::min(options.max_step_s, step) : step;
+    island.integrator = std::make_unique<Integrator>(*island.system, t_s, island.system->join(member_states, 0.0),
+                                                     ValidSolverOptions::check(options));
+    next.push_back(std::move(island));
+  }
+  // Islands not kept are gone: their members' own integrators hold their states at t_s already,
+  // restarted there (hand_back_states); what they dissipated is kept.
+  for (std::size_t k = 0; k < contact.islands.size(); ++k) {
+    if (kept[k]) continue;
+    const Island& gone = contact.islands[k];
+    contact.retired_dissipated_J += gone.integrator->x()[gone.system->dissipated_index()];
+  }
+  contact.islands = std::move(next);
+  std::fill(contact.island_of.begin(), contact.island_of.end(), -1);
+  for (std::size_t k = 0; k < contact.islands.size(); ++k) {
+    for (std::size_t i : contact.islands[k].members) contact.island_of[i] = static_cast<std::ptrdiff_t>(k);
+  }
+}
+
+void hand_back_states(ContactIslands& contact, std::span<Integrator* const> own) {
+  for (const Island& island : contact.islands) {
+    const auto x = island.integrator->x();
+    for (std::size_t m = 0; m < island.members.size(); ++m) {
+      own[island.members[m]]->reset(island.integrator->t(), island.system->member_state(x, m));
+    }
+  }
+}
+
+void dissolve_all(ContactIslands& contact) {
+  for (const Island& island : contact.islands) {
+    contact.retired_dissipated_J += island.integrator->x()[island.system->dissipated_index()];
+  }
+  contact.islands.clear();
+  std::fill(contact.island_of.begin(), contact.island_of.end(), -1);
+}
+
+}  // namespace twomr::sim

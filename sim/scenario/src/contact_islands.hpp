@@ -1,0 +1,83 @@
+#pragma once
+// Contact islands of a Simulation with a world (docs/model.md "Contact between bodies", "Islands").
+//
+// At every sample boundary t_k the robots are grouped by a rule that depends on their states at t_k
+// only, so it gives the same groups however a run is cut and on any number of threads:
+//   reach_i = r_i + (2 |v_i| + kSlackSpeed) dt + a_i dt^2 / 2,  a_i = (mu_w + mu_r) g
+// (the speed a robot can gain in a sample from its wheels: the ground's friction is all that pushes
+// it, besides contact, which only happens inside an island). Robots i and j are in one island when
+// their centres are closer than reach_i + reach_j (transitively); a robot is in an island (alone if
+// need be) when an element of the world is closer than reach_i. Robots in no island stay on their
+// own integrator, untouched, exactly as without a world. An island whose members are the same as
+// at the previous boundary goes on with its own integrator; any other is made anew from its
+// members' states at t_k, and a robot that leaves an island restarts its own integrator there.
+// Islands are ordered by their lowest robot index, members by index.
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "twomr/ode/integrator.hpp"
+#include "twomr/robot/contact.hpp"
+#include "twomr/robot/world.hpp"
+#include "twomr/scenario/simulation.hpp"
+
+namespace twomr::sim {
+
+// Added to twice a robot's speed when its reach is computed: room for what a contact inside its
+// island gives it during the sample.
+constexpr double kSlackSpeed_m_s = 0.5;
+
+struct Island {
+  std::vector<std::size_t> members;  // robot indices, ascending
+  std::unique_ptr<ContactIsland> system;
+  std::unique_ptr<Integrator> integrator;  // destroyed before the system it integrates
+  Island() = default;
+  Island(Island&&) = default;
+  Island& operator=(Island&&) = default;
+  ~Island() {
+    integrator.reset();
+    system.reset();
+  }
+};
+
+struct ContactIslands {
+  ContactIslands(const World& world_, std::size_t robots) : world(world_), island_of(robots, -1) {}
+  World world;  // the islands' systems refer to it: a ContactIslands never moves (held by pointer)
+  std::vector<Island> islands;
+  std::vector<std::ptrdiff_t> island_of;  // per robot: index into islands, or -1
+  std::int64_t grouped_at = -1;           // sample index of the last regrouping
+  double retired_dissipated_J = 0;        // what islands gone had dissipated
+};
+
+// With a world, robots start apart: no two footprints overlap and none overlaps a wall, an obstacle
+// or an arena side. Throws InputError("robots[i].pose") naming the other robot or the element.
+void check_start_poses(const World& world, std::span<const Pose> poses, std::span<const double> radii_m,
+                       std::span<const std::string> ids);
+
+// The world (validate_world, under "world") and the robots' start poses in it (check_start_poses).
+void check_world(World& world, const std::vector<RobotSpec>& robots, const std::vector<ValidRobotParams>& params);
+
+// The groups of the rule above (islands of one or more robots), given each robot's model and state.
+std::vector<std::vector<std::size_t>> contact_groups(const World& world, std::span<RobotModel* const> models,
+                                                     std::span<const std::span<const double>> states,
+                                                     double sample_dt_s);
+
+// Regroups at the sample boundary t_s: `own` are the robots' own integrators, at t_s. Islands kept
+// go on; islands dissolved hand their members' states back to the robots' own integrators
+// (reset at t_s); new islands start from the own integrators' states. The islands' integrators
+// get `solver` with a largest step that never lets a body cross a small part of its radius in one
+// step, so that no contact is stepped over.
+void regroup(ContactIslands& contact, std::span<RobotModel* const> models, std::span<Integrator* const> own, double t_s,
+             double sample_dt_s, const ValidSolverOptions& solver);
+
+// After an advance: every island member's own integrator holds the island's state at its time, so
+// that reading a robot's state needs no island.
+void hand_back_states(ContactIslands& contact, std::span<Integrator* const> own);
+
+// Drops every island, handing its members' states back (after a roll-back, which resets them anyway).
+void dissolve_all(ContactIslands& contact);
+
+}  // namespace twomr::sim
