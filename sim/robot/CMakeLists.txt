@@ -5,6 +5,8 @@ add_library(twomr_robot
   src/newton_euler.cpp
   src/robot_factory.cpp
   src/robot_kernels.cpp
+  src/controller.cpp
+  src/kinematics.cpp
   src/robot_params.cpp
   src/twomr_bond_graph.cpp
   src/world.cpp)

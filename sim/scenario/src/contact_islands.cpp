@@ -209,6 +209,44 @@ void regroup(ContactIslands& contact, std::span<RobotModel* const> models, std::
   }
 }
 
+std::vector<ContactChange> contact_changes(ContactIslands& contact, const Island& island, std::span<const double> x,
+                                           const std::vector<std::string>& ids) {
+  const std::size_t members = island.members.size();
+  std::vector<std::vector<std::size_t>> robots(members);
+  std::vector<std::vector<std::string>> elements(members);
+  for (const Touch& touch : island.system->touches(x)) {
+    if (touch.other_robot) {
+      robots[touch.robot].push_back(island.members[*touch.other_robot]);
+      robots[*touch.other_robot].push_back(island.members[touch.robot]);
+    } else {
+      elements[touch.robot].push_back(world_element_name(contact.world, touch.element));
+    }
+  }
+  std::vector<ContactChange> changes;
+  auto compare = [&](std::size_t robot, auto& before, auto& now, auto&& name) {
+    std::sort(now.begin(), now.end());
+    now.erase(std::unique(now.begin(), now.end()), now.end());
+    std::size_t a = 0, b = 0;
+    while (a < before.size() || b < now.size()) {
+      if (b == now.size() || (a < before.size() && before[a] < now[b])) {
+        changes.push_back({robot, "separated", name(before[a++])});
+      } else if (a == before.size() || now[b] < before[a]) {
+        changes.push_back({robot, "contact", name(now[b++])});
+      } else {
+        ++a;
+        ++b;
+      }
+    }
+    before = std::move(now);
+  };
+  for (std::size_t m = 0; m < members; ++m) {
+    const std::size_t robot = island.members[m];
+    compare(robot, contact.touching_robots[robot], robots[m], [&](std::size_t other) { return ids[other]; });
+    compare(robot, contact.touching_elements[robot], elements[m], [](const std::string& name) { return name; });
+  }
+  return changes;
+}
+
 void hand_back_states(ContactIslands& contact, std::span<Integrator* const> own) {
   for (const Island& island : contact.islands) {
     const auto x = island.integrator->x();

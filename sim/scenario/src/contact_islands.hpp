@@ -44,13 +44,31 @@ struct Island {
 };
 
 struct ContactIslands {
-  ContactIslands(const World& world_, std::size_t robots) : world(world_), island_of(robots, -1) {}
+  ContactIslands(const World& world_, std::size_t robots)
+      : world(world_), island_of(robots, -1), touching_robots(robots), touching_elements(robots) {}
   World world;  // the islands' systems refer to it: a ContactIslands never moves (held by pointer)
   std::vector<Island> islands;
   std::vector<std::ptrdiff_t> island_of;  // per robot: index into islands, or -1
   std::int64_t grouped_at = -1;           // sample index of the last regrouping
   double retired_dissipated_J = 0;        // what islands gone had dissipated
+  // Per robot, what it touched at its island's last sample: robot indices and world element
+  // names, sorted. Each island writes only its own members' entries.
+  std::vector<std::vector<std::size_t>> touching_robots;
+  std::vector<std::vector<std::string>> touching_elements;
 };
+
+// A contact begun or ended: "contact" or "separated", for `robot`, with the other robot's id or the
+// element's name.
+struct ContactChange {
+  std::size_t robot = 0;
+  std::string event;
+  std::string with;
+};
+
+// What changed in the island's members' contacts at the state x of a sample, against their last
+// sample; updates the members' touching sets. In member order, robots before elements, each sorted.
+std::vector<ContactChange> contact_changes(ContactIslands& contact, const Island& island, std::span<const double> x,
+                                           const std::vector<std::string>& ids);
 
 // With a world, robots start apart: no two footprints overlap and none overlaps a wall, an obstacle
 // or an arena side. Throws InputError("robots[i].pose") naming the other robot or the element.

@@ -1,5 +1,6 @@
 add_executable(twomr_scenario_tests
   contact_simulation_test.cpp
+  control_test.cpp
   json_test.cpp
   simulation_test.cpp
   thread_pool_test.cpp)

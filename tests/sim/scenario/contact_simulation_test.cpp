@@ -8,6 +8,7 @@
 #include <cmath>
 #include <fstream>
 #include <functional>
+#include <optional>
 #include <stdexcept>
 
 #include "twomr/robot/contact.hpp"
@@ -34,6 +35,7 @@ std::string dump(const Simulation& sim) {
     j.push_back({s.id, s.t_s, s.obs.pose, s.obs.velocity, s.obs.wheel_speed_rad_s, s.obs.energy.stored_J,
                  s.obs.energy.supplied_J, s.obs.energy.dissipated_J});
   }
+  for (const SimEvent& e : sim.events()) j.push_back({e.t_s, e.robot, e.event, e.with.value_or("")});
   return j.dump();
 }
 
@@ -80,6 +82,13 @@ TEST(ContactSimulation, ArenaSwarmStaysApartAndInsideOnAnyThreadsAndCut) {
     }
   }
   EXPECT_GT(deepest_pair, 0.0) << "no two robots ever touched";
+  std::size_t contacts = 0, with_world = 0;
+  for (const SimEvent& e : whole.events()) {
+    contacts += e.event == "contact" ? 1 : 0;
+    with_world += e.event == "contact" && e.with && !whole.has_robot(*e.with) ? 1 : 0;
+  }
+  EXPECT_GT(contacts, 20u);
+  EXPECT_GT(with_world, 5u);
   EXPECT_LE(deepest_pair, pair_bound);
   EXPECT_LE(deepest_wall, wall_bound);
 }
@@ -119,6 +128,22 @@ TEST(ContactSimulation, HeadOnRobotsMeetAndStayApart) {
                                                    (params.mu_w + params.mu_r) * params.m * params.g);
   EXPECT_LT(closest, 2 * params.body_radius) << "they never met";
   EXPECT_GE(closest, 2 * params.body_radius - bound);
+  // Events: each robot's alternate contact / separated with the other, at the same times for both.
+  std::vector<SimEvent> left_events, right_events;
+  for (const SimEvent& e : sim.events()) {
+    ASSERT_TRUE(e.event == "contact" || e.event == "separated") << e.event;
+    (e.robot == "left" ? left_events : right_events).push_back(e);
+  }
+  ASSERT_FALSE(left_events.empty());
+  ASSERT_EQ(left_events.size(), right_events.size());
+  for (std::size_t i = 0; i < left_events.size(); ++i) {
+    EXPECT_EQ(left_events[i].event, i % 2 == 0 ? "contact" : "separated");
+    EXPECT_EQ(left_events[i].with, std::optional<std::string>("right"));
+    EXPECT_EQ(right_events[i].with, std::optional<std::string>("left"));
+    EXPECT_EQ(left_events[i].t_s, right_events[i].t_s);
+    EXPECT_EQ(left_events[i].event, right_events[i].event);
+  }
+  EXPECT_EQ(left_events.back().event, "contact") << "they end pressed together";
   // Mirror images of each other about x = 0, as the scenario is.
   EXPECT_NEAR(left.x_m.back(), -right.x_m.back(), 1e-6);
   EXPECT_LT(left.x_m.back(), 0.0);
