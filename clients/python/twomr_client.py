@@ -299,10 +299,13 @@ class Client:
         """The robot's bond graph: elements, bonds, causality, states."""
         return self.call("model.describe", _params(preset=preset, drive=drive))
 
-    def sim_create(self, robots, name=None, sample_dt=None, solver=None):
-        """Creates a simulation of `robots` (robot specs); returns {sim, t, robots}."""
+    def sim_create(self, robots, name=None, sample_dt=None, solver=None, world=None):
+        """Creates a simulation of `robots` (robot specs); returns {sim, t, robots}.
+
+        `world`: walls, obstacles and the contact law (docs/protocol.md "World").
+        """
         return self.call("sim.create", _params(name=name, robots=list(robots),
-                                               sample_dt=sample_dt, solver=solver))
+                                               sample_dt=sample_dt, solver=solver, world=world))
 
     def sim_list(self):
         """{simulations: [{sim, name, t, robots, running}]}"""

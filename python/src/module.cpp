@@ -255,12 +255,14 @@ PyResult run_scenario_py(py::handle scenario_value, py::handle threads_value) {
 
 class PySimulation {
  public:
-  PySimulation(py::handle robots, py::handle sample_dt, py::handle solver, py::handle name, py::handle threads) {
+  PySimulation(py::handle robots, py::handle sample_dt, py::handle solver, py::handle name, py::handle threads,
+               py::handle world) {
     py::dict config;
     config["robots"] = robots;
     if (!sample_dt.is_none()) config["sample_dt"] = sample_dt;
     if (!solver.is_none()) config["solver"] = solver;
     if (!name.is_none()) config["name"] = name;
+    if (!world.is_none()) config["world"] = world;
     sim::SimulationConfig parsed = sim::parse_simulation_config(to_json(config, ""), "");
     const std::size_t thread_count = read_threads(threads);
     py::gil_scoped_release nogil;
@@ -408,7 +410,7 @@ constexpr const char* kRunScenarioDoc = R"doc(run_scenario(scenario, threads=1) 
 Run a scenario to its end and return its Result.
 
 scenario is a dict of the scenario file's shape (docs/protocol.md "Scenario"): {"name"?,
-"description"?, "duration", "robots", "sample_dt"?, "solver"?}, e.g. json.load() of one of
+"description"?, "duration", "robots", "sample_dt"?, "solver"?, "world"?}, e.g. json.load() of one of
 scenarios/*.json. It is checked by the same code as twomr-sim's and the server's, and the numbers
 are bit for bit those of `twomr-sim run`. threads: robots advance on that many threads; the
 result does not depend on it. The GIL is released while the scenario runs.
@@ -416,7 +418,7 @@ result does not depend on it. The GIL is released while the scenario runs.
 Raises InputError (a ValueError) naming the field at fault, e.g. "robots[0].params.m", and
 SolverError if the integrator fails.)doc";
 
-constexpr const char* kSimulationDoc = R"doc(Simulation(robots, *, sample_dt=0.01, solver=None, name="", threads=1)
+constexpr const char* kSimulationDoc = R"doc(Simulation(robots, *, sample_dt=0.01, solver=None, name="", threads=1, world=None)
 
 A simulation of several robots on one clock, as sim.create makes on the server: every robot starts
 at rest at its pose at t = 0, and a sample of each is recorded at every multiple of sample_dt.
@@ -424,7 +426,8 @@ at rest at its pose at t = 0, and a sample of each is recorded at every multiple
 robots: a list of robot specs (dicts, docs/protocol.md "Robot spec"): {"id", "preset"?, "params"?,
 "pose"?, "drive"?, "model"?, "commands"?}. solver: {"rtol"?, "atol"?, "max_step"?,
 "max_num_steps"?, "analytic_jacobian"?}. threads: the robots of one step advance on that many
-threads (the results do not depend on it).
+threads (the results do not depend on it). world: walls, obstacles and the contact law
+(docs/protocol.md "World"); without it robots pass through each other.
 
 Methods release the GIL while they integrate or draw, so several Python threads can step several
 simulations at once. One simulation may be shared by threads: its calls then run one at a time.)doc";
@@ -510,8 +513,9 @@ every sample); title: the caption (default the scenario's name). The GIL is rele
   m.def("run_scenario", &run_scenario_py, "scenario"_a, "threads"_a = 1, kRunScenarioDoc);
 
   py::class_<PySimulation>(m, "Simulation", kSimulationDoc)
-      .def(py::init<py::handle, py::handle, py::handle, py::handle, py::handle>(), "robots"_a, py::kw_only(),
-           "sample_dt"_a = py::none(), "solver"_a = py::none(), "name"_a = py::none(), "threads"_a = 1)
+      .def(py::init<py::handle, py::handle, py::handle, py::handle, py::handle, py::handle>(), "robots"_a,
+           py::kw_only(), "sample_dt"_a = py::none(), "solver"_a = py::none(), "name"_a = py::none(), "threads"_a = 1,
+           "world"_a = py::none())
       .def_property_readonly("t", &PySimulation::t, "The current sim time (s).")
       .def_property_readonly("name", &PySimulation::name, "The simulation's name.")
       .def_property_readonly("sample_dt", &PySimulation::sample_dt, "The sample interval (s).")

@@ -73,7 +73,7 @@ def test_run_scenario_does_not_depend_on_the_thread_count(path):
 
 
 def simulation_of(scenario, **extra):
-    config = {key: scenario[key] for key in ("robots", "sample_dt", "solver", "name") if key in scenario}
+    config = {key: scenario[key] for key in ("robots", "sample_dt", "solver", "name", "world") if key in scenario}
     return twomr.Simulation(**config, **extra)
 
 
