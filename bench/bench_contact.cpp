@@ -35,7 +35,7 @@ ts::SimulationConfig sparse(bool with_world) {
   ts::SimulationConfig config;
   for (int i = 0; i < 50; ++i) {
     ts::RobotSpec robot;
-    robot.id = "r" + std::to_string(i);
+    robot.id = std::string("r").append(std::to_string(i));
     robot.pose = {3.0 * (i % 10), 3.0 * (i / 10), 0.1 * i};
     const double a = 0.2 + 0.01 * (i % 7);
     robot.commands.push_back({0.0, {0.0, a, a}});
@@ -60,7 +60,7 @@ ts::SimulationConfig dense() {
   };
   for (int i = 0; i < 20; ++i) {
     ts::RobotSpec robot;
-    robot.id = "r" + std::to_string(i);
+    robot.id = std::string("r").append(std::to_string(i));
     robot.pose = {0.21 * (i % 5) - 0.42, 0.21 * (i / 5) - 0.315, 0.0};
     robot.commands.push_back({0.0, {unit(), unit(), unit()}});
     robot.commands.push_back({1.0, {unit(), unit(), unit()}});

@@ -99,7 +99,8 @@ void check_world(World& world, const std::vector<RobotSpec>& robots, const std::
 
 std::vector<std::vector<std::size_t>> contact_groups(const World& world, std::span<RobotModel* const> models,
                                                      std::span<const std::span<const double>> states,
-                                                     double sample_dt_s) {
+                                                     double sample_dt_s, std::int64_t horizon_samples) {
+  const double span_s = sample_dt_s * static_cast<double>(horizon_samples);
   const std::size_t n = models.size();
   struct Body {
     double x, y, reach;
@@ -111,7 +112,7 @@ std::vector<std::vector<std::size_t>> contact_groups(const World& world, std::sp
     const double speed = std::hypot(m.vX_m_s, m.vY_m_s);
     const double accel = (p.mu_w + p.mu_r) * p.g;
     bodies[i] = {m.pose[0], m.pose[1],
-                 p.body_radius + (2 * speed + kSlackSpeed_m_s) * sample_dt_s + 0.5 * accel * sample_dt_s * sample_dt_s};
+                 p.body_radius + (2 * speed + kSlackSpeed_m_s) * span_s + 0.5 * accel * span_s * span_s};
   }
   Groups groups(n);
   std::vector<bool> grouped(n, false);
@@ -163,7 +164,11 @@ void regroup(ContactIslands& contact, std::span<RobotModel* const> models, std::
   std::vector<std::span<const double>> states(n);
   // An island member's own integrator holds the island's state at t_s (hand_back_states).
   for (std::size_t i = 0; i < n; ++i) states[i] = own[i]->x();
-  std::vector<std::vector<std::size_t>> groups = contact_groups(contact.world, models, states, sample_dt_s);
+  // Nothing within reach for kQuietSamples samples: no island until then. Otherwise the groups of
+  // the next sample, and the next regrouping after it.
+  std::vector<std::vector<std::size_t>> groups = contact_groups(contact.world, models, states, sample_dt_s, kQuietSamples);
+  contact.regroup_after = groups.empty() ? kQuietSamples : 1;
+  if (!groups.empty()) groups = contact_groups(contact.world, models, states, sample_dt_s, 1);
 
   std::vector<Island> next;
   next.reserve(groups.size());

@@ -5,7 +5,8 @@
 // only, so it gives the same groups however a run is cut and on any number of threads:
 //   reach_i = r_i + (2 |v_i| + kSlackSpeed) dt + a_i dt^2 / 2,  a_i = (mu_w + mu_r) g
 // (the speed a robot can gain in a sample from its wheels: the ground's friction is all that pushes
-// it, besides contact, which only happens inside an island). Robots i and j are in one island when
+// it, besides contact, which only happens inside an island; see kQuietSamples for the regroupings
+// skipped when nothing is near). Robots i and j are in one island when
 // their centres are closer than reach_i + reach_j (transitively); a robot is in an island (alone if
 // need be) when an element of the world is closer than reach_i. Robots in no island stay on their
 // own integrator, untouched, exactly as without a world. An island whose members are the same as
@@ -29,6 +30,10 @@ namespace twomr::sim {
 // Added to twice a robot's speed when its reach is computed: room for what a contact inside its
 // island gives it during the sample.
 constexpr double kSlackSpeed_m_s = 0.5;
+// When no robot can reach another or an element within this many samples (the reach above with
+// their time in place of dt), the next regrouping is that many samples on: a sparse swarm then
+// advances in chunks as long as it does without a world.
+constexpr std::int64_t kQuietSamples = 32;
 
 struct Island {
   std::vector<std::size_t> members;  // robot indices, ascending
@@ -50,6 +55,7 @@ struct ContactIslands {
   std::vector<Island> islands;
   std::vector<std::ptrdiff_t> island_of;  // per robot: index into islands, or -1
   std::int64_t grouped_at = -1;           // sample index of the last regrouping
+  std::int64_t regroup_after = 1;         // samples from the last regrouping to the next
   double retired_dissipated_J = 0;        // what islands gone had dissipated
   // Per robot, what it touched at its island's last sample: robot indices and world element
   // names, sorted. Each island writes only its own members' entries.
@@ -81,7 +87,7 @@ void check_world(World& world, const std::vector<RobotSpec>& robots, const std::
 // The groups of the rule above (islands of one or more robots), given each robot's model and state.
 std::vector<std::vector<std::size_t>> contact_groups(const World& world, std::span<RobotModel* const> models,
                                                      std::span<const std::span<const double>> states,
-                                                     double sample_dt_s);
+                                                     double sample_dt_s, std::int64_t horizon_samples);
 
 // Regroups at the sample boundary t_s: `own` are the robots' own integrators, at t_s. Islands kept
 // go on; islands dissolved hand their members' states back to the robots' own integrators

@@ -324,8 +324,13 @@ void Simulation::advance_to(double t_end_s, ThreadPool* pool) {
   const std::int64_t k_end = last_sample_at_or_before(t_end_s);
   while (t_s_ < t_end_s) {
     const std::int64_t k_first = last_sample_ + 1;
-    // With a world, robots are regrouped into contact islands at every sample boundary.
-    const std::int64_t k_last = std::min(k_end, k_first + (contact_ ? 1 : kChunkSamples) - 1);
+    // With a world, robots are regrouped into contact islands at sample boundaries (every sample
+    // while anything is near): a chunk ends at the next one.
+    if (contact_) regroup_if_due();
+    const std::int64_t span =
+        contact_ ? std::clamp<std::int64_t>(contact_->grouped_at + contact_->regroup_after - last_sample_, 1, kChunkSamples)
+                 : kChunkSamples;
+    const std::int64_t k_last = std::min(k_end, k_first + span - 1);
     // With a world a chunk that takes a sample ends there, so that the regrouping at that sample
     // comes before anything after it, wherever the advance ends.
     const bool to_end = k_last == k_end && !(contact_ && k_last >= k_first);
@@ -489,6 +494,20 @@ void Simulation::advance_robot(Robot& r, std::int64_t k_first, std::int64_t k_la
   }
 }
 
+void Simulation::regroup_if_due() {
+  const double boundary = static_cast<double>(last_sample_) * config_.sample_dt_s;
+  const bool due = contact_->grouped_at < 0 || last_sample_ >= contact_->grouped_at + contact_->regroup_after;
+  if (t_s_ != boundary || !due || contact_->grouped_at == last_sample_) return;
+  std::vector<RobotModel*> models;
+  std::vector<Integrator*> own;
+  for (auto& robot : robots_) {
+    models.push_back(robot->model.get());
+    own.push_back(robot->integrator.get());
+  }
+  regroup(*contact_, models, own, t_s_, config_.sample_dt_s, solver_);
+  contact_->grouped_at = last_sample_;
+}
+
 void Simulation::advance_chunk(std::int64_t k_first, std::int64_t k_last, double t_end_s, ThreadPool* pool) {
   const std::size_t n = robots_.size();
   // With a world, the units of work are the robots in no island, then the islands.
@@ -497,13 +516,6 @@ void Simulation::advance_chunk(std::int64_t k_first, std::int64_t k_last, double
   std::pair<std::vector<std::vector<std::size_t>>, std::vector<std::vector<std::string>>> touching_before;
   if (contact_) {
     for (auto& robot : robots_) own.push_back(robot->integrator.get());
-    const double boundary = static_cast<double>(last_sample_) * config_.sample_dt_s;
-    if (t_s_ == boundary && contact_->grouped_at != last_sample_) {
-      std::vector<RobotModel*> models;
-      for (auto& robot : robots_) models.push_back(robot->model.get());
-      regroup(*contact_, models, own, t_s_, config_.sample_dt_s, solver_);
-      contact_->grouped_at = last_sample_;
-    }
     for (std::size_t i = 0; i < n; ++i) {
       if (contact_->island_of[i] < 0) units.push_back(i);
     }

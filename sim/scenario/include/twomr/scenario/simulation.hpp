@@ -192,6 +192,8 @@ class Simulation {
   // The same for a contact island (sim/scenario/src/contact_islands.hpp) and its members.
   void advance_island(Island& island, std::int64_t k_first, std::int64_t k_last, double t_end_s) const;
   void integrate_island_to(Island& island, double t_s) const;
+  // Regroups the contact islands if the simulation is at a sample boundary where that is due.
+  void regroup_if_due();
   // Adds events found while advancing, keeping the list in time order (stable among equal times);
   // events after a roll-back's time are dropped by the roll-back, not here.
   void merge_events(std::vector<SimEvent> found);
