@@ -2,6 +2,7 @@
 # scenario files that describe them; any bond graph run from a spec (bond_graph_run.hpp).
 add_library(twomr_scenario
   src/bond_graph_run.cpp
+  src/contact_islands.cpp
   src/json.cpp
   src/sample_window.cpp
   src/simulation.cpp

@@ -15,7 +15,10 @@
 #include <exception>
 #include <limits>
 #include <set>
+#include <tuple>
+#include <utility>
 
+#include "contact_islands.hpp"
 #include "sample_window.hpp"
 #include "twomr/core/format.hpp"
 #include "twomr/scenario/thread_pool.hpp"
@@ -169,6 +172,8 @@ Simulation::Simulation(SimulationConfig config) : config_(std::move(config)) {
                      [](const Command& a, const Command& b) { return a.t_s < b.t_s; });
   }
 
+  if (config_.world) check_world(*config_.world, config_.robots, params);
+
   for (std::size_t i = 0; i < config_.robots.size(); ++i) {
     const RobotSpec& spec = config_.robots[i];
     auto robot = std::make_unique<Robot>();
@@ -199,6 +204,7 @@ Simulation::Simulation(SimulationConfig config) : config_(std::move(config)) {
     ids_.push_back(spec.id);
     robots_.push_back(std::move(robot));
   }
+  if (config_.world) contact_ = std::make_unique<ContactIslands>(*config_.world, robots_.size());
 }
 
 Simulation::~Simulation() = default;
@@ -261,7 +267,13 @@ void Simulation::send_command(const std::string& robot_id, double at_s, const Co
     r.waypoints.insert(r.waypoints.end(), command.waypoints.begin(), command.waypoints.end());
   }
   if (at_s == t_s_) {
-    if (r.apply(command, at_s)) r.integrator->reinit();
+    if (r.apply(command, at_s)) {
+      r.integrator->reinit();
+      if (contact_) {
+        const std::ptrdiff_t island = contact_->island_of[index_.at(robot_id)];
+        if (island >= 0) contact_->islands[static_cast<std::size_t>(island)].integrator->reinit();
+      }
+    }
     r.commands_done_s = at_s;
   }
 }
@@ -293,8 +305,17 @@ void Simulation::advance_to(double t_end_s, ThreadPool* pool) {
   const std::int64_t k_end = last_sample_at_or_before(t_end_s);
   while (t_s_ < t_end_s) {
     const std::int64_t k_first = last_sample_ + 1;
-    const std::int64_t k_last = std::min(k_end, k_first + kChunkSamples - 1);
-    const double chunk_end = k_last == k_end ? t_end_s : static_cast<double>(k_last) * config_.sample_dt_s;
+    // With a world, robots are regrouped into contact islands at sample boundaries (every sample
+    // while anything is near): a chunk ends at the next one.
+    if (contact_) regroup_if_due();
+    const std::int64_t span =
+        contact_ ? std::clamp<std::int64_t>(contact_->grouped_at + contact_->regroup_after - last_sample_, 1, kChunkSamples)
+                 : kChunkSamples;
+    const std::int64_t k_last = std::min(k_end, k_first + span - 1);
+    // With a world a chunk that takes a sample ends there, so that the regrouping at that sample
+    // comes before anything after it, wherever the advance ends.
+    const bool to_end = k_last == k_end && !(contact_ && k_last >= k_first);
+    const double chunk_end = to_end ? t_end_s : static_cast<double>(k_last) * config_.sample_dt_s;
     advance_chunk(k_first, k_last, chunk_end, pool);
   }
 }
@@ -344,6 +365,92 @@ void Simulation::integrate_robot_to(Robot& r, double t_s) const {
   if (t_s > integrator.t()) go_to(t_s);
 }
 
+void Simulation::integrate_island_to(Island& island, double t_s) const {
+  Integrator& integrator = *island.integrator;
+  auto go_to = [&](double t_out_s) {
+    double first_output = next_sample_time(integrator.t());
+    for (std::size_t i : island.members) {
+      const Robot& r = *robots_[i];
+      if (r.control.mode != ControlMode::open_loop) {
+        first_output = std::min(first_output, snap_to_sample(tick_time(r.law, r.control.next_tick)));
+      }
+    }
+    integrator.interpolate_to(t_out_s, std::numeric_limits<double>::infinity(), first_output);
+  };
+  // integrate_robot_to's ticks and commands, for every member on the one integrator: the earliest
+  // first (the first member among equal times), within a robot the tick before its commands.
+  for (;;) {
+    double when = std::numeric_limits<double>::infinity();
+    std::size_t who = 0;
+    bool tick = false;
+    for (std::size_t m = 0; m < island.members.size(); ++m) {
+      const Robot& r = *robots_[island.members[m]];
+      const double tick_s = snap_to_sample(tick_time(r.law, r.control.next_tick));
+      const auto next_command = r.commands.upper_bound(r.commands_done_s);
+      const bool command_due = next_command != r.commands.end() && next_command->first <= t_s;
+      const bool tick_due = tick_s <= t_s && (!command_due || tick_s <= next_command->first);
+      if (!tick_due && !command_due) continue;
+      const double t_event = tick_due ? tick_s : next_command->first;
+      if (t_event < when) {
+        when = t_event;
+        who = m;
+        tick = tick_due;
+      }
+    }
+    if (when == std::numeric_limits<double>::infinity()) break;
+    Robot& r = *robots_[island.members[who]];
+    if (tick) {
+      if (when > integrator.t()) go_to(when);
+      const Vec3 wheels = r.model->observe_motion(when, island.system->member_state(integrator.x(), who)).wheel_speed_rad_s;
+      r.tick_events.clear();
+      if (control_tick(r.law, r.control, when, wheels, r.tick_events)) {
+        r.model->set_input(r.control.input);
+        integrator.reinit();
+      }
+      for (const ControlEvent& e : r.tick_events) r.chunk_events.push_back(SimEvent{when, r.spec.id, e.event, e.index, {}});
+    } else {
+      const auto next_command = r.commands.upper_bound(r.commands_done_s);
+      if (next_command->second.kind == CommandKind::input && next_command->first > integrator.t()) go_to(when);
+      if (r.apply(next_command->second, when)) integrator.reinit();
+      r.commands_done_s = when;
+    }
+  }
+  if (t_s > integrator.t()) go_to(t_s);
+}
+
+void Simulation::advance_island(Island& island, std::int64_t k_first, std::int64_t k_last, double t_end_s) const {
+  for (std::size_t i : island.members) {
+    Robot& r = *robots_[i];
+    r.chunk_samples = 0;
+    r.chunk_events.clear();
+    r.chunk_start_size = r.trajectory.size();
+    r.error = nullptr;
+  }
+  try {
+    for (std::int64_t k = k_first; k <= k_last; ++k) {
+      const double t_k = static_cast<double>(k) * config_.sample_dt_s;
+      integrate_island_to(island, t_k);
+      island.integrator->reset_step_budget();
+      const auto x = island.integrator->x();
+      for (std::size_t m = 0; m < island.members.size(); ++m) {
+        Robot& r = *robots_[island.members[m]];
+        const auto state = island.system->member_state(x, m);
+        std::copy(state.begin(), state.end(),
+                  r.chunk_states.begin() + static_cast<std::ptrdiff_t>(r.chunk_samples * state.size()));
+        r.chunk_controls[static_cast<std::size_t>(r.chunk_samples)] = r.control;
+        if (config_.record_trajectory) r.record(t_k, r.model->observe_motion(t_k, state), true);
+        ++r.chunk_samples;
+      }
+      for (ContactChange& change : contact_changes(*contact_, island, x, ids_)) {
+        robots_[change.robot]->chunk_events.push_back(SimEvent{t_k, ids_[change.robot], change.event, {}, change.with});
+      }
+    }
+    integrate_island_to(island, t_end_s);
+  } catch (...) {
+    for (std::size_t i : island.members) robots_[i]->error = std::current_exception();
+  }
+}
+
 void Simulation::advance_robot(Robot& r, std::int64_t k_first, std::int64_t k_last, double t_end_s) const {
   r.chunk_samples = 0;
   r.chunk_events.clear();
@@ -368,13 +475,44 @@ void Simulation::advance_robot(Robot& r, std::int64_t k_first, std::int64_t k_la
   }
 }
 
+void Simulation::regroup_if_due() {
+  const double boundary = static_cast<double>(last_sample_) * config_.sample_dt_s;
+  const bool due = contact_->grouped_at < 0 || last_sample_ >= contact_->grouped_at + contact_->regroup_after;
+  if (t_s_ != boundary || !due || contact_->grouped_at == last_sample_) return;
+  std::vector<RobotModel*> models;
+  std::vector<Integrator*> own;
+  for (auto& robot : robots_) {
+    models.push_back(robot->model.get());
+    own.push_back(robot->integrator.get());
+  }
+  regroup(*contact_, models, own, t_s_, config_.sample_dt_s, solver_);
+  contact_->grouped_at = last_sample_;
+}
+
 void Simulation::advance_chunk(std::int64_t k_first, std::int64_t k_last, double t_end_s, ThreadPool* pool) {
   const std::size_t n = robots_.size();
-  auto task = [&](std::size_t i) { advance_robot(*robots_[i], k_first, k_last, t_end_s); };
-  if (pool != nullptr && n > 1) {
-    pool->parallel_for(n, task);
+  // With a world, the units of work are the robots in no island, then the islands.
+  std::vector<std::size_t> units;
+  std::vector<Integrator*> own;
+  std::pair<std::vector<std::vector<std::size_t>>, std::vector<std::vector<std::string>>> touching_before;
+  if (contact_) {
+    for (auto& robot : robots_) own.push_back(robot->integrator.get());
+    for (std::size_t i = 0; i < n; ++i) {
+      if (contact_->island_of[i] < 0) units.push_back(i);
+    }
+    for (std::size_t k = 0; k < contact_->islands.size(); ++k) units.push_back(n + k);
+    touching_before = {contact_->touching_robots, contact_->touching_elements};
+  }
+  auto task = [&](std::size_t u) {
+    if (!contact_) return advance_robot(*robots_[u], k_first, k_last, t_end_s);
+    if (units[u] < n) return advance_robot(*robots_[units[u]], k_first, k_last, t_end_s);
+    advance_island(contact_->islands[units[u] - n], k_first, k_last, t_end_s);
+  };
+  const std::size_t tasks = contact_ ? units.size() : n;
+  if (pool != nullptr && tasks > 1) {
+    pool->parallel_for(tasks, task);
   } else {
-    for (std::size_t i = 0; i < n; ++i) task(i);
+    for (std::size_t u = 0; u < tasks; ++u) task(u);
   }
 
   // The failure that came first in sim time decides where everyone goes back to (the lowest
@@ -409,7 +547,13 @@ void Simulation::advance_chunk(std::int64_t k_first, std::int64_t k_last, double
       }
     }
     t_s_ = t_end_s;
+    if (contact_) hand_back_states(*contact_, own);
     return;
+  }
+  if (contact_) {
+    dissolve_all(*contact_);  // every robot goes back on its own; the next advance regroups
+    contact_->grouped_at = -1;
+    std::tie(contact_->touching_robots, contact_->touching_elements) = std::move(touching_before);
   }
 
   // Back to the last sample every robot reached: the failed robot's last one.

@@ -39,6 +39,7 @@ struct RobotParams {
   // never see them; Simulation clips every input to them.
   double V_max = 12.0;    // supply voltage: the largest armature voltage magnitude (V)
   double I_max = 5.0;     // motor current limit (A): in torque drive |tau| <= N kt I_max (N m)
+  double body_radius = 0.10;  // radius of the body's disc footprint, for contact (m)
 
   // Named access in the order of docs/model.md "Parameters".
   static const std::vector<std::string>& names();
@@ -115,6 +116,13 @@ struct RobotMotion {
   Vec3 wheel_speed_rad_s{};  // phi_dot_i of each wheel shaft
 };
 
+// The body as a rigid disc sees it, for contact (docs/model.md "Contact between bodies").
+struct BodyMotion {
+  Pose pose{};                 // [X m, Y m, theta rad]
+  double vX_m_s = 0, vY_m_s = 0;  // centre's velocity, world frame
+  double omega_rad_s = 0;      // yaw rate
+};
+
 // One robot as an ODE. The input is the wheel-shaft torque (N m) in torque drive or the armature
 // voltage (V) in voltage drive, held constant until the next set_input.
 class RobotModel : public OdeSystem {
@@ -133,6 +141,11 @@ class RobotModel : public OdeSystem {
     const RobotObservation o = observe(t, x);
     return {o.pose, o.velocity, o.wheel_speed_rad_s};
   }
+  // The body's port to the world: its pose and velocity, and what an external force (world frame,
+  // through the centre) and yaw torque add to xdot. Each model writes it in its own frame.
+  virtual BodyMotion body_motion(std::span<const double> x) const = 0;
+  virtual void add_body_wrench(std::span<const double> x, std::span<double> xdot, double force_X_N,
+                               double force_Y_N, double torque_z_Nm) const = 0;
 };
 
 // Builds a validated model; throws InputError naming the parameter at fault. Bond-graph robots of

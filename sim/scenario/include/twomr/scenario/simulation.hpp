@@ -20,10 +20,13 @@
 #include "twomr/ode/integrator.hpp"
 #include "twomr/robot/controller.hpp"
 #include "twomr/robot/robot.hpp"
+#include "twomr/robot/world.hpp"
 
 namespace twomr::sim {
 
 class ThreadPool;
+struct ContactIslands;
+struct Island;
 
 // What a command sets (docs/protocol.md "Command"): the wheels' input directly (open loop), a
 // body velocity for the controller, or a path for its follower.
@@ -57,6 +60,9 @@ struct SimulationConfig {
   SolverOptions solver;
   std::vector<RobotSpec> robots;
   bool record_trajectory = true;  // false keeps only the current state (large batch benchmarks)
+  // Walls, obstacles and the contact law (docs/model.md "Contact between bodies"). Without one,
+  // robots pass through each other as they always have, on exactly the same path.
+  std::optional<World> world;
 };
 
 // What the robot's firmware shows (docs/protocol.md "Robot state").
@@ -193,6 +199,11 @@ class Simulation {
   void advance_robot(Robot& robot, std::int64_t k_first, std::int64_t k_last, double t_end_s) const;
   // Takes robot r to t_s: exact stops at its command times on the way, then dense output at t_s.
   void integrate_robot_to(Robot& robot, double t_s) const;
+  // The same for a contact island (sim/scenario/src/contact_islands.hpp) and its members.
+  void advance_island(Island& island, std::int64_t k_first, std::int64_t k_last, double t_end_s) const;
+  void integrate_island_to(Island& island, double t_s) const;
+  // Regroups the contact islands if the simulation is at a sample boundary where that is due.
+  void regroup_if_due();
   // Adds events found while advancing, keeping the list in time order (stable among equal times);
   // events after a roll-back's time are dropped by the roll-back, not here.
   void merge_events(std::vector<SimEvent> found);
@@ -204,6 +215,7 @@ class Simulation {
   std::map<std::string, std::size_t> index_;  // robot id -> position in robots_
   double t_s_ = 0;
   std::int64_t last_sample_ = 0;  // k of the last sample all robots reached (at k * sample_dt)
+  std::unique_ptr<ContactIslands> contact_;  // with a world only; destroyed before the robots
   std::vector<SimEvent> events_;  // in time order
 };
 

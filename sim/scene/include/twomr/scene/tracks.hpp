@@ -16,9 +16,9 @@ inline Waypoint waypoint_from(const sim::Waypoint& w) {
   return out;
 }
 
-// The robot's geometry (L, r_w) comes from its resolved parameters; the body outline is the
-// renderer's default, since the model has no body radius. The odometry is the firmware's dead
-// reckoning, sampled with the true pose; `waypoints` are those of the robot's path commands.
+// The robot's geometry (L, r_w, the body's footprint radius) comes from its resolved parameters.
+// The odometry is the firmware's dead reckoning, sampled with the true pose; `waypoints` are those
+// of the robot's path commands.
 inline RobotTrack track_from(const sim::Trajectory& trajectory, const sim::RobotSpec& spec,
                              const std::vector<sim::Waypoint>& waypoints) {
   const sim::RobotParams params = sim::resolve_params(spec);
@@ -29,6 +29,7 @@ inline RobotTrack track_from(const sim::Trajectory& trajectory, const sim::Robot
   track.theta_rad = trajectory.theta_rad;
   track.wheel_distance_m = params.L;
   track.wheel_radius_m = params.rw;
+  track.body_radius_m = params.body_radius;
   track.odometry_x_m = trajectory.odometry_x_m;
   track.odometry_y_m = trajectory.odometry_y_m;
   for (const sim::Waypoint& w : waypoints) track.waypoints.push_back(waypoint_from(w));
