@@ -423,7 +423,7 @@ void Simulation::advance_island(Island& island, std::int64_t k_first, std::int64
     Robot& r = *robots_[i];
     r.chunk_samples = 0;
     r.chunk_events.clear();
-    r.chunk_start_size = r.trajectory.size();
+    r.chunk_start_size = r.samples.recorded();
     r.error = nullptr;
   }
   try {
