@@ -98,6 +98,14 @@ struct Simulation::Robot {
 
 Simulation::Simulation(SimulationConfig config) : config_(std::move(config)) {
   require_positive(config_.sample_dt_s, "sample_dt");
+  if (!(std::isfinite(config_.checkpoint_interval_s) && config_.checkpoint_interval_s >= 0)) {
+    throw InputError("checkpoint_interval", "checkpoint_interval must be finite and >= 0 (got " +
+                                                format_number(config_.checkpoint_interval_s) + ")");
+  }
+  if (config_.checkpoint_interval_s > 0) {
+    checkpoint_every_ = std::max<std::int64_t>(
+        1, std::llround(std::min(config_.checkpoint_interval_s / config_.sample_dt_s, 1e15)));
+  }
   try {
     solver_ = ValidSolverOptions::check(config_.solver);
   } catch (const InputError& e) {
@@ -230,9 +238,19 @@ void Simulation::advance_to(double t_end_s, ThreadPool* pool) {
   const std::int64_t k_end = last_sample_at_or_before(t_end_s);
   while (t_s_ < t_end_s) {
     const std::int64_t k_first = last_sample_ + 1;
-    const std::int64_t k_last = std::min(k_end, k_first + kChunkSamples - 1);
-    const double chunk_end = k_last == k_end ? t_end_s : static_cast<double>(k_last) * config_.sample_dt_s;
+    std::int64_t k_last = std::min(k_end, k_first + kChunkSamples - 1);
+    // A checkpoint ends its chunk, exactly at its sample, so every robot stands there together.
+    bool at_checkpoint = false;
+    if (checkpoint_every_ > 0 && k_last >= k_first) {
+      const std::int64_t next_checkpoint = (k_first + checkpoint_every_ - 1) / checkpoint_every_ * checkpoint_every_;
+      if (next_checkpoint <= k_last) {
+        k_last = next_checkpoint;
+        at_checkpoint = true;
+      }
+    }
+    const double chunk_end = k_last == k_end && !at_checkpoint ? t_end_s : static_cast<double>(k_last) * config_.sample_dt_s;
     advance_chunk(k_first, k_last, chunk_end, pool);
+    if (at_checkpoint && checkpoint_listener_) checkpoint_listener_(*this);
   }
 }
 
@@ -269,6 +287,9 @@ void Simulation::advance_robot(Robot& r, std::int64_t k_first, std::int64_t k_la
       std::copy(x.begin(), x.end(), r.chunk_states.begin() + static_cast<std::ptrdiff_t>(r.chunk_samples * n));
       if (config_.record_trajectory) r.record(t_k, r.model->observe_motion(t_k, x), true);
       ++r.chunk_samples;
+      // The multistep history starts again here whether or not anyone restores, so a restore
+      // from this sample's state is the same run (restore() re-initialises the same way).
+      if (checkpoint_every_ > 0 && k % checkpoint_every_ == 0) r.integrator->reinit();
     }
     integrate_robot_to(r, t_end_s);
   } catch (...) {
@@ -377,6 +398,71 @@ std::vector<Trajectory> Simulation::trajectories(double since_s, std::size_t str
 
 IntegratorStats Simulation::stats(const std::string& robot_id) const {
   return robot(robot_id).integrator->stats();
+}
+
+SimulationCheckpoint Simulation::checkpoint() const {
+  SimulationCheckpoint out;
+  out.t_s = t_s_;
+  out.sample = last_sample_;
+  out.robots.reserve(robots_.size());
+  for (const auto& robot : robots_) {
+    RobotCheckpoint r;
+    const auto x = robot->integrator->x();
+    r.x.assign(x.begin(), x.end());
+    // The command in force now and the ones after it: older ones can no longer matter.
+    auto it = robot->commands.upper_bound(t_s_);
+    if (it != robot->commands.begin()) --it;
+    for (; it != robot->commands.end(); ++it) r.commands.emplace_back(it->first, it->second);
+    out.robots.push_back(std::move(r));
+  }
+  return out;
+}
+
+void Simulation::restore(const SimulationCheckpoint& checkpoint) {
+  if (checkpoint.robots.size() != robots_.size()) {
+    throw std::invalid_argument("the checkpoint holds " + std::to_string(checkpoint.robots.size()) +
+                                " robots, the simulation " + std::to_string(robots_.size()));
+  }
+  if (!std::isfinite(checkpoint.t_s) || checkpoint.t_s < 0 || checkpoint.sample < 0 ||
+      last_sample_at_or_before(checkpoint.t_s) != checkpoint.sample) {
+    throw std::invalid_argument("the checkpoint's time " + format_number(checkpoint.t_s) + " s and sample " +
+                                std::to_string(checkpoint.sample) + " do not agree");
+  }
+  for (std::size_t i = 0; i < robots_.size(); ++i) {
+    const RobotCheckpoint& saved = checkpoint.robots[i];
+    if (saved.x.size() != robots_[i]->sample_state.size()) {
+      throw std::invalid_argument("robot '" + ids_[i] + "': the checkpoint's state has " +
+                                  std::to_string(saved.x.size()) + " entries, the model " +
+                                  std::to_string(robots_[i]->sample_state.size()));
+    }
+    for (double v : saved.x) {
+      if (!std::isfinite(v)) throw std::invalid_argument("robot '" + ids_[i] + "': the checkpoint's state is not finite");
+    }
+    for (const auto& [t, value] : saved.commands) {
+      if (!std::isfinite(t)) throw std::invalid_argument("robot '" + ids_[i] + "': a command time is not finite");
+      validate_value(value, "commands");
+    }
+  }
+  for (std::size_t i = 0; i < robots_.size(); ++i) {
+    Robot& r = *robots_[i];
+    const RobotCheckpoint& saved = checkpoint.robots[i];
+    r.commands.clear();
+    for (const auto& [t, value] : saved.commands) r.commands[t] = value;
+    r.model->set_input(r.input_at(checkpoint.t_s));
+    r.sample_state = saved.x;
+    r.integrator->reset(checkpoint.t_s, saved.x);
+    r.cut_trajectory(0);
+    const double t_sample = static_cast<double>(checkpoint.sample) * config_.sample_dt_s;
+    if (config_.record_trajectory && t_sample == checkpoint.t_s) {
+      r.record(t_sample, r.model->observe_motion(t_sample, saved.x), true);
+    }
+  }
+  t_s_ = checkpoint.t_s;
+  last_sample_ = checkpoint.sample;
+}
+
+void Simulation::on_checkpoint(std::function<void(const Simulation&)> listener) {
+  checkpoint_listener_ = std::move(listener);
 }
 
 ScenarioResult run_scenario(const Scenario& scenario, ThreadPool* pool,

@@ -1,5 +1,6 @@
 add_executable(twomr_scenario_tests
   json_test.cpp
+  sim_log_test.cpp
   simulation_test.cpp
   thread_pool_test.cpp)
 target_link_libraries(twomr_scenario_tests PRIVATE twomr_scenario GTest::gtest_main)

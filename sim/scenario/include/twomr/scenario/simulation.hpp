@@ -14,6 +14,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "twomr/core/format.hpp"
@@ -39,12 +40,20 @@ struct RobotSpec {
   std::vector<Command> commands;  // any order in the spec; sorted on creation
 };
 
+// docs/performance.md ("Durability") measures the cost of a re-init against the replay it bounds.
+inline constexpr double kDefaultCheckpointInterval_s = 60.0;
+
 struct SimulationConfig {
   std::string name;
   double sample_dt_s = 0.01;
   SolverOptions solver;
   std::vector<RobotSpec> robots;
   bool record_trajectory = true;  // false keeps only the current state (large batch benchmarks)
+  // Every robot's integrator is re-initialised at the sample nearest each multiple of this sim
+  // time (s), so that a replay from the state kept there gives the same bits as the run that went
+  // on (docs/protocol.md "Durability"); 0 turns checkpoints off. The default is the measured
+  // choice of docs/performance.md ("Durability").
+  double checkpoint_interval_s = kDefaultCheckpointInterval_s;
 };
 
 struct RobotState {
@@ -76,6 +85,20 @@ class UnknownRobot : public std::invalid_argument {
 
  private:
   std::string id_;
+};
+
+// The exact state of a simulation where its integrators have just been re-initialised (a
+// checkpoint): restoring it there continues bit for bit like the run that went on. Everything that
+// changes as a simulation runs belongs here (a controller's state too).
+struct RobotCheckpoint {
+  std::vector<double> x;                          // the model's state vector at t (units per model)
+  std::vector<std::pair<double, Vec3>> commands;  // the command in force at t, then those scheduled after
+};
+
+struct SimulationCheckpoint {
+  double t_s = 0;
+  std::int64_t sample = 0;               // k of the last sample (at k * sample_dt)
+  std::vector<RobotCheckpoint> robots;   // in robot_ids() order
 };
 
 class Simulation {
@@ -120,6 +143,18 @@ class Simulation {
   std::vector<Trajectory> trajectories(double since_s = 0, std::size_t stride = 1) const;
   IntegratorStats stats(const std::string& robot_id) const;
 
+  // The state now (at a checkpoint time, exact: see SimulationCheckpoint); any time for hashing.
+  SimulationCheckpoint checkpoint() const;
+  // Puts every robot at the checkpoint's state and re-initialises its integrator there. The
+  // trajectory starts again with the checkpoint's sample (older ones are the log's to replay).
+  // Throws std::invalid_argument if it does not fit this simulation's robots.
+  void restore(const SimulationCheckpoint& checkpoint);
+  // Called on the advancing thread at every checkpoint time passed (after every robot got there).
+  void on_checkpoint(std::function<void(const Simulation&)> listener);
+  // Samples between checkpoints (0: none).
+  std::int64_t checkpoint_every() const { return checkpoint_every_; }
+  double checkpoint_interval() const { return config_.checkpoint_interval_s; }
+
  private:
   struct Robot;
   Robot& robot(const std::string& id) const;  // throws UnknownRobot
@@ -143,6 +178,8 @@ class Simulation {
   std::map<std::string, std::size_t> index_;  // robot id -> position in robots_
   double t_s_ = 0;
   std::int64_t last_sample_ = 0;  // k of the last sample all robots reached (at k * sample_dt)
+  std::int64_t checkpoint_every_ = 0;  // samples between checkpoints; 0: none
+  std::function<void(const Simulation&)> checkpoint_listener_;
 };
 
 // A scenario file (docs/protocol.md "Scenario"): a simulation config plus a duration.

@@ -1,0 +1,161 @@
+#pragma once
+// The log of a simulation, its source of truth (docs/protocol.md "Durability"): how it was made
+// (robots, parameters, solver, sample_dt, checkpoint interval, program and protocol versions),
+// then one record per line: every command with the sim time it was given at, every advance with
+// the time it reached and the state hash there, and the exact state at every checkpoint. Replaying
+// it (replay_log) rebuilds the simulation bit for bit and checks every recorded hash on the way;
+// from the last checkpoint, a replay costs at most one checkpoint interval of simulated time,
+// whatever the simulation's age.
+//
+// Format, version kLogFormat: JSON Lines. Line 1 is the header
+//   {"twomr_log": 1, "program": "0.1.0", "protocol": 1, "checkpoint_interval": 60, "config": {sim.create's params}}
+// and every later line one record, with "t" the sim time it applies at:
+//   {"command": {"robot", "at", "torque" | "voltage"}, "t"}           Simulation::command
+//   {"advance": target, "t": reached, "failed"?: true, "hash", "robots": [robot hash]}
+//   {"checkpoint": {"sample", "robots": [{"x": [...], "commands": [[t, [v1, v2, v3]], ...]}]}, "t"}
+// Numbers are written so that they read back bit for bit. A new kind of command (one more
+// Simulation method that changes inputs) is one more member of "command" written by
+// SimLog::command's siblings and read by replay_log's apply_command.
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "twomr/scenario/simulation.hpp"
+
+namespace twomr::sim {
+
+class ThreadPool;
+
+inline constexpr int kLogFormat = 1;
+inline constexpr int kSnapshotFormat = 1;
+
+// This build's version ("0.1.0"): a log from another one is refused.
+std::string program_version();
+
+// The state hash of docs/protocol.md "Durability": SHA-256 over t, the last sample, and for every
+// robot its id, its state vector, the input in force and the commands scheduled after t (their
+// bits). `robots` holds each robot's own digest, shortened to 16 hex digits, for replay's report.
+struct StateHash {
+  std::string state;                // 64 hex digits
+  std::vector<std::string> robots;  // 16 hex digits each, in robot_ids() order
+};
+StateHash hash_state(const Simulation& sim);
+std::string state_hash(const Simulation& sim);
+
+// A log that cannot be read or replayed, naming its line (1-based: the header is line 1).
+class LogError : public std::runtime_error {
+ public:
+  LogError(std::size_t line, const std::string& what);
+  std::size_t line() const { return line_; }
+
+ private:
+  std::size_t line_;
+};
+
+// Where a replay first gives other bits than the log recorded: the line, the time and the robot
+// (empty when it is not one robot's state that differs, e.g. the time reached).
+class Divergence : public LogError {
+ public:
+  Divergence(std::size_t line, double t_s, std::string robot, const std::string& what);
+  double t_s() const { return t_s_; }
+  const std::string& robot() const { return robot_; }
+
+ private:
+  double t_s_;
+  std::string robot_;
+};
+
+class SimLog {
+ public:
+  // A new log for a simulation just made (at t = 0) from the config it was made from.
+  SimLog(const Simulation& sim, int protocol_version);
+  SimLog() = default;  // empty, to be assigned
+  // Reads a log from its lines (a state directory's file, a snapshot's entries): the header is
+  // checked (format, program version, config), the records only for their framing here (objects
+  // of a known kind, with a time), and fully by replay_log. Throws LogError.
+  static SimLog from_lines(std::vector<std::string> lines);
+
+  // ---- Records; the simulation as it is just after the change. ----
+  // Call flush() before changing the simulation, so that an advance not yet recorded comes first.
+  void command(const Simulation& sim, const std::string& robot, double at_s, const Vec3& value);
+  // One Simulation::advance_to(target_s) call. A successful one is coalesced with the following
+  // ones until flush(); a failed one (SolverError) is recorded at once.
+  void advanced(const Simulation& sim, double target_s, bool failed);
+  void checkpoint(const Simulation& sim);  // from Simulation::on_checkpoint
+  // Records the coalesced advance, if any (with the hash now); false if there was none.
+  bool flush(const Simulation& sim);
+  // Listens to the simulation's checkpoints (the log must outlive it, or be detached by another).
+  void attach(Simulation& sim);
+
+  const std::vector<std::string>& lines() const { return lines_; }
+  const nlohmann::json& header() const { return header_; }
+  // The config the simulation was made from (validated, as sim.create would).
+  SimulationConfig config() const;
+  // Lines of the checkpoints (0-based indices into lines()), in order.
+  const std::vector<std::size_t>& checkpoint_lines() const { return checkpoints_; }
+  // The time of a line's record (line index 0-based, not the header).
+  double record_time(std::size_t index) const;
+  // The earliest time a replay can start from: 0, or the first record's when it is a checkpoint
+  // (a snapshot's log).
+  double earliest_t() const;
+
+  // The first `count` lines (the header included): the log of a fork up to a point.
+  SimLog prefix(std::size_t count) const;
+
+  // {"format": "twomr-snapshot", "version", "t", "state_hash", "log": [the header, the last
+  // checkpoint, the records after it]}: self-contained, bounded by one checkpoint interval.
+  nlohmann::json snapshot(const Simulation& sim) const;
+
+ private:
+  void append(const nlohmann::json& record);
+  void index_line(std::size_t index);
+
+  nlohmann::json header_;
+  std::vector<std::string> lines_;
+  std::vector<std::size_t> checkpoints_;
+  std::optional<double> pending_target_s_;
+};
+
+// A snapshot read and checked at the boundary (sim.create {snapshot}): field errors are
+// InputErrors naming "snapshot...." paths.
+struct Snapshot {
+  SimLog log;
+  double t_s = 0;
+  std::string state_hash;
+};
+Snapshot parse_snapshot(const nlohmann::json& j, const std::string& path = "snapshot");
+
+struct Replay {
+  std::unique_ptr<Simulation> simulation;
+  std::size_t lines_used = 0;  // lines of the log replayed (the header included)
+  bool cut = false;            // the last advance replayed was cut short at until_s
+};
+
+enum class ReplayFrom { start, last_checkpoint };
+
+// Rebuilds the simulation from its log up to until_s (default: its end), from the last checkpoint
+// at or before until_s or from the start, checking every hash and checkpoint on the way.
+// Throws Divergence at the first record that gives other bits, LogError for a record that cannot
+// be applied, std::invalid_argument for an until_s before earliest_t().
+Replay replay_log(const SimLog& log, ReplayFrom from, double until_s = std::numeric_limits<double>::infinity(),
+                  ThreadPool* pool = nullptr);
+
+// A log file's text split into lines. A last line without its newline is a torn write (the
+// process died in it): it is left out and counted in torn_bytes; good_bytes is where the file
+// should be cut to go on appending.
+struct LogText {
+  std::vector<std::string> lines;
+  std::size_t good_bytes = 0;
+  std::size_t torn_bytes = 0;
+};
+LogText split_log_text(std::string_view text);
+
+}  // namespace twomr::sim

@@ -1,0 +1,480 @@
+// The log of a simulation: records, state hashes, snapshots and replay (sim_log.hpp).
+#include "twomr/scenario/sim_log.hpp"
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+
+#include "sha256.hpp"
+#include "twomr/core/errors.hpp"
+#include "twomr/core/format.hpp"
+#include "twomr/core/json_reader.hpp"
+#include "twomr/scenario/json.hpp"
+
+#ifndef TWOMR_VERSION
+#define TWOMR_VERSION "0.0.0"
+#endif
+
+namespace twomr::sim {
+namespace {
+
+using nlohmann::json;
+using detail::Sha256;
+
+std::string line_text(std::size_t line) { return "line " + std::to_string(line); }
+
+// sim.create's params for the simulation as it was made, so that parse_simulation_config reads
+// them back into the same config.
+json config_json(const Simulation& sim) {
+  json robots = json::array();
+  for (const std::string& id : sim.robot_ids()) {
+    const RobotSpec& spec = sim.robot_spec(id);
+    json params = json::object();
+    for (const auto& [name, value] : spec.params) params[name] = value;
+    json commands = json::array();
+    const std::string key = to_string(spec.drive);
+    for (const Command& command : spec.commands) commands.push_back(json{{"t", command.t_s}, {key, command.value}});
+    robots.push_back(json{{"id", spec.id},
+                          {"preset", spec.preset},
+                          {"params", params},
+                          {"pose", spec.pose},
+                          {"drive", key},
+                          {"model", to_string(spec.model)},
+                          {"commands", commands}});
+  }
+  const SolverOptions& solver = sim.solver();
+  json solver_json{{"rtol", solver.rtol},
+                   {"atol", solver.atol},
+                   {"max_num_steps", solver.max_num_steps},
+                   {"analytic_jacobian", solver.analytic_jacobian}};
+  solver_json["max_step"] = solver.max_step_s > 0 ? json(solver.max_step_s) : json(nullptr);
+  return json{{"name", sim.name()}, {"sample_dt", sim.sample_dt()}, {"solver", solver_json}, {"robots", robots}};
+}
+
+json checkpoint_json(const SimulationCheckpoint& checkpoint) {
+  json robots = json::array();
+  for (const RobotCheckpoint& robot : checkpoint.robots) {
+    json commands = json::array();
+    for (const auto& [t, value] : robot.commands) commands.push_back(json{t, value});
+    robots.push_back(json{{"x", robot.x}, {"commands", commands}});
+  }
+  return json{{"sample", checkpoint.sample}, {"robots", robots}};
+}
+
+SimulationCheckpoint parse_checkpoint(const json& record, std::size_t line) {
+  try {
+    SimulationCheckpoint out;
+    out.t_s = record.at("t").get<double>();
+    const json& body = record.at("checkpoint");
+    out.sample = body.at("sample").get<std::int64_t>();
+    for (const json& robot : body.at("robots")) {
+      RobotCheckpoint r;
+      r.x = robot.at("x").get<std::vector<double>>();
+      for (const json& command : robot.at("commands")) {
+        r.commands.emplace_back(command.at(0).get<double>(), command.at(1).get<Vec3>());
+      }
+      out.robots.push_back(std::move(r));
+    }
+    return out;
+  } catch (const json::exception& e) {
+    throw LogError(line, "a checkpoint that cannot be read: " + std::string(e.what()));
+  }
+}
+
+bool same_bits(double a, double b) { return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b); }
+
+bool same_robot(const RobotCheckpoint& a, const RobotCheckpoint& b) {
+  if (a.x.size() != b.x.size() || a.commands.size() != b.commands.size()) return false;
+  for (std::size_t i = 0; i < a.x.size(); ++i) {
+    if (!same_bits(a.x[i], b.x[i])) return false;
+  }
+  for (std::size_t i = 0; i < a.commands.size(); ++i) {
+    if (!same_bits(a.commands[i].first, b.commands[i].first)) return false;
+    for (std::size_t k = 0; k < 3; ++k) {
+      if (!same_bits(a.commands[i].second[k], b.commands[i].second[k])) return false;
+    }
+  }
+  return true;
+}
+
+// The time at the end of a record's line: every record is written with its keys sorted, and
+// "t" sorts last ({"advance": ..., "t": T}), so the time is read without parsing the line.
+std::optional<double> tail_time(const std::string& line) {
+  const auto key = line.rfind("\"t\":");
+  if (key == std::string::npos || line.empty() || line.back() != '}') return std::nullopt;
+  const char* begin = line.c_str() + key + 4;
+  char* end = nullptr;
+  const double t = std::strtod(begin, &end);
+  if (end == begin || *end != '}' || end + 1 != line.c_str() + line.size() || !std::isfinite(t)) return std::nullopt;
+  return t;
+}
+
+json parse_line(const std::string& text, std::size_t line) {
+  try {
+    json record = json::parse(text);
+    if (!record.is_object()) throw LogError(line, "a record must be a JSON object");
+    return record;
+  } catch (const json::exception& e) {
+    throw LogError(line, "not JSON: " + std::string(e.what()));
+  }
+}
+
+}  // namespace
+
+std::string program_version() { return TWOMR_VERSION; }
+
+LogError::LogError(std::size_t line, const std::string& what) : std::runtime_error(line_text(line) + ": " + what), line_(line) {}
+
+Divergence::Divergence(std::size_t line, double t_s, std::string robot, const std::string& what)
+    : LogError(line, what), t_s_(t_s), robot_(std::move(robot)) {}
+
+StateHash hash_state(const Simulation& sim) {
+  const SimulationCheckpoint now = sim.checkpoint();
+  StateHash out;
+  Sha256 all;
+  all.update("twomr-state-1");
+  all.update_double(now.t_s);
+  all.update_u64(static_cast<std::uint64_t>(now.sample));
+  all.update_u64(now.robots.size());
+  for (std::size_t i = 0; i < now.robots.size(); ++i) {
+    const RobotCheckpoint& robot = now.robots[i];
+    const std::string& id = sim.robot_ids()[i];
+    Sha256 one;
+    one.update_u64(id.size());
+    one.update(id);
+    one.update_double(now.t_s);
+    one.update_u64(robot.x.size());
+    for (double v : robot.x) one.update_double(v);
+    // What acts from t on: the input in force (not when it was given) and what is scheduled.
+    Vec3 in_force{};
+    std::size_t first_later = 0;
+    if (!robot.commands.empty() && robot.commands.front().first <= now.t_s) {
+      in_force = robot.commands.front().second;
+      first_later = 1;
+    }
+    for (double v : in_force) one.update_double(v);
+    one.update_u64(robot.commands.size() - first_later);
+    for (std::size_t j = first_later; j < robot.commands.size(); ++j) {
+      one.update_double(robot.commands[j].first);
+      for (double v : robot.commands[j].second) one.update_double(v);
+    }
+    const auto digest = one.finish();
+    all.update(digest.data(), digest.size());
+    out.robots.push_back(detail::to_hex(digest.data(), 8));
+  }
+  const auto digest = all.finish();
+  out.state = detail::to_hex(digest.data(), digest.size());
+  return out;
+}
+
+std::string state_hash(const Simulation& sim) { return hash_state(sim).state; }
+
+// ---- SimLog ----
+
+SimLog::SimLog(const Simulation& sim, int protocol_version) {
+  header_ = json{{"twomr_log", kLogFormat},
+                 {"program", program_version()},
+                 {"protocol", protocol_version},
+                 {"checkpoint_interval", sim.checkpoint_interval()},
+                 {"config", config_json(sim)}};
+  lines_.push_back(header_.dump());
+}
+
+SimLog SimLog::from_lines(std::vector<std::string> lines) {
+  if (lines.empty()) throw LogError(1, "the log is empty (no header)");
+  SimLog log;
+  log.header_ = parse_line(lines[0], 1);
+  const json& h = log.header_;
+  if (!h.contains("twomr_log") || !h["twomr_log"].is_number_integer()) {
+    throw LogError(1, "not a twomr log (the header has no \"twomr_log\" format number)");
+  }
+  if (h["twomr_log"].get<long long>() != kLogFormat) {
+    throw LogError(1, "log format " + h["twomr_log"].dump() + ", this build reads format " + std::to_string(kLogFormat));
+  }
+  if (!h.contains("program") || !h["program"].is_string()) throw LogError(1, "the header names no program version");
+  if (h["program"].get<std::string>() != program_version()) {
+    throw LogError(1, "written by twomr " + h["program"].get<std::string>() + ", this is twomr " + program_version() +
+                          ": replay it with the build that wrote it");
+  }
+  if (!h.contains("checkpoint_interval") || !h["checkpoint_interval"].is_number() || !h.contains("config")) {
+    throw LogError(1, "the header lacks checkpoint_interval or config");
+  }
+  log.lines_ = std::move(lines);
+  try {
+    (void)log.config();
+  } catch (const std::exception& e) {
+    throw LogError(1, std::string("config: ") + e.what());
+  }
+  for (std::size_t i = 1; i < log.lines_.size(); ++i) log.index_line(i);
+  return log;
+}
+
+void SimLog::index_line(std::size_t index) {
+  const std::string& line = lines_[index];
+  const bool known = line.rfind("{\"advance\":", 0) == 0 || line.rfind("{\"command\":", 0) == 0 ||
+                     line.rfind("{\"checkpoint\":", 0) == 0;
+  if (!known || !tail_time(line)) {
+    throw LogError(index + 1, "not a log record (an advance, a command or a checkpoint ending with its time t)");
+  }
+  if (line.rfind("{\"checkpoint\":", 0) == 0) checkpoints_.push_back(index);
+}
+
+SimulationConfig SimLog::config() const {
+  SimulationConfig config = parse_simulation_config(header_.at("config"), "config");
+  config.checkpoint_interval_s = header_.at("checkpoint_interval").get<double>();
+  return config;
+}
+
+double SimLog::record_time(std::size_t index) const { return *tail_time(lines_.at(index)); }
+
+double SimLog::earliest_t() const {
+  if (lines_.size() > 1 && !checkpoints_.empty() && checkpoints_.front() == 1) return record_time(1);
+  return 0.0;
+}
+
+void SimLog::append(const json& record) {
+  lines_.push_back(record.dump());
+  index_line(lines_.size() - 1);
+}
+
+void SimLog::command(const Simulation& sim, const std::string& robot, double at_s, const Vec3& value) {
+  append(json{{"command", json{{"robot", robot}, {"at", at_s}, {to_string(sim.drive(robot)), value}}}, {"t", sim.t()}});
+}
+
+void SimLog::advanced(const Simulation& sim, double target_s, bool failed) {
+  if (!failed) {
+    pending_target_s_ = target_s;
+    return;
+  }
+  pending_target_s_.reset();
+  const StateHash hash = hash_state(sim);
+  append(json{{"advance", target_s}, {"t", sim.t()}, {"failed", true}, {"hash", hash.state}, {"robots", hash.robots}});
+}
+
+bool SimLog::flush(const Simulation& sim) {
+  if (!pending_target_s_) return false;
+  const double target = *pending_target_s_;
+  pending_target_s_.reset();
+  const StateHash hash = hash_state(sim);
+  append(json{{"advance", target}, {"t", sim.t()}, {"hash", hash.state}, {"robots", hash.robots}});
+  return true;
+}
+
+void SimLog::checkpoint(const Simulation& sim) {
+  const SimulationCheckpoint state = sim.checkpoint();
+  append(json{{"checkpoint", checkpoint_json(state)}, {"t", state.t_s}});
+}
+
+void SimLog::attach(Simulation& sim) {
+  sim.on_checkpoint([this](const Simulation& s) { checkpoint(s); });
+}
+
+SimLog SimLog::prefix(std::size_t count) const {
+  SimLog out;
+  out.header_ = header_;
+  out.lines_.assign(lines_.begin(), lines_.begin() + static_cast<std::ptrdiff_t>(std::min(count, lines_.size())));
+  for (std::size_t index : checkpoints_) {
+    if (index < out.lines_.size()) out.checkpoints_.push_back(index);
+  }
+  return out;
+}
+
+json SimLog::snapshot(const Simulation& sim) const {
+  json entries = json::array();
+  entries.push_back(header_);
+  const std::size_t from = checkpoints_.empty() ? 1 : checkpoints_.back();
+  for (std::size_t i = from; i < lines_.size(); ++i) entries.push_back(parse_line(lines_[i], i + 1));
+  return json{{"format", "twomr-snapshot"},
+              {"version", kSnapshotFormat},
+              {"t", sim.t()},
+              {"state_hash", state_hash(sim)},
+              {"log", std::move(entries)}};
+}
+
+Snapshot parse_snapshot(const json& j, const std::string& path) {
+  JsonReader reader(j, path, "snapshot");
+  const JsonValue format = reader.required("format");
+  if (format.string() != "twomr-snapshot") format.fail("must be \"twomr-snapshot\"");
+  const JsonValue version = reader.required("version");
+  if (version.integer() != kSnapshotFormat) {
+    version.fail("is " + version.json().dump() + "; this build reads snapshot version " + std::to_string(kSnapshotFormat));
+  }
+  Snapshot out{SimLog(), 0.0, ""};
+  out.t_s = reader.required("t").at_least(0);
+  out.state_hash = reader.required("state_hash").nonempty_string();
+  std::vector<std::string> lines;
+  const JsonValue log = reader.required("log");
+  for (const JsonValue& entry : log.elements("log records")) {
+    if (!entry.json().is_object()) entry.fail("must be an object (a log record)");
+    lines.push_back(entry.json().dump());
+  }
+  reader.finish();
+  try {
+    out.log = SimLog::from_lines(std::move(lines));
+  } catch (const LogError& e) {
+    const std::string where = log.path() + "[" + std::to_string(e.line() - 1) + "]";
+    std::string message = e.what();
+    message = where + message.substr(message.find(':'));
+    throw InputError(where, message);
+  }
+  return out;
+}
+
+// ---- Replay ----
+
+namespace {
+
+void apply_command(Simulation& sim, const json& record, std::size_t line) {
+  const json& command = record.at("command");
+  const std::string robot = command.at("robot").get<std::string>();
+  if (!sim.has_robot(robot)) throw LogError(line, "a command for robot '" + robot + "', which the simulation has not");
+  const std::string key = to_string(sim.drive(robot));
+  if (!command.contains(key)) throw LogError(line, "a command for robot '" + robot + "' without its " + key);
+  sim.command(robot, command.at("at").get<double>(), command.at(key).get<Vec3>());
+}
+
+void check_hash(const Simulation& sim, const json& record, std::size_t line) {
+  const double t = record.at("t").get<double>();
+  if (!same_bits(sim.t(), t)) {
+    throw Divergence(line, sim.t(), "", "the replay reached t = " + format_number(sim.t()) + " s, the log t = " +
+                                            format_number(t) + " s");
+  }
+  const StateHash hash = hash_state(sim);
+  if (hash.state == record.at("hash").get<std::string>()) return;
+  const auto robots = record.at("robots").get<std::vector<std::string>>();
+  for (std::size_t i = 0; i < hash.robots.size(); ++i) {
+    if (i >= robots.size() || robots[i] != hash.robots[i]) {
+      throw Divergence(line, t, sim.robot_ids()[i],
+                       "the state diverges at t = " + format_number(t) + " s, robot '" + sim.robot_ids()[i] +
+                           "': replayed hash " + hash.robots[i] + ", logged " +
+                           (i < robots.size() ? robots[i] : std::string("none")));
+    }
+  }
+  throw Divergence(line, t, "", "the state hash at t = " + format_number(t) + " s differs from the log's");
+}
+
+}  // namespace
+
+Replay replay_log(const SimLog& log, ReplayFrom from, double until_s, ThreadPool* pool) {
+  if (std::isnan(until_s) || until_s < log.earliest_t()) {
+    throw std::invalid_argument("t = " + format_number(until_s) + " s is before the earliest time the log holds (" +
+                                format_number(log.earliest_t()) + " s)");
+  }
+  Replay out;
+  out.simulation = std::make_unique<Simulation>(log.config());
+  Simulation& sim = *out.simulation;
+  const std::vector<std::string>& lines = log.lines();
+  std::size_t i = 1;
+  std::optional<std::size_t> start;
+  for (std::size_t index : log.checkpoint_lines()) {
+    if (log.record_time(index) > until_s) break;
+    if (from == ReplayFrom::last_checkpoint || index == 1) start = index;
+  }
+  if (start) {
+    const json record = parse_line(lines[*start], *start + 1);
+    try {
+      sim.restore(parse_checkpoint(record, *start + 1));
+    } catch (const std::invalid_argument& e) {
+      throw LogError(*start + 1, std::string("a checkpoint that does not fit the simulation: ") + e.what());
+    }
+    i = *start + 1;
+  }
+  auto advance = [&](double t_s, std::size_t line) {
+    try {
+      sim.advance_to(t_s, pool);
+    } catch (const SolverError& e) {
+      throw Divergence(line, sim.t(), "", std::string("the replay failed where the log did not: ") + e.what());
+    }
+  };
+  out.lines_used = i;
+  for (; i < lines.size(); ++i) {
+    const std::size_t line = i + 1;
+    if (log.record_time(i) > until_s) break;
+    const json record = parse_line(lines[i], line);
+    try {
+      if (record.contains("advance")) {
+        const double target = record.at("advance").get<double>();
+        const double reached = record.at("t").get<double>();
+        const bool failed = record.value("failed", false);
+        if (until_s < std::max(target, reached) && !failed) {
+          advance(until_s, line);
+          out.cut = true;
+          break;
+        }
+        if (failed) {
+          bool threw = false;
+          try {
+            sim.advance_to(target, pool);
+          } catch (const SolverError&) {
+            threw = true;
+          }
+          if (!threw) throw Divergence(line, sim.t(), "", "the log's solver failure did not happen in the replay");
+        } else {
+          advance(target, line);
+        }
+        check_hash(sim, record, line);
+      } else if (record.contains("command")) {
+        const double t = record.at("t").get<double>();
+        if (sim.t() < t) advance(t, line);
+        if (!same_bits(sim.t(), t)) {
+          throw Divergence(line, sim.t(), "", "a command at t = " + format_number(t) + " s, the replay is at " +
+                                                  format_number(sim.t()) + " s");
+        }
+        apply_command(sim, record, line);
+      } else {
+        const SimulationCheckpoint logged = parse_checkpoint(record, line);
+        if (sim.t() < logged.t_s) advance(logged.t_s, line);
+        const SimulationCheckpoint replayed = sim.checkpoint();
+        if (!same_bits(replayed.t_s, logged.t_s) || replayed.sample != logged.sample ||
+            replayed.robots.size() != logged.robots.size()) {
+          throw Divergence(line, sim.t(), "", "the checkpoint at t = " + format_number(logged.t_s) +
+                                                  " s does not match the replay's time or robots");
+        }
+        for (std::size_t r = 0; r < logged.robots.size(); ++r) {
+          if (!same_robot(replayed.robots[r], logged.robots[r])) {
+            throw Divergence(line, logged.t_s, sim.robot_ids()[r],
+                             "the state diverges at the checkpoint at t = " + format_number(logged.t_s) +
+                                 " s, robot '" + sim.robot_ids()[r] + "'");
+          }
+        }
+      }
+    } catch (const LogError&) {
+      throw;
+    } catch (const json::exception& e) {
+      throw LogError(line, std::string("a record that cannot be read: ") + e.what());
+    } catch (const std::exception& e) {
+      throw LogError(line, std::string("a record that cannot be applied: ") + e.what());
+    }
+    out.lines_used = i + 1;
+  }
+  if (std::isfinite(until_s) && sim.t() < until_s && !out.cut) {
+    if (i < lines.size()) {
+      advance(until_s, i + 1);
+      out.cut = true;
+    } else {
+      throw std::invalid_argument("t = " + format_number(until_s) + " s is after the end of the log (" +
+                                  format_number(sim.t()) + " s)");
+    }
+  }
+  return out;
+}
+
+LogText split_log_text(std::string_view text) {
+  LogText out;
+  std::size_t begin = 0;
+  while (begin < text.size()) {
+    const auto newline = text.find('\n', begin);
+    if (newline == std::string_view::npos) {
+      out.torn_bytes = text.size() - begin;
+      break;
+    }
+    out.lines.emplace_back(text.substr(begin, newline - begin));
+    begin = newline + 1;
+    out.good_bytes = begin;
+  }
+  return out;
+}
+
+}  // namespace twomr::sim
