@@ -5,6 +5,8 @@ add_library(twomr_server
   src/connections.cpp
   src/core.cpp
   src/creation.cpp
+  src/durability.cpp
+  src/log_file.cpp
   src/memory_budget.cpp
   src/method_table.cpp
   src/outbox.cpp

@@ -299,10 +299,24 @@ class Client:
         """The robot's bond graph: elements, bonds, causality, states."""
         return self.call("model.describe", _params(preset=preset, drive=drive))
 
-    def sim_create(self, robots, name=None, sample_dt=None, solver=None):
-        """Creates a simulation of `robots` (robot specs); returns {sim, t, robots}."""
+    def sim_create(self, robots=None, name=None, sample_dt=None, solver=None, snapshot=None,
+                   checkpoint_interval=None):
+        """Creates a simulation of `robots` (robot specs), or recreates one from a `snapshot`
+        (what sim_snapshot returned, on this server or another of the same build); returns
+        {sim, t, robots}. A snapshot that does not reproduce is refused (RpcError -32602)."""
+        if snapshot is not None:
+            return self.call("sim.create", {"snapshot": snapshot})
         return self.call("sim.create", _params(name=name, robots=list(robots),
-                                               sample_dt=sample_dt, solver=solver))
+                                               sample_dt=sample_dt, solver=solver,
+                                               checkpoint_interval=checkpoint_interval))
+
+    def sim_snapshot(self, sim):
+        """The simulation as a self-contained JSON value (its log, t, state_hash), for sim_create."""
+        return self.call("sim.snapshot", {"sim": sim})["snapshot"]
+
+    def sim_fork(self, sim, t=None):
+        """A new simulation equal to `sim` at sim time `t` (default: now); returns {sim, t}."""
+        return self.call("sim.fork", _params(sim=sim, t=t))
 
     def sim_list(self):
         """{simulations: [{sim, name, t, robots, running}]}"""

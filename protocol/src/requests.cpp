@@ -17,7 +17,7 @@ using sim::InputError;
 using sim::JsonReader;
 using sim::JsonValue;
 
-constexpr std::array<std::pair<Method, std::string_view>, 17> kMethodNames{{
+constexpr std::array<std::pair<Method, std::string_view>, 19> kMethodNames{{
     {Method::auth, "auth"},
     {Method::server_info, "server.info"},
     {Method::model_presets, "model.presets"},
@@ -35,6 +35,8 @@ constexpr std::array<std::pair<Method, std::string_view>, 17> kMethodNames{{
     {Method::sim_subscribe, "sim.subscribe"},
     {Method::sim_unsubscribe, "sim.unsubscribe"},
     {Method::scenario_run, "scenario.run"},
+    {Method::sim_snapshot, "sim.snapshot"},
+    {Method::sim_fork, "sim.fork"},
 }};
 
 // The params object of a request; anything else is -32602 naming "params".
@@ -152,10 +154,26 @@ ModelDescribeParams parse_model_describe(const json& params) {
 }
 
 SimCreateParams parse_sim_create(const json& params, const RequestLimits& limits) {
+  if (params.is_object() && params.contains("snapshot")) {
+    return reading("snapshot", [&] {
+      JsonReader fields = params_reader(params);
+      SimCreateParams out;
+      out.snapshot = sim::parse_snapshot(fields.required("snapshot").json(), "snapshot");
+      fields.finish();
+      const sim::SimulationConfig config = out.snapshot->log.config();
+      if (config.robots.size() > limits.max_robots) {
+        throw limit_exceeded("max_robots", std::to_string(config.robots.size()) + " robots is over the limit of " +
+                                               std::to_string(limits.max_robots) + " per simulation");
+      }
+      return out;
+    });
+  }
   return reading("robots", [&] {
     JsonReader fields = params_reader(params);
     check_robot_count(fields.required("robots"), limits);
-    return SimCreateParams{sim::parse_simulation_config(params, "")};
+    SimCreateParams out;
+    out.config = sim::parse_simulation_config(params, "");
+    return out;
   });
 }
 
@@ -311,6 +329,17 @@ ScenarioRunParams parse_scenario_run(const json& params, const RequestLimits& li
     }
     out.trajectory = fields.optional<bool>("trajectory", true);
     out.keep = fields.optional<bool>("keep", false);
+    fields.finish();
+    return out;
+  });
+}
+
+SimForkParams parse_sim_fork(const json& params) {
+  return reading("params", [&] {
+    JsonReader fields = params_reader(params);
+    SimForkParams out;
+    out.sim = fields.required("sim").nonempty_string();
+    if (auto t = fields.find("t")) out.t_s = t->at_least(0);
     fields.finish();
     return out;
   });

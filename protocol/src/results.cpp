@@ -273,4 +273,16 @@ std::string base64_encode(const std::string& bytes) {
   return out;
 }
 
+std::string with_state_hash(std::string result_text, const std::string& state_hash) {
+  // The text is one object: the hash goes in before its closing brace (hex digits need no escaping).
+  if (result_text.empty() || result_text.back() != '}') return result_text;
+  result_text.pop_back();
+  result_text += ",\"state_hash\":\"" + state_hash + "\"}";
+  return result_text;
+}
+
+json snapshot_result(json snapshot) { return json{{"snapshot", std::move(snapshot)}}; }
+
+json fork_result(const std::string& sim, double t_s) { return json{{"sim", sim}, {"t", t_s}}; }
+
 }  // namespace twomr::protocol

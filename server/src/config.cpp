@@ -109,6 +109,8 @@ std::string usage() {
          "  --memory-budget-mb N     memory all simulations together may hold, estimated from their robots\n"
          "                           and recorded samples (default: half of this machine's, here " +
          std::to_string(d.limits.memory_budget_mb) + ")\n"
+         "  --state-dir DIR          keep every simulation's log in DIR (fsynced before each answer) and\n"
+         "                           restore them on start (default: none, simulations live in memory)\n"
          "  --help                   this text\n"
          "Prints `twomr-server listening on ADDR:PORT` once it accepts connections; SIGINT/SIGTERM stop it.\n";
 }
@@ -175,6 +177,9 @@ CommandLine parse_command_line(const std::vector<std::string>& args) {
       c.limits.max_samples = parse_count(flag, next(), 1000, 1ull << 40);
     } else if (flag == "--memory-budget-mb") {
       c.limits.memory_budget_mb = parse_count(flag, next(), 1, 1ull << 40);
+    } else if (flag == "--state-dir") {
+      c.state_dir = next();
+      if (c.state_dir->empty()) throw std::invalid_argument("--state-dir: needs a directory");
     } else if (flag == "--max-connections") {
       c.limits.max_connections = parse_count(flag, next(), 1, 1u << 20);
     } else {

@@ -4,6 +4,7 @@
 #include <optional>
 
 #include "core.hpp"
+#include "durability.hpp"
 #include "memory_budget.hpp"
 #include "on_workers.hpp"
 #include "pictures.hpp"
@@ -35,6 +36,7 @@ std::string robots_text(std::size_t n) { return std::to_string(n) + (n == 1 ? " 
 // The Reply is taken by reference and copied only once nothing can throw any more: an argument
 // moved into a by-value parameter would be lost if a sibling argument threw first.
 void create_simulation(ServerCore& core, protocol::SimCreateParams params, const Reply& reply) {
+  if (params.snapshot) return create_from_snapshot(core, std::move(*params.snapshot), reply);
   Registry::Slot slot = reserve_slot(core, "");
   const std::size_t robots = params.config.robots.size();
   const bool records = params.config.record_trajectory;
@@ -47,6 +49,7 @@ void create_simulation(ServerCore& core, protocol::SimCreateParams params, const
     MemoryBudget::Charge held = std::move(charge);
     auto actor = std::make_shared<SimActor>(core, place.id(), std::make_unique<sim::Simulation>(std::move(config)),
                                             records, std::move(held));
+    start_log(*actor);
     place.commit(actor);
     reply.result(protocol::sim_created_result(actor->id(), actor->t(), actor->robot_ids()));
   });
@@ -73,6 +76,9 @@ void run_scenario(ServerCore& core, protocol::ScenarioRunParams params, const Re
     const std::string id = kept ? kept->id() : "scenario-" + std::to_string(core.next_subscription.fetch_add(1));
     auto actor = std::make_shared<SimActor>(core, id, std::make_unique<sim::Simulation>(std::move(config)), records,
                                             std::move(held));
+    // A kept scenario is a simulation like the others: its log starts at t = 0 and reaches the
+    // state directory when it is kept.
+    if (kept) actor->keep_log(sim::SimLog(actor->simulation(), 1), nullptr, 0);
     const bool trajectory = params.trajectory;
     std::optional<PictureRequest> picture;
     if (params.render) picture = PictureRequest{*params.render, std::nullopt, std::nullopt, actor->name()};
@@ -109,7 +115,10 @@ void run_scenario(ServerCore& core, protocol::ScenarioRunParams params, const Re
             if (kept_slot) kept_id = kept_slot->id();
             result = protocol::scenario_result(kept_id, simulation.name(), simulation.t(), simulation.states(),
                                                trajectory ? &trajectories : nullptr, picture ? &png : nullptr);
-            if (kept_slot) kept_slot->commit(owned);
+            if (kept_slot) {
+              a.persist_log();
+              kept_slot->commit(owned);
+            }
           } catch (...) {
             failure = current_rpc_error();
           }

@@ -5,6 +5,7 @@
 
 #include "core.hpp"
 #include "creation.hpp"
+#include "durability.hpp"
 #include "on_workers.hpp"
 #include "registry.hpp"
 #include "session.hpp"
@@ -153,6 +154,11 @@ constexpr std::array kMethods{
                                sim_methods::subscribe>},
     MethodEntry{Method::sim_unsubscribe, &sim_unsubscribe},
     MethodEntry{Method::scenario_run, &scenario_run},
+    MethodEntry{Method::sim_snapshot,
+                &on_simulation<SimRefParams, without_limits<SimRefParams, protocol::parse_sim_ref>, sim_methods::snapshot>},
+    MethodEntry{Method::sim_fork,
+                &on_simulation<protocol::SimForkParams,
+                               without_limits<protocol::SimForkParams, protocol::parse_sim_fork>, sim_methods::fork>},
 };
 
 constexpr bool methods_are_their_own_index() {

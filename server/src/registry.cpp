@@ -1,5 +1,7 @@
 #include "registry.hpp"
 
+#include <algorithm>
+
 #include "sim_actor.hpp"
 
 namespace twomr::server {
@@ -40,6 +42,34 @@ std::optional<Registry::Slot> Registry::reserve() {
   if (entries_.size() + reserved_ >= max_) return std::nullopt;
   ++reserved_;
   return Slot(this, "sim-" + std::to_string(next_id_++));
+}
+
+namespace {
+
+// N of "sim-N", or 0.
+std::uint64_t number_of(const std::string& id) {
+  if (id.rfind("sim-", 0) != 0 || id.size() == 4 || id.size() > 24) return 0;
+  std::uint64_t n = 0;
+  for (std::size_t i = 4; i < id.size(); ++i) {
+    if (id[i] < '0' || id[i] > '9') return 0;
+    n = n * 10 + static_cast<std::uint64_t>(id[i] - '0');
+  }
+  return n;
+}
+
+}  // namespace
+
+std::optional<Registry::Slot> Registry::reserve_named(const std::string& id) {
+  std::lock_guard lock(mutex_);
+  next_id_ = std::max(next_id_, number_of(id) + 1);
+  if (entries_.count(id) != 0 || entries_.size() + reserved_ >= max_) return std::nullopt;
+  ++reserved_;
+  return Slot(this, id);
+}
+
+void Registry::skip_id(const std::string& id) {
+  std::lock_guard lock(mutex_);
+  next_id_ = std::max(next_id_, number_of(id) + 1);
 }
 
 void Registry::remove(const std::string& id) {

@@ -39,6 +39,11 @@ class Registry {
 
   // A fresh id with a place held for it, or nullopt when max_simulations are alive or reserved.
   std::optional<Slot> reserve();
+  // A place under a given id (a simulation restored from the state directory), or nullopt when
+  // the id is taken or no place is left; fresh ids are counted on past it from then on.
+  std::optional<Slot> reserve_named(const std::string& id);
+  // Fresh ids are counted on past this one (a log that could not be restored keeps its name).
+  void skip_id(const std::string& id);
   void remove(const std::string& id);  // frees the place
   std::shared_ptr<SimActor> find(const std::string& id) const;
   std::vector<std::shared_ptr<SimActor>> all() const;

@@ -10,6 +10,7 @@
 #include <boost/asio/write.hpp>
 
 #include "core.hpp"
+#include "durability.hpp"
 #include "method_table.hpp"
 #include "session.hpp"
 #include "sim_actor.hpp"
@@ -40,6 +41,7 @@ struct Server::Impl {
   std::vector<std::thread> io_threads;
   std::string address;
   std::uint16_t port = 0;
+  std::vector<std::string> restore_report;
 
   std::mutex state_mutex;
   std::condition_variable state_changed;
@@ -112,6 +114,9 @@ void Server::start() {
     check_exposure(s.core.config);  // before anything listens
     s.started = true;
   }
+  // Every simulation of the state directory is back, paused, before anyone can connect.
+  s.restore_report = restore_state_dir(s.core);
+  for (const std::string& line : s.restore_report) s.core.log.line("state dir: " + line);
   const auto address = asio::ip::make_address(s.core.config.bind);
   const tcp::endpoint endpoint(address, s.core.config.port);
   s.acceptor.open(endpoint.protocol());
@@ -138,6 +143,7 @@ void Server::start() {
 }
 
 std::uint16_t Server::port() const { return impl_->port; }
+const std::vector<std::string>& Server::restore_report() const { return impl_->restore_report; }
 std::string Server::address() const { return impl_->address; }
 const ServerConfig& Server::config() const { return impl_->core.config; }
 

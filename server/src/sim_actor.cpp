@@ -117,7 +117,15 @@ std::optional<RpcError> SimActor::admit(double t_end_s) {
 bool SimActor::advance_piece(double limit_s, int samples) {
   const double before = sim_->t();
   const auto start = WorkClock::now();
-  sim_->advance_to(std::min(piece_end(*sim_, samples), limit_s));
+  const double target = std::min(piece_end(*sim_, samples), limit_s);
+  try {
+    sim_->advance_to(target);
+  } catch (const sim::SolverError&) {
+    // The simulation is back at its last good sample: a replay must fail there too.
+    if (log_) log_->advanced(*sim_, target, true);
+    throw;
+  }
+  if (log_) log_->advanced(*sim_, target, false);
   pieces_.measured(std::chrono::duration<double>(WorkClock::now() - start).count(), samples);
   publish_time();
   subscriptions_.emit(id_, *sim_);
@@ -156,6 +164,11 @@ void SimActor::finish_run(protocol::FinishReason reason, const RpcError* error) 
   if (!run_.active) return;
   run_.active = false;
   pacer_.stop();
+  try {
+    sync_log();  // where the run ended is on disk before anyone hears of it
+  } catch (const std::exception& e) {
+    core_.log.line("simulation " + id_ + ": " + e.what());
+  }
   if (auto starter = run_.starter.lock()) {
     starter->send_event(protocol::serialize_notification(
         "sim.finished", protocol::finished_notification(id_, sim_ ? sim_->t() : t(), reason, error)));
@@ -191,6 +204,13 @@ void SimActor::run_slice() {
       const RpcError error = current_rpc_error({.input_field = "", .t_s = sim_->t()});
       return finish_run(protocol::FinishReason::error, &error);
     }
+    if (file_ && WorkClock::now() - last_sync_ >= kRunSyncEvery) {
+      try {
+        sync_log();
+      } catch (const std::exception& e) {
+        core_.log.line("simulation " + id_ + ": " + e.what());
+      }
+    }
     if (WorkClock::now() >= deadline) return;  // the next turn goes on; queued requests come first
   }
 }
@@ -204,12 +224,51 @@ void SimActor::stop_run() {
 
 void SimActor::destroy() {
   finish_run(protocol::FinishReason::destroyed);
+  if (file_) {
+    try {
+      file_->remove();
+    } catch (const std::exception& e) {
+      core_.log.line("simulation " + id_ + ": " + e.what());
+    }
+    file_.reset();
+  }
+  if (sim_) sim_->on_checkpoint({});
+  log_.reset();
   destroyed_ = true;
   subscriptions_.end_all();
   core_.registry.remove(id_);
   publish_time();
   sim_.reset();  // the memory goes now, not when the last queued request has been refused
   charge_.release();
+}
+
+void SimActor::keep_log(sim::SimLog log, std::unique_ptr<LogFile> file, std::size_t written) {
+  log_.emplace(std::move(log));
+  log_->attach(*sim_);
+  file_ = std::move(file);
+  written_lines_ = written;
+  last_sync_ = WorkClock::now();
+}
+
+void SimActor::persist_log() {
+  if (!log_ || !core_.config.state_dir) return;
+  file_ = std::make_unique<LogFile>(*core_.config.state_dir + "/" + id_ + ".log", true);
+  written_lines_ = 0;
+  sync_log();
+}
+
+void SimActor::before_change() {
+  if (log_ && sim_) log_->flush(*sim_);
+}
+
+void SimActor::sync_log() {
+  if (!log_ || !sim_) return;
+  log_->flush(*sim_);
+  if (file_ && written_lines_ < log_->lines().size()) {
+    file_->append(log_->lines(), written_lines_);
+    written_lines_ = log_->lines().size();
+  }
+  last_sync_ = WorkClock::now();
 }
 
 }  // namespace twomr::server

@@ -6,6 +6,7 @@
 // and sim.pause answer while it goes. Time only ever advances whole pieces of samples (or to a
 // request's end) per Simulation::advance_to call, so slicing never changes a result.
 #include <atomic>
+#include <chrono>
 #include <deque>
 #include <functional>
 #include <limits>
@@ -17,6 +18,7 @@
 #include <boost/asio/strand.hpp>
 #include <boost/asio/thread_pool.hpp>
 
+#include "log_file.hpp"
 #include "memory_budget.hpp"
 #include "pieces.hpp"
 #include "reply.hpp"
@@ -24,6 +26,7 @@
 #include "subscriptions.hpp"
 #include "twomr/protocol/errors.hpp"
 #include "twomr/protocol/results.hpp"
+#include "twomr/scenario/sim_log.hpp"
 #include "twomr/scenario/simulation.hpp"
 
 namespace twomr::server {
@@ -76,6 +79,19 @@ class SimActor : public std::enable_shared_from_this<SimActor> {
   // and its share of the memory budget now (queued requests are then refused with -32001).
   void destroy();
 
+  // ---- Durability (docs/protocol.md "Durability"). ----
+  // Before the actor is shared: its log (which then hears the simulation's checkpoints) and the
+  // log's file in the state directory, if any, holding the log's first `written` lines.
+  void keep_log(sim::SimLog log, std::unique_ptr<LogFile> file, std::size_t written);
+  sim::SimLog* log() { return log_ ? &*log_ : nullptr; }
+  // Records the advance not yet recorded and writes what the file lacks, fsynced: called before
+  // the answer to every request that changed the simulation. Throws std::runtime_error on I/O.
+  void sync_log();
+  // Before a change that is not an advance (a command): the advances so far come first.
+  void before_change();
+  // With a state directory: writes the whole log to a new file there (fsynced) and keeps it.
+  void persist_log();
+
  private:
   void schedule();
   void turn();
@@ -114,6 +130,13 @@ class SimActor : public std::enable_shared_from_this<SimActor> {
   Run run_;
   RunPacer pacer_;
   Subscriptions subscriptions_;
+
+  std::optional<sim::SimLog> log_;
+  std::unique_ptr<LogFile> file_;
+  std::size_t written_lines_ = 0;
+  std::chrono::steady_clock::time_point last_sync_{};
+  // The log's guarantee: a run's progress reaches the file at least this often.
+  static constexpr std::chrono::milliseconds kRunSyncEvery{500};
 };
 
 }  // namespace twomr::server

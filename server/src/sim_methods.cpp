@@ -29,6 +29,18 @@ RpcError unknown_robot_in(const sim::Simulation& sim, const std::string& id) {
   return RpcError(ErrorCode::unknown_robot, sim::UnknownRobot(id, sim.robot_ids()).what(), "robot");
 }
 
+// The log reaches the state directory before the answer (docs/protocol.md "Durability"); false,
+// answered with -32603, if it could not be written.
+bool log_synced(SimActor& actor, const Reply& reply) {
+  try {
+    actor.sync_log();
+    return true;
+  } catch (const std::exception& e) {
+    reply.error(RpcError(ErrorCode::internal_error, std::string("the change is made but not saved: ") + e.what()));
+    return false;
+  }
+}
+
 // A read-only request: answered on the strand in order with the others, dropped unread when its
 // connection has closed; answer(sim) gives the reply.
 template <class Answer>
@@ -70,7 +82,10 @@ void step(SimActor& actor, protocol::SimStepParams params, Reply reply) {
     }
     sim = &actor.simulation();
     std::optional<RpcError> error;
-    switch (actor.advance_slice(**t_end, error)) {
+    const SimActor::Progress progress = actor.advance_slice(**t_end, error);
+    if (progress == SimActor::Progress::more) return false;
+    if (!log_synced(actor, reply)) return true;
+    switch (progress) {
       case SimActor::Progress::more: return false;
       case SimActor::Progress::done: reply.result_text(protocol::states_result_text(sim->t(), sim->states())); return true;
       case SimActor::Progress::failed: reply.error(*error); return true;
@@ -140,12 +155,15 @@ void command(SimActor& actor, protocol::SimCommandParams params, Reply reply) {
     // While running the simulation sits at a sample boundary between slices: "now" is that
     // boundary, the first one the integration has not passed.
     const double at = params.at_s.value_or(sim.t());
+    actor.before_change();
     try {
       sim.command(params.robot, at, params.value);
     } catch (...) {
       reply.error(current_rpc_error({.input_field = "at", .t_s = std::nullopt}));
       return true;
     }
+    if (sim::SimLog* log = actor.log()) log->command(sim, params.robot, at, params.value);
+    if (!log_synced(actor, reply)) return true;
     reply.result(protocol::time_result(std::max(at, sim.t())));
     return true;
   });
@@ -154,9 +172,10 @@ void command(SimActor& actor, protocol::SimCommandParams params, Reply reply) {
 void state(SimActor& actor, protocol::SimStateParams params, Reply reply) {
   enqueue_query(actor, std::move(reply), [params = std::move(params)](const sim::Simulation& sim, Reply& reply) {
     if (!params.robot) {
-      reply.result_text(protocol::states_result_text(sim.t(), sim.states()));
+      reply.result_text(protocol::with_state_hash(protocol::states_result_text(sim.t(), sim.states()), sim::state_hash(sim)));
     } else if (sim.has_robot(*params.robot)) {
-      reply.result_text(protocol::states_result_text(sim.t(), {sim.state(*params.robot)}));
+      reply.result_text(protocol::with_state_hash(protocol::states_result_text(sim.t(), {sim.state(*params.robot)}),
+                                                  sim::state_hash(sim)));
     } else {
       reply.error(unknown_robot_in(sim, *params.robot));
     }

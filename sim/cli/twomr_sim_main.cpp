@@ -2,6 +2,7 @@
 // shape scenario.run answers with: {name, t, robots: [robot state], trajectories: [...]}.
 //
 //   twomr-sim run SCENARIO.json [--out RESULT.json] [--threads N] [--png OUT.png [--width W] [--height H]]
+//   twomr-sim replay LOG.json [--verify] [--out RESULT.json]     (replay.cpp)
 //
 // Exit status: 0 done, 1 the run failed (solver failure, output not writable, no picture could be
 // drawn), 2 bad command line or bad scenario file (the message names the flag or the field, and
@@ -38,6 +39,7 @@
 #include "twomr/scenario/json.hpp"
 #include "twomr/scenario/simulation.hpp"
 #include "twomr/scenario/thread_pool.hpp"
+#include "replay.hpp"
 
 namespace {
 
@@ -46,6 +48,7 @@ constexpr int kExitUsage = 2;
 
 constexpr const char* kUsage =
     "usage: twomr-sim run SCENARIO.json [--out RESULT.json] [--threads N] [--png OUT.png [--width W] [--height H]]\n"
+    "       twomr-sim replay LOG.json [--verify] [--out RESULT.json]   (twomr-sim replay --help)\n"
     "\n"
     "Runs the scenario and writes the result JSON to RESULT.json (default: standard output).\n"
     "  --out FILE     where to write the result\n"
@@ -356,6 +359,14 @@ int run(const Options& options) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc > 1 && std::string(argv[1]) == "replay") {
+    try {
+      return twomr::cli::replay_command(std::vector<std::string>(argv + 2, argv + argc));
+    } catch (const std::exception& e) {
+      std::cerr << "twomr-sim: " << e.what() << "\n";
+      return kExitFailed;
+    }
+  }
   try {
     return run(parse_command_line(argc, argv));
   } catch (const UsageError& e) {

@@ -1,5 +1,6 @@
 add_executable(twomr_server_tests
   concurrency_test.cpp
+  durability_test.cpp
   errors_test.cpp
   lifecycle_test.cpp
   limits_test.cpp
@@ -16,3 +17,15 @@ add_dependencies(twomr_server_tests twomr-server)
 # The suite drives real sockets and real integrations; each test still takes seconds at most.
 gtest_discover_tests(twomr_server_tests TEST_PREFIX server. DISCOVERY_TIMEOUT 60
   PROPERTIES TIMEOUT 120 LABELS server)
+
+# The server as a process with a state directory: SIGKILL at random moments (a few kills, seconds),
+# and twomr-sim replay --verify on its logs.
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND)
+  add_test(NAME server.durability_process
+    COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/durability_process_test.py)
+  set_tests_properties(server.durability_process PROPERTIES
+    ENVIRONMENT "TWOMR_SERVER=$<TARGET_FILE:twomr-server>;TWOMR_SIM=$<TARGET_FILE:twomr-sim>;PYTHONDONTWRITEBYTECODE=1"
+    TIMEOUT 120
+    LABELS server)
+endif()

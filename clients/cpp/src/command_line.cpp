@@ -59,6 +59,9 @@ std::string UsageText() {
   twomr-client [OPTIONS] call METHOD [PARAMS_JSON]
   twomr-client [OPTIONS] scenario FILE.json [--png OUT.png] [--json OUT.json]
                                             [--width PX] [--height PX]
+  twomr-client [OPTIONS] snapshot SIM [--json OUT.json]
+  twomr-client [OPTIONS] restore SNAPSHOT.json
+  twomr-client [OPTIONS] fork SIM [--at T]
 
 Talks JSON-RPC 2.0 to twomr-server (one JSON message per line over TCP).
 
@@ -67,6 +70,11 @@ Talks JSON-RPC 2.0 to twomr-server (one JSON message per line over TCP).
   scenario  sends scenario.run with the scenario in FILE.json and trajectory: true (and
             render: {width, height} when --png is given); writes the result JSON to --json
             (default: stdout, without the image) and the decoded picture to --png.
+  snapshot  sends sim.snapshot and writes the snapshot (a JSON value) to --json (default: stdout).
+  restore   sends sim.create {snapshot} with the snapshot in SNAPSHOT.json (on this server or
+            another of the same build) and prints {sim, t, robots}.
+  fork      sends sim.fork: a new simulation equal to SIM at sim time T (--at, default now);
+            prints {sim, t}.
 
 options:
   --host H          server address (default 127.0.0.1)
@@ -116,6 +124,8 @@ Options ParseCommandLine(const std::vector<std::string>& args) {
       options.timeout_s = ParseSeconds("--timeout", value());
     } else if (arg == "--png") {
       options.png_path = value();
+    } else if (arg == "--at") {
+      options.at_s = ParseSeconds("--at", value());
     } else if (arg == "--json") {
       options.json_path = value();
     } else if (arg == "--width") {
@@ -156,12 +166,24 @@ Options ParseCommandLine(const std::vector<std::string>& args) {
     if (options.png_path || options.json_path || saw_size) {
       throw UsageError("--png, --json, --width and --height only apply to scenario");
     }
+  } else if (command == "snapshot" || command == "fork") {
+    if (positional.size() != 2) throw UsageError(command + " takes exactly one SIM");
+    options.mode = command == "snapshot" ? Mode::kSnapshot : Mode::kFork;
+    options.sim = positional[1];
+    if (options.png_path || saw_size || (options.json_path && command == "fork")) {
+      throw UsageError("--png, --width and --height only apply to scenario, --json to scenario and snapshot");
+    }
+    if (options.at_s && command == "snapshot") throw UsageError("--at only applies to fork");
+  } else if (command == "restore") {
+    if (positional.size() != 2) throw UsageError("restore takes exactly one SNAPSHOT.json");
+    options.mode = Mode::kRestore;
+    options.snapshot_file = positional[1];
   } else if (command == "scenario") {
     if (positional.size() != 2) throw UsageError("scenario takes exactly one FILE.json");
     options.mode = Mode::kScenario;
     options.scenario_file = positional[1];
   } else {
-    throw UsageError("unknown command '" + command + "' (expected call or scenario)");
+    throw UsageError("unknown command '" + command + "' (expected call, scenario, snapshot, restore or fork)");
   }
   return options;
 }

@@ -118,6 +118,40 @@ int RunScenario(RpcConnection& connection, const Options& options) {
   return 0;
 }
 
+// snapshot, restore, fork (docs/protocol.md "Durability").
+int RunDurable(RpcConnection& connection, const Options& options) {
+  if (options.mode == Mode::kSnapshot) {
+    const json result = connection.Call("sim.snapshot", json{{"sim", options.sim}});
+    const std::string text = result.at("snapshot").dump() + "\n";
+    if (options.json_path) {
+      WriteFile(*options.json_path, text);
+    } else {
+      std::cout << text;
+    }
+    return 0;
+  }
+  if (options.mode == Mode::kFork) {
+    json params{{"sim", options.sim}};
+    if (options.at_s) params["t"] = *options.at_s;
+    std::cout << Pretty(connection.Call("sim.fork", params)) << "\n";
+    return 0;
+  }
+  std::ifstream file(options.snapshot_file, std::ios::binary);
+  if (!file) throw InputFileError("cannot read snapshot file '" + options.snapshot_file + "'");
+  json snapshot;
+  try {
+    snapshot = json::parse(file);
+  } catch (const json::exception& error) {
+    throw InputFileError("snapshot file '" + options.snapshot_file + "' is not valid JSON: " + error.what());
+  }
+  // The file may hold sim.snapshot's whole result as well as the snapshot itself.
+  if (snapshot.is_object() && snapshot.contains("snapshot") && !snapshot.contains("format")) {
+    snapshot = snapshot["snapshot"];
+  }
+  std::cout << Pretty(connection.Call("sim.create", json{{"snapshot", snapshot}})) << "\n";
+  return 0;
+}
+
 int Run(const Options& options) {
   const auto timeout =
       std::chrono::milliseconds(static_cast<long long>(options.timeout_s * 1000.0));
@@ -132,6 +166,9 @@ int Run(const Options& options) {
     connection.Call("auth", json{{"token", token}});
   }
   if (options.mode == Mode::kScenario) return RunScenario(connection, options);
+  if (options.mode == Mode::kSnapshot || options.mode == Mode::kRestore || options.mode == Mode::kFork) {
+    return RunDurable(connection, options);
+  }
   std::cout << Pretty(connection.Call(options.method, options.params)) << "\n";
   return 0;
 }

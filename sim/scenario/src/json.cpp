@@ -38,6 +38,7 @@ SimulationConfig parse_config_fields(JsonReader& reader) {
   config.name = reader.optional<std::string>("name", "");
   if (auto value = reader.find("sample_dt")) config.sample_dt_s = value->positive();
   if (auto value = reader.find("solver")) config.solver = parse_solver(value->json(), value->path());
+  if (auto value = reader.find("checkpoint_interval")) config.checkpoint_interval_s = value->at_least(0);
   std::set<std::string> ids;
   for (const JsonValue& robot : reader.required("robots").elements("robot specs")) {
     RobotSpec spec = parse_robot_spec(robot.json(), robot.path());

@@ -357,7 +357,8 @@ void check_hash(const Simulation& sim, const json& record, std::size_t line) {
 
 }  // namespace
 
-Replay replay_log(const SimLog& log, ReplayFrom from, double until_s, ThreadPool* pool) {
+Replay replay_log(const SimLog& log, ReplayFrom from, double until_s, ThreadPool* pool, bool verify,
+                  std::size_t* checked) {
   if (std::isnan(until_s) || until_s < log.earliest_t()) {
     throw std::invalid_argument("t = " + format_number(until_s) + " s is before the earliest time the log holds (" +
                                 format_number(log.earliest_t()) + " s)");
@@ -410,11 +411,14 @@ Replay replay_log(const SimLog& log, ReplayFrom from, double until_s, ThreadPool
           } catch (const SolverError&) {
             threw = true;
           }
-          if (!threw) throw Divergence(line, sim.t(), "", "the log's solver failure did not happen in the replay");
+          if (!threw && verify) throw Divergence(line, sim.t(), "", "the log's solver failure did not happen in the replay");
         } else {
           advance(target, line);
         }
-        check_hash(sim, record, line);
+        if (verify) {
+          check_hash(sim, record, line);
+          if (checked) ++*checked;
+        }
       } else if (record.contains("command")) {
         const double t = record.at("t").get<double>();
         if (sim.t() < t) advance(t, line);
@@ -423,7 +427,8 @@ Replay replay_log(const SimLog& log, ReplayFrom from, double until_s, ThreadPool
                                                   format_number(sim.t()) + " s");
         }
         apply_command(sim, record, line);
-      } else {
+      } else if (verify) {
+        if (checked) ++*checked;
         const SimulationCheckpoint logged = parse_checkpoint(record, line);
         if (sim.t() < logged.t_s) advance(logged.t_s, line);
         const SimulationCheckpoint replayed = sim.checkpoint();

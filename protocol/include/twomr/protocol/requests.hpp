@@ -18,6 +18,7 @@
 
 #include "twomr/protocol/errors.hpp"
 #include "twomr/robot/robot.hpp"
+#include "twomr/scenario/sim_log.hpp"
 #include "twomr/scenario/simulation.hpp"
 
 namespace twomr::protocol {
@@ -40,6 +41,8 @@ enum class Method {
   sim_subscribe,
   sim_unsubscribe,
   scenario_run,
+  sim_snapshot,
+  sim_fork,
 };
 
 std::optional<Method> find_method(std::string_view name);
@@ -71,6 +74,13 @@ struct ModelDescribeParams {
 
 struct SimCreateParams {
   sim::SimulationConfig config;
+  // sim.create {snapshot}: the simulation is replayed from it instead (config is then its log's).
+  std::optional<sim::Snapshot> snapshot;
+};
+
+struct SimForkParams {
+  std::string sim;
+  std::optional<double> t_s;  // nullopt: now
 };
 
 // sim.destroy and sim.pause.
@@ -148,5 +158,6 @@ SimRenderParams parse_sim_render(const nlohmann::json& params, const RequestLimi
 SimSubscribeParams parse_sim_subscribe(const nlohmann::json& params);
 SimUnsubscribeParams parse_sim_unsubscribe(const nlohmann::json& params);
 ScenarioRunParams parse_scenario_run(const nlohmann::json& params, const RequestLimits& limits);
+SimForkParams parse_sim_fork(const nlohmann::json& params);
 
 }  // namespace twomr::protocol

@@ -79,4 +79,10 @@ nlohmann::json finished_notification(const std::string& sim, double t_s, FinishR
 
 std::string base64_encode(const std::string& bytes);
 
+// ---- Durability (docs/protocol.md "Durability") ----
+// A states_result_text with "state_hash" added: sim.state's answer.
+std::string with_state_hash(std::string result_text, const std::string& state_hash);
+nlohmann::json snapshot_result(nlohmann::json snapshot);                   // {snapshot}
+nlohmann::json fork_result(const std::string& sim, double t_s);            // {sim, t}
+
 }  // namespace twomr::protocol

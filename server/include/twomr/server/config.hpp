@@ -43,6 +43,9 @@ struct ServerConfig {
   // Listening beyond loopback without a token is refused at start unless this is set.
   bool insecure = false;
   ServerLimits limits;
+  // Where every simulation's log is kept and fsynced before each answer, and restored from on
+  // start (docs/protocol.md "Durability"); none: simulations live in memory only.
+  std::optional<std::string> state_dir;
 
   // Flow control, per connection (not flags; tests shrink them).
   std::size_t subscription_buffer = 256;       // undelivered sim.state per subscription

@@ -12,6 +12,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "twomr/server/config.hpp"
 
@@ -39,6 +40,8 @@ class Server {
   // Binds, listens and starts the threads; throws std::system_error if the address is unusable.
   void start();
   std::uint16_t port() const;    // the real port (after --port 0)
+  // What start() did with the state directory's logs, one line per file (docs/protocol.md "Durability").
+  const std::vector<std::string>& restore_report() const;
   std::string address() const;   // "ADDR:PORT"
 
   // Handles SIGINT and SIGTERM, calls on_ready (the moment to announce the address), blocks until

@@ -25,7 +25,7 @@ class UsageError : public std::runtime_error {
   bool show_usage_;
 };
 
-enum class Mode { kHelp, kCall, kScenario };
+enum class Mode { kHelp, kCall, kScenario, kSnapshot, kRestore, kFork };
 
 struct Options {
   std::string host = "127.0.0.1";
@@ -45,6 +45,11 @@ struct Options {
   std::optional<std::string> json_path;
   int width_px = 800;
   int height_px = 800;
+
+  // snapshot SIM [--json OUT.json] | restore SNAPSHOT.json | fork SIM [--at T]
+  std::string sim;
+  std::string snapshot_file;
+  std::optional<double> at_s;
 };
 
 // `args` excludes the program name.

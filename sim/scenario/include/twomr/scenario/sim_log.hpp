@@ -142,11 +142,12 @@ struct Replay {
 enum class ReplayFrom { start, last_checkpoint };
 
 // Rebuilds the simulation from its log up to until_s (default: its end), from the last checkpoint
-// at or before until_s or from the start, checking every hash and checkpoint on the way.
-// Throws Divergence at the first record that gives other bits, LogError for a record that cannot
-// be applied, std::invalid_argument for an until_s before earliest_t().
+// at or before until_s or from the start, checking every hash and checkpoint on the way (unless
+// `verify` is false). Throws Divergence at the first record that gives other bits, LogError for a
+// record that cannot be applied, std::invalid_argument for an until_s before earliest_t().
+// `checked`, if given, counts the hashes and checkpoints compared.
 Replay replay_log(const SimLog& log, ReplayFrom from, double until_s = std::numeric_limits<double>::infinity(),
-                  ThreadPool* pool = nullptr);
+                  ThreadPool* pool = nullptr, bool verify = true, std::size_t* checked = nullptr);
 
 // A log file's text split into lines. A last line without its newline is a torn write (the
 // process died in it): it is left out and counted in torn_bytes; good_bytes is where the file
