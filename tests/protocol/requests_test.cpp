@@ -32,7 +32,7 @@ void expect_invalid(const std::string& field, const RpcError& e) {
 }
 
 TEST(Methods, NamesRoundTrip) {
-  EXPECT_EQ(all_methods().size(), 17u);
+  EXPECT_EQ(all_methods().size(), 19u);
   for (Method m : all_methods()) EXPECT_EQ(find_method(method_name(m)), m);
   EXPECT_FALSE(find_method("sim.explode").has_value());
   EXPECT_FALSE(find_method("").has_value());
@@ -312,6 +312,46 @@ TEST(ScenarioRun, ScenarioRenderAndFlags) {
   expect_invalid("keep", error_of([&] {
     parse_scenario_run(params_of(R"({"scenario":{"duration":1,"robots":[{"id":"r"}]},"keep":1})"), limits);
   }));
+}
+
+}  // namespace
+}  // namespace twomr::protocol
+
+namespace twomr::protocol {
+namespace {
+
+TEST(SimFork, TimeIsOptionalAndChecked) {
+  const SimForkParams now = parse_sim_fork(nlohmann::json::parse(R"({"sim":"sim-1"})"));
+  EXPECT_EQ(now.sim, "sim-1");
+  EXPECT_FALSE(now.t_s.has_value());
+  EXPECT_EQ(parse_sim_fork(nlohmann::json::parse(R"({"sim":"sim-1","t":2.5})")).t_s, 2.5);
+  for (const char* bad : {R"({"sim":"s","t":-1})", R"({"sim":"s","t":"now"})"}) {
+    try {
+      parse_sim_fork(nlohmann::json::parse(bad));
+      ADD_FAILURE() << bad;
+    } catch (const RpcError& e) {
+      EXPECT_EQ(e.data(), "t") << bad;
+    }
+  }
+}
+
+TEST(SimCreate, ASnapshotIsCheckedAtTheBoundaryNamingItsField) {
+  const RequestLimits limits;
+  for (auto [text, field] : {std::pair{R"({"snapshot":{"format":"zip","version":1,"t":0,"state_hash":"x","log":[]}})",
+                                       "snapshot.format"},
+                             std::pair{R"({"snapshot":{"format":"twomr-snapshot","version":1,"t":0,"state_hash":"x","log":[]}})",
+                                       "snapshot.log[0]"},
+                             std::pair{R"({"snapshot":{"format":"twomr-snapshot","version":1,"t":0,"state_hash":"x","log":[3]}})",
+                                       "snapshot.log[0]"},
+                             std::pair{R"({"snapshot":{"format":"twomr-snapshot"},"robots":[]})", "snapshot.version"}}) {
+    try {
+      parse_sim_create(nlohmann::json::parse(text), limits);
+      ADD_FAILURE() << text;
+    } catch (const RpcError& e) {
+      EXPECT_EQ(e.code(), ErrorCode::invalid_params) << text;
+      EXPECT_EQ(e.data(), field) << text << ": " << e.what();
+    }
+  }
 }
 
 }  // namespace

@@ -50,12 +50,18 @@ class ServerProcess:
         if self.proc.poll() is None:
             self.proc.send_signal(signal.SIGKILL)
         self.proc.wait()
-        return self.proc.stderr.read()
+        return self.close()
 
     def stop(self):
         self.proc.send_signal(signal.SIGTERM)
         self.proc.wait(timeout=20)
-        return self.proc.stderr.read()
+        return self.close()
+
+    def close(self):
+        text = self.proc.stderr.read()
+        self.proc.stdout.close()
+        self.proc.stderr.close()
+        return text
 
 
 class SigkillTest(unittest.TestCase):
@@ -78,18 +84,23 @@ class SigkillTest(unittest.TestCase):
                 killer = threading.Timer(rng.uniform(0.15, 0.9), server.proc.send_signal, [signal.SIGKILL])
                 killer.start()
                 try:
-                    self.drive_until_killed(client, rng, last_t, states)
+                    acknowledged = self.drive_until_killed(client, rng, last_t, states)
                 finally:
                     killer.join()
                     client.close()
-                    server.kill()
+                    report = server.kill()
+                self.assertNotIn("not restored", report)
+                # Each cycle is killed in the middle of work, not before it.
+                self.assertGreater(acknowledged, 3, "cycle %d" % cycle)
         finally:
             shutil.rmtree(state_dir, ignore_errors=True)
 
     def drive_until_killed(self, client, rng, last_t, states):
         sims = sorted(last_t)
+        acknowledged = 0
         try:
             while True:
+                acknowledged += 1
                 sim = rng.choice(sims)
                 t = client.sim_command(sim, "bg", torque=[rng.uniform(-1, 1) for _ in range(3)])["t"]
                 last_t[sim] = max(last_t[sim], t)
@@ -102,7 +113,7 @@ class SigkillTest(unittest.TestCase):
                     time.sleep(rng.uniform(0.0, 0.05))
                     last_t[sim] = max(last_t[sim], client.sim_pause(sim)["t"])
         except (TransportError, OSError, ConnectionError):
-            return  # killed
+            return acknowledged  # killed
 
     def check_restored(self, client, last_t, states, cycle):
         listed = {s["sim"]: s for s in client.sim_list()["simulations"]}
@@ -118,6 +129,8 @@ class SigkillTest(unittest.TestCase):
                                      "cycle %d: %s at t = %r" % (cycle, sim, t_ack))
                 finally:
                     client.sim_destroy(fork)
+            checked = len(states[sim][-3:])
+            self.assertGreater(checked, 0, "cycle %d: %s" % (cycle, sim))
             last_t[sim] = listed[sim]["t"]
 
 

@@ -203,11 +203,11 @@ TEST(DurabilityStateDir, RestartRestoresEverySimulationPausedUnderItsIdAndReport
     std::ofstream(dir + "/" + torn + ".log", std::ios::app) << "{\"advance\":9.5,\"t\":9.";
     std::string text = read_text(dir + "/" + corrupt + ".log");
     const auto second_line = text.find('\n') + 1;
-    text.replace(second_line, 5, "#####");
+    text = text.substr(0, second_line) + "#####" + text.substr(second_line + 5);
     write_text(dir + "/" + corrupt + ".log", text);
     std::string other = read_text(dir + "/" + foreign + ".log");
     const auto at = other.find("\"program\":\"") + 11;
-    other.insert(at, "9");
+    other = other.substr(0, at) + "9" + other.substr(at);
     write_text(dir + "/" + foreign + ".log", other);
   }
   Server server(config);
