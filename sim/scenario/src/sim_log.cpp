@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <initializer_list>
 
 #include "sha256.hpp"
 #include "twomr/core/errors.hpp"
@@ -25,6 +26,117 @@ using detail::Sha256;
 
 std::string line_text(std::size_t line) { return "line " + std::to_string(line); }
 
+// A command in the shape of a robot spec's (docs/protocol.md "Command"), without its time.
+json command_json(const Command& command, Drive drive) {
+  switch (command.kind) {
+    case CommandKind::input:
+      return json{{to_string(drive), command.value}};
+    case CommandKind::velocity:
+      return json{{"velocity", command.value}, {"frame", to_string(command.frame)}};
+    case CommandKind::waypoints: {
+      json points = json::array();
+      for (const Waypoint& w : command.waypoints) {
+        points.push_back(w.has_theta != 0 ? json{w.x_m, w.y_m, w.theta_rad} : json{w.x_m, w.y_m});
+      }
+      return json{{"waypoints", points}, {"speed", command.speed_m_s}, {"tolerance", command.tolerance_m}};
+    }
+  }
+  return json::object();
+}
+
+json timed_command_json(const Command& command, Drive drive) {
+  json j = command_json(command, drive);
+  j["t"] = command.t_s;
+  return j;
+}
+
+// Reads what command_json wrote (with "t", or "at", or neither in `skip`).
+Command command_from_json(const json& j, Drive drive, std::initializer_list<const char*> skip) {
+  JsonReader reader(j, "command");
+  for (const char* key : skip) reader.known(key);
+  reader.known("t");
+  reader.known("at");
+  reader.known("robot");
+  if (std::optional<Command> closed = parse_closed_loop_command(reader)) {
+    reader.finish();
+    return *closed;
+  }
+  Command command;
+  command.value = reader.required(drive == Drive::torque ? "torque" : "voltage").numbers<3>();
+  reader.finish();
+  return command;
+}
+
+json control_json(const ControlState& c) {
+  json path = json::array();
+  for (const Waypoint& w : c.path) path.push_back(json{w.x_m, w.y_m, w.theta_rad, w.has_theta});
+  return json{{"next_tick", c.next_tick},
+              {"mode", static_cast<std::int32_t>(c.mode)},
+              {"loop_closed", c.loop_closed},
+              {"input", c.input},
+              {"saturated", c.saturated},
+              {"integral", c.integral},
+              {"target", c.target_rad_s},
+              {"setpoint", c.setpoint},
+              {"setpoint_frame", static_cast<std::int32_t>(c.setpoint_frame)},
+              {"velocity_command", c.velocity_command},
+              {"frame", static_cast<std::int32_t>(c.frame)},
+              {"command_t", c.command_t_s},
+              {"timed_out", c.timed_out},
+              {"path", path},
+              {"path_speed", c.path_speed_m_s},
+              {"path_tolerance", c.path_tolerance_m},
+              {"path_index", c.path_index},
+              {"hold_heading", c.hold_heading_rad},
+              {"odometry", c.odometry},
+              {"odometry_wheel", c.odometry_wheel_rad_s},
+              {"odometry_started", c.odometry_started}};
+}
+
+ControlState control_from_json(const json& j) {
+  ControlState c;
+  c.next_tick = j.at("next_tick").get<std::int64_t>();
+  c.mode = static_cast<ControlMode>(j.at("mode").get<std::int32_t>());
+  c.loop_closed = j.at("loop_closed").get<std::int32_t>();
+  c.input = j.at("input").get<Vec3>();
+  c.saturated = j.at("saturated").get<std::int32_t>();
+  c.integral = j.at("integral").get<Vec3>();
+  c.target_rad_s = j.at("target").get<Vec3>();
+  c.setpoint = j.at("setpoint").get<Vec3>();
+  c.setpoint_frame = static_cast<VelocityFrame>(j.at("setpoint_frame").get<std::int32_t>());
+  c.velocity_command = j.at("velocity_command").get<Vec3>();
+  c.frame = static_cast<VelocityFrame>(j.at("frame").get<std::int32_t>());
+  c.command_t_s = j.at("command_t").get<double>();
+  c.timed_out = j.at("timed_out").get<std::int32_t>();
+  for (const json& w : j.at("path")) {
+    c.path.push_back(Waypoint{w.at(0).get<double>(), w.at(1).get<double>(), w.at(2).get<double>(), w.at(3).get<std::int32_t>()});
+  }
+  c.path_speed_m_s = j.at("path_speed").get<double>();
+  c.path_tolerance_m = j.at("path_tolerance").get<double>();
+  c.path_index = j.at("path_index").get<std::int64_t>();
+  c.hold_heading_rad = j.at("hold_heading").get<double>();
+  c.odometry = j.at("odometry").get<Pose>();
+  c.odometry_wheel_rad_s = j.at("odometry_wheel").get<Vec3>();
+  c.odometry_started = j.at("odometry_started").get<std::int32_t>();
+  return c;
+}
+
+json controller_json(const ControllerConfig& c) {
+  json j{{"control_period_s", c.control_period_s},
+         {"bandwidth_rad_s", c.bandwidth_rad_s},
+         {"damping", c.damping},
+         {"max_accel_m_s2", c.max_accel_m_s2},
+         {"max_angular_accel_rad_s2", c.max_angular_accel_rad_s2},
+         {"timeout_s", c.timeout_s},
+         {"heading_gain_1_s", c.heading_gain_1_s},
+         {"max_omega_rad_s", c.max_omega_rad_s},
+         {"approach_gain_1_s", c.approach_gain_1_s},
+         {"heading_tolerance_rad", c.heading_tolerance_rad}};
+  if (c.kp) j["kp"] = *c.kp;
+  if (c.ki) j["ki"] = *c.ki;
+  return j;
+}
+
 // sim.create's params for the simulation as it was made, so that parse_simulation_config reads
 // them back into the same config.
 json config_json(const Simulation& sim) {
@@ -35,8 +147,9 @@ json config_json(const Simulation& sim) {
     for (const auto& [name, value] : spec.params) params[name] = value;
     json commands = json::array();
     const std::string key = to_string(spec.drive);
-    for (const Command& command : spec.commands) commands.push_back(json{{"t", command.t_s}, {key, command.value}});
+    for (const Command& command : spec.commands) commands.push_back(timed_command_json(command, spec.drive));
     robots.push_back(json{{"id", spec.id},
+                          {"controller", controller_json(spec.controller)},
                           {"preset", spec.preset},
                           {"params", params},
                           {"pose", spec.pose},
@@ -53,50 +166,56 @@ json config_json(const Simulation& sim) {
   return json{{"name", sim.name()}, {"sample_dt", sim.sample_dt()}, {"solver", solver_json}, {"robots", robots}};
 }
 
-json checkpoint_json(const SimulationCheckpoint& checkpoint) {
+json robot_checkpoint_json(const RobotCheckpoint& robot, Drive drive) {
+  json commands = json::array();
+  for (const Command& command : robot.commands) commands.push_back(timed_command_json(command, drive));
+  return json{{"x", robot.x}, {"commands", commands}, {"commands_done", robot.commands_done_s},
+              {"control", control_json(robot.control)}};
+}
+
+json checkpoint_json(const Simulation& sim, const SimulationCheckpoint& checkpoint) {
   json robots = json::array();
-  for (const RobotCheckpoint& robot : checkpoint.robots) {
-    json commands = json::array();
-    for (const auto& [t, value] : robot.commands) commands.push_back(json{t, value});
-    robots.push_back(json{{"x", robot.x}, {"commands", commands}});
+  for (std::size_t i = 0; i < checkpoint.robots.size(); ++i) {
+    robots.push_back(robot_checkpoint_json(checkpoint.robots[i], sim.drive(sim.robot_ids()[i])));
   }
   return json{{"sample", checkpoint.sample}, {"robots", robots}};
 }
 
-SimulationCheckpoint parse_checkpoint(const json& record, std::size_t line) {
+SimulationCheckpoint parse_checkpoint(const Simulation& sim, const json& record, std::size_t line) {
   try {
     SimulationCheckpoint out;
     out.t_s = record.at("t").get<double>();
     const json& body = record.at("checkpoint");
     out.sample = body.at("sample").get<std::int64_t>();
-    for (const json& robot : body.at("robots")) {
+    const json& robots = body.at("robots");
+    if (robots.size() != sim.robot_ids().size()) throw LogError(line, "a checkpoint of another number of robots");
+    for (std::size_t i = 0; i < robots.size(); ++i) {
+      const json& robot = robots[i];
+      const Drive drive = sim.drive(sim.robot_ids()[i]);
       RobotCheckpoint r;
       r.x = robot.at("x").get<std::vector<double>>();
       for (const json& command : robot.at("commands")) {
-        r.commands.emplace_back(command.at(0).get<double>(), command.at(1).get<Vec3>());
+        Command c = command_from_json(command, drive, {});
+        c.t_s = command.at("t").get<double>();
+        r.commands.push_back(std::move(c));
       }
+      r.commands_done_s = robot.at("commands_done").get<double>();
+      r.control = control_from_json(robot.at("control"));
       out.robots.push_back(std::move(r));
     }
     return out;
   } catch (const json::exception& e) {
+    throw LogError(line, "a checkpoint that cannot be read: " + std::string(e.what()));
+  } catch (const InputError& e) {
     throw LogError(line, "a checkpoint that cannot be read: " + std::string(e.what()));
   }
 }
 
 bool same_bits(double a, double b) { return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b); }
 
-bool same_robot(const RobotCheckpoint& a, const RobotCheckpoint& b) {
-  if (a.x.size() != b.x.size() || a.commands.size() != b.commands.size()) return false;
-  for (std::size_t i = 0; i < a.x.size(); ++i) {
-    if (!same_bits(a.x[i], b.x[i])) return false;
-  }
-  for (std::size_t i = 0; i < a.commands.size(); ++i) {
-    if (!same_bits(a.commands[i].first, b.commands[i].first)) return false;
-    for (std::size_t k = 0; k < 3; ++k) {
-      if (!same_bits(a.commands[i].second[k], b.commands[i].second[k])) return false;
-    }
-  }
-  return true;
+// Doubles are written so that they read back bit for bit: equal texts are equal bits.
+bool same_robot(const RobotCheckpoint& a, const RobotCheckpoint& b, Drive drive) {
+  return robot_checkpoint_json(a, drive).dump() == robot_checkpoint_json(b, drive).dump();
 }
 
 // The time at the end of a record's line: every record is written with its keys sorted, and
@@ -147,18 +266,13 @@ StateHash hash_state(const Simulation& sim) {
     one.update_double(now.t_s);
     one.update_u64(robot.x.size());
     for (double v : robot.x) one.update_double(v);
-    // What acts from t on: the input in force (not when it was given) and what is scheduled.
-    Vec3 in_force{};
-    std::size_t first_later = 0;
-    if (!robot.commands.empty() && robot.commands.front().first <= now.t_s) {
-      in_force = robot.commands.front().second;
-      first_later = 1;
-    }
-    for (double v : in_force) one.update_double(v);
-    one.update_u64(robot.commands.size() - first_later);
-    for (std::size_t j = first_later; j < robot.commands.size(); ++j) {
-      one.update_double(robot.commands[j].first);
-      for (double v : robot.commands[j].second) one.update_double(v);
+    // What acts from t on: the firmware's state (with the input in force, not when it was
+    // given), and the commands scheduled after t.
+    one.update(control_json(robot.control).dump());
+    one.update_double(robot.commands_done_s);
+    const Drive drive = sim.drive(id);
+    for (const Command& command : robot.commands) {
+      if (command.t_s > now.t_s) one.update(timed_command_json(command, drive).dump());
     }
     const auto digest = one.finish();
     all.update(digest.data(), digest.size());
@@ -240,7 +354,16 @@ void SimLog::append(const json& record) {
 }
 
 void SimLog::command(const Simulation& sim, const std::string& robot, double at_s, const Vec3& value) {
-  append(json{{"command", json{{"robot", robot}, {"at", at_s}, {to_string(sim.drive(robot)), value}}}, {"t", sim.t()}});
+  Command input;
+  input.value = value;
+  command(sim, robot, at_s, input);
+}
+
+void SimLog::command(const Simulation& sim, const std::string& robot, double at_s, const Command& given) {
+  json body = command_json(given, sim.drive(robot));
+  body["robot"] = robot;
+  body["at"] = at_s;
+  append(json{{"command", body}, {"t", sim.t()}});
 }
 
 void SimLog::advanced(const Simulation& sim, double target_s, bool failed) {
@@ -264,7 +387,7 @@ bool SimLog::flush(const Simulation& sim) {
 
 void SimLog::checkpoint(const Simulation& sim) {
   const SimulationCheckpoint state = sim.checkpoint();
-  append(json{{"checkpoint", checkpoint_json(state)}, {"t", state.t_s}});
+  append(json{{"checkpoint", checkpoint_json(sim, state)}, {"t", state.t_s}});
 }
 
 void SimLog::attach(Simulation& sim) {
@@ -330,9 +453,11 @@ void apply_command(Simulation& sim, const json& record, std::size_t line) {
   const json& command = record.at("command");
   const std::string robot = command.at("robot").get<std::string>();
   if (!sim.has_robot(robot)) throw LogError(line, "a command for robot '" + robot + "', which the simulation has not");
-  const std::string key = to_string(sim.drive(robot));
-  if (!command.contains(key)) throw LogError(line, "a command for robot '" + robot + "' without its " + key);
-  sim.command(robot, command.at("at").get<double>(), command.at(key).get<Vec3>());
+  try {
+    sim.send_command(robot, command.at("at").get<double>(), command_from_json(command, sim.drive(robot), {}));
+  } catch (const InputError& e) {
+    throw LogError(line, "a command that cannot be applied: " + std::string(e.what()));
+  }
 }
 
 void check_hash(const Simulation& sim, const json& record, std::size_t line) {
@@ -376,7 +501,7 @@ Replay replay_log(const SimLog& log, ReplayFrom from, double until_s, ThreadPool
   if (start) {
     const json record = parse_line(lines[*start], *start + 1);
     try {
-      sim.restore(parse_checkpoint(record, *start + 1));
+      sim.restore(parse_checkpoint(sim, record, *start + 1));
     } catch (const std::invalid_argument& e) {
       throw LogError(*start + 1, std::string("a checkpoint that does not fit the simulation: ") + e.what());
     }
@@ -429,7 +554,7 @@ Replay replay_log(const SimLog& log, ReplayFrom from, double until_s, ThreadPool
         apply_command(sim, record, line);
       } else if (verify) {
         if (checked) ++*checked;
-        const SimulationCheckpoint logged = parse_checkpoint(record, line);
+        const SimulationCheckpoint logged = parse_checkpoint(sim, record, line);
         if (sim.t() < logged.t_s) advance(logged.t_s, line);
         const SimulationCheckpoint replayed = sim.checkpoint();
         if (!same_bits(replayed.t_s, logged.t_s) || replayed.sample != logged.sample ||
@@ -438,7 +563,7 @@ Replay replay_log(const SimLog& log, ReplayFrom from, double until_s, ThreadPool
                                                   " s does not match the replay's time or robots");
         }
         for (std::size_t r = 0; r < logged.robots.size(); ++r) {
-          if (!same_robot(replayed.robots[r], logged.robots[r])) {
+          if (!same_robot(replayed.robots[r], logged.robots[r], sim.drive(sim.robot_ids()[r]))) {
             throw Divergence(line, logged.t_s, sim.robot_ids()[r],
                              "the state diverges at the checkpoint at t = " + format_number(logged.t_s) +
                                  " s, robot '" + sim.robot_ids()[r] + "'");

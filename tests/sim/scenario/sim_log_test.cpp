@@ -247,6 +247,43 @@ TEST(SimLogReplay, TornLinesForeignProgramsAndBrokenRecordsAreRefusedByLine) {
   }
 }
 
+TEST(SimLogReplay, ClosedLoopCommandsAndTheControllerStateReplayBitForBit) {
+  SimulationConfig config = mixed_config();
+  Command path;
+  path.kind = CommandKind::waypoints;
+  path.t_s = 0.1;
+  path.waypoints = {Waypoint{0.3, 0.1, 0, 0}, Waypoint{0.5, 0.4, 1.0, 1}};
+  config.robots[1].commands.push_back(path);
+  Simulation original(config);
+  SimLog log(original, 1);
+  log.attach(original);
+  original.advance_to(0.61);
+  Command velocity;
+  velocity.kind = CommandKind::velocity;
+  velocity.value = {0.2, -0.1, 0.3};
+  velocity.frame = VelocityFrame::world;
+  log.flush(original);
+  original.send_command("bg-t", 0.61, velocity);
+  log.command(original, "bg-t", 0.61, velocity);
+  original.advance_to(1.77);
+  log.advanced(original, 1.77, false);
+  log.flush(original);
+  ASSERT_EQ(log.checkpoint_lines().size(), 3u);
+  EXPECT_NE(original.control_state("ne-t").mode, ControlMode::open_loop);  // the path drives it
+
+  const SimLog read = SimLog::from_lines(log.lines());
+  for (ReplayFrom from : {ReplayFrom::start, ReplayFrom::last_checkpoint}) {
+    Replay replay = replay_log(read, from);
+    EXPECT_EQ(state_hash(*replay.simulation), state_hash(original));
+  }
+  // Both go on alike after a restore from the last checkpoint.
+  Replay replay = replay_log(read, ReplayFrom::last_checkpoint);
+  replay.simulation->advance_to(2.5);
+  original.advance_to(2.5);
+  EXPECT_EQ(bits_of(*replay.simulation, 1.5), bits_of(original, 1.5));
+  EXPECT_EQ(state_hash(*replay.simulation), state_hash(original));
+}
+
 TEST(Snapshot, HoldsTheLastCheckpointOnAndReplaysToTheSameHash) {
   Simulation original(mixed_config());
   SimLog log(original, 1);

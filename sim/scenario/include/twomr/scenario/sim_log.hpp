@@ -10,12 +10,12 @@
 // Format, version kLogFormat: JSON Lines. Line 1 is the header
 //   {"twomr_log": 1, "program": "0.1.0", "protocol": 1, "checkpoint_interval": 60, "config": {sim.create's params}}
 // and every later line one record, with "t" the sim time it applies at:
-//   {"command": {"robot", "at", "torque" | "voltage"}, "t"}           Simulation::command
+//   {"command": {"robot", "at", "torque" | "voltage" | "velocity", "frame" | "waypoints", ...}, "t"}
 //   {"advance": target, "t": reached, "failed"?: true, "hash", "robots": [robot hash]}
-//   {"checkpoint": {"sample", "robots": [{"x": [...], "commands": [[t, [v1, v2, v3]], ...]}]}, "t"}
+//   {"checkpoint": {"sample", "robots": [{"x", "commands", "commands_done", "control"}]}, "t"}
 // Numbers are written so that they read back bit for bit. A new kind of command (one more
 // Simulation method that changes inputs) is one more member of "command" written by
-// SimLog::command's siblings and read by replay_log's apply_command.
+// SimLog::command and read by replay_log's apply_command.
 #include <cstddef>
 #include <cstdint>
 #include <limits>
@@ -86,6 +86,8 @@ class SimLog {
   // ---- Records; the simulation as it is just after the change. ----
   // Call flush() before changing the simulation, so that an advance not yet recorded comes first.
   void command(const Simulation& sim, const std::string& robot, double at_s, const Vec3& value);
+  // Any command (Simulation::send_command), in the shape of a robot spec's.
+  void command(const Simulation& sim, const std::string& robot, double at_s, const Command& command);
   // One Simulation::advance_to(target_s) call. A successful one is coalesced with the following
   // ones until flush(); a failed one (SolverError) is recorded at once.
   void advanced(const Simulation& sim, double target_s, bool failed);
