@@ -8,7 +8,8 @@ interval: CPU time of twomr-sim on the 10 robots of scenarios/multi-robot.json f
   with checkpoints every 1, 10, 60, 600 s and off (the extra cost of the re-inits), and the CPU
   time per simulated second (what a restore replays, at most one interval).
 server: a simulation of the 10 robots run for --hours of sim time on a server with a state
-  directory (sim.step of 60 s each); then the time of sim.snapshot, sim.fork (now, and 30 min
+  directory (sim.step of 60 s each, then one of --extra s: 59 puts the simulation just before its
+  next checkpoint, a restore's worst case); then the time of sim.snapshot, sim.fork (now, and 30 min
   back), sim.create {snapshot}, and a restart (server start to ready line, the log replayed from
   its last checkpoint); log bytes per simulated second and snapshot bytes.
 fsync: sim.command round trips with and without --state-dir, same run, alternating.
@@ -102,11 +103,14 @@ def server_bench(args):
         server = ServerProcess(args.server, state_dir)
         c = Client("127.0.0.1", server.port, timeout=3600)
         sim = c.sim_create(robots=robots, sample_dt=0.01)["sim"]
-        total = args.hours * 3600.0
-        steps = int(total // 60)
+        steps = int(args.hours * 3600.0 // 60)
         t_sim = time.perf_counter()
         for _ in range(steps):
             c.sim_step(sim, 60.0, timeout=3600)
+        # The worst case for a restore: just short of the next checkpoint.
+        if args.extra > 0:
+            c.sim_step(sim, args.extra, timeout=3600)
+        total = c.sim_state(sim)["t"]
         sim_wall = time.perf_counter() - t_sim
         log_path = os.path.join(state_dir, sim + ".log")
         log_bytes = os.path.getsize(log_path)
@@ -130,7 +134,8 @@ def server_bench(args):
         bare_s = bare.ready_s
         bare.stop()
         shutil.rmtree(empty, ignore_errors=True)
-        print("10 robots, %.0f s of sim time in %d sim.step of 60 s (%.1f s wall)" % (total, steps, sim_wall))
+        print("10 robots, %.0f s of sim time in %d sim.step of 60 s and one of %g s (%.1f s wall)" %
+              (total, steps, args.extra, sim_wall))
         print("log: %d bytes, %.1f bytes per simulated second" % (log_bytes, log_bytes / total))
         print("sim.snapshot %.3f s (%d bytes)" % (t_snap, snap_bytes))
         print("sim.fork now %.3f s, 30.5 min back %.3f s" % (t_fork_now, t_fork_past))
@@ -174,6 +179,7 @@ def main():
     p.add_argument("--duration", type=float, default=600.0)
     p.add_argument("--repeat", type=int, default=2)
     p.add_argument("--hours", type=float, default=1.0)
+    p.add_argument("--extra", type=float, default=59.0, help="sim s past the last whole minute")
     p.add_argument("--commands", type=int, default=400)
     args = p.parse_args()
     {"interval": interval_bench, "server": server_bench, "fsync": fsync_bench}[args.what](args)
