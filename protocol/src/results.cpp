@@ -311,11 +311,11 @@ std::string base64_encode(const std::string& bytes) {
 }
 
 std::string with_state_hash(std::string result_text, const std::string& state_hash) {
-  // The text is one object: the hash goes in before its closing brace (hex digits need no escaping).
-  if (result_text.empty() || result_text.back() != '}') return result_text;
-  result_text.pop_back();
-  result_text += ",\"state_hash\":\"" + state_hash + "\"}";
-  return result_text;
+  // {"robots":[...],"t":T}: the hash goes in before "t", the last member, so the members stay in
+  // the sorted order a json dump gives (hex digits need no escaping).
+  const auto t = result_text.rfind(",\"t\":");
+  if (t == std::string::npos) return result_text;
+  return result_text.substr(0, t) + ",\"state_hash\":\"" + state_hash + "\"" + result_text.substr(t);
 }
 
 json snapshot_result(json snapshot) { return json{{"snapshot", std::move(snapshot)}}; }
