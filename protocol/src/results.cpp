@@ -320,4 +320,16 @@ std::string base64_encode(const std::string& bytes) {
   return out;
 }
 
+std::string with_state_hash(std::string result_text, const std::string& state_hash) {
+  // {"robots":[...],"t":T}: the hash goes in before "t", the last member, so the members stay in
+  // the sorted order a json dump gives (hex digits need no escaping).
+  const auto t = result_text.rfind(",\"t\":");
+  if (t == std::string::npos) return result_text;
+  return result_text.substr(0, t) + ",\"state_hash\":\"" + state_hash + "\"" + result_text.substr(t);
+}
+
+json snapshot_result(json snapshot) { return json{{"snapshot", std::move(snapshot)}}; }
+
+json fork_result(const std::string& sim, double t_s) { return json{{"sim", sim}, {"t", t_s}}; }
+
 }  // namespace twomr::protocol

@@ -4,6 +4,7 @@
 //   twomr-sim run SCENARIO.json [--out RESULT.json] [--threads N] [--png OUT.png [--width W] [--height H] [--title T]]
 //   twomr-sim bondgraph run GRAPH.json [--inputs INPUTS.json] --duration T [--sample-dt DT] [--out RESULT.json]
 //     (any bond graph: bondgraph_command.cpp)
+//   twomr-sim replay LOG.json [--verify] [--out RESULT.json]     (replay.cpp)
 //
 // Exit status: 0 done, 1 the run failed (solver failure, output not writable, no picture could be
 // drawn), 2 bad command line or bad scenario file (the message names the flag or the field, and
@@ -41,6 +42,7 @@
 #include "twomr/scenario/json.hpp"
 #include "twomr/scenario/simulation.hpp"
 #include "twomr/scenario/thread_pool.hpp"
+#include "replay.hpp"
 
 namespace {
 
@@ -49,6 +51,7 @@ constexpr int kExitUsage = 2;
 
 constexpr const char* kUsage =
     "usage: twomr-sim run SCENARIO.json [--out RESULT.json] [--threads N] [--png OUT.png [--width W] [--height H] [--title T]]\n"
+    "       twomr-sim replay LOG.json [--verify] [--out RESULT.json]   (twomr-sim replay --help)\n"
     "\n"
     "Runs the scenario and writes the result JSON to RESULT.json (default: standard output).\n"
     "  --out FILE     where to write the result\n"
@@ -378,6 +381,14 @@ int run(const Options& options) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc > 1 && std::string(argv[1]) == "replay") {
+    try {
+      return twomr::cli::replay_command(std::vector<std::string>(argv + 2, argv + argc));
+    } catch (const std::exception& e) {
+      std::cerr << "twomr-sim: " << e.what() << "\n";
+      return kExitFailed;
+    }
+  }
   if (argc >= 2 && std::string(argv[1]) == "bondgraph") {
     return twomr::cli::bondgraph_main(std::vector<std::string>(argv + 2, argv + argc));
   }

@@ -14,6 +14,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "twomr/core/format.hpp"
@@ -54,6 +55,9 @@ struct RobotSpec {
   ControllerConfig controller;    // the firmware's settings (docs/model.md "Control")
 };
 
+// docs/performance.md ("Durability") measures the cost of a re-init against the replay it bounds.
+inline constexpr double kDefaultCheckpointInterval_s = 60.0;
+
 struct SimulationConfig {
   std::string name;
   double sample_dt_s = 0.01;
@@ -63,6 +67,11 @@ struct SimulationConfig {
   // Walls, obstacles and the contact law (docs/model.md "Contact between bodies"). Without one,
   // robots pass through each other as they always have, on exactly the same path.
   std::optional<World> world;
+  // Every robot's integrator is re-initialised at the sample nearest each multiple of this sim
+  // time (s), so that a replay from the state kept there gives the same bits as the run that went
+  // on (docs/protocol.md "Durability"); 0 turns checkpoints off. The default is the measured
+  // choice of docs/performance.md ("Durability").
+  double checkpoint_interval_s = kDefaultCheckpointInterval_s;
 };
 
 // What the robot's firmware shows (docs/protocol.md "Robot state").
@@ -119,6 +128,22 @@ class UnknownRobot : public std::invalid_argument {
   std::string id_;
 };
 
+// The exact state of a simulation where its integrators have just been re-initialised (a
+// checkpoint): restoring it there continues bit for bit like the run that went on. Everything that
+// changes as a simulation runs belongs here (a controller's state too).
+struct RobotCheckpoint {
+  std::vector<double> x;          // the model's state vector at t (units per model)
+  std::vector<Command> commands;  // the command in force at t, then those scheduled after (t_s set)
+  double commands_done_s = 0;     // every command at or before this time has been applied
+  ControlState control;           // the firmware's whole state (docs/model.md "Control")
+};
+
+struct SimulationCheckpoint {
+  double t_s = 0;
+  std::int64_t sample = 0;               // k of the last sample (at k * sample_dt)
+  std::vector<RobotCheckpoint> robots;   // in robot_ids() order
+};
+
 class Simulation {
  public:
   // Validates everything (ids unique and non-empty, params, commands, sample_dt, solver);
@@ -169,6 +194,17 @@ class Simulation {
   std::vector<Trajectory> trajectories(double since_s = 0, std::size_t stride = 1) const;
   IntegratorStats stats(const std::string& robot_id) const;
 
+  // The state now (at a checkpoint time, exact: see SimulationCheckpoint); any time for hashing.
+  SimulationCheckpoint checkpoint() const;
+  // Puts every robot at the checkpoint's state and re-initialises its integrator there. The
+  // trajectory starts again with the checkpoint's sample (older ones are the log's to replay).
+  // Throws std::invalid_argument if it does not fit this simulation's robots.
+  void restore(const SimulationCheckpoint& checkpoint);
+  // Called on the advancing thread at every checkpoint time passed (after every robot got there).
+  void on_checkpoint(std::function<void(const Simulation&)> listener);
+  // Samples between checkpoints (0: none).
+  std::int64_t checkpoint_every() const { return checkpoint_every_; }
+  double checkpoint_interval() const { return config_.checkpoint_interval_s; }
   // Every event so far, in order (see SimEvent).
   const std::vector<SimEvent>& events() const;
   // The events with t >= since_s, of one robot (as `robot` or as `with`) or of all (empty id).
@@ -216,6 +252,8 @@ class Simulation {
   double t_s_ = 0;
   std::int64_t last_sample_ = 0;  // k of the last sample all robots reached (at k * sample_dt)
   std::unique_ptr<ContactIslands> contact_;  // with a world only; destroyed before the robots
+  std::int64_t checkpoint_every_ = 0;  // samples between checkpoints; 0: none
+  std::function<void(const Simulation&)> checkpoint_listener_;
   std::vector<SimEvent> events_;  // in time order
 };
 
