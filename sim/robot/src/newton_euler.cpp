@@ -95,6 +95,11 @@ class NewtonEulerRobot final : public RobotModel {
 
   void jacobian(double /*t*/, std::span<const double> x, std::span<double> jac) override;
 
+  // observe() reads the wheel speeds straight from the state; the rest of its evaluation is not needed.
+  Vec3 wheel_speeds(double /*t*/, std::span<const double> x) override {
+    return {x[kWheel], x[kWheel + 1], x[kWheel + 2]};
+  }
+
   RobotObservation observe(double /*t*/, std::span<const double> x) override {
     const Evaluation e = evaluate(x);
     RobotObservation obs;

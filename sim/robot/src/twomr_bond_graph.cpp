@@ -157,6 +157,7 @@ struct BondGraphRobotPlan {
     initial = probe.initial_state();
     const std::size_t motion_bonds[] = {vx_bond, vy_bond, w_bond, wheel_bond[0], wheel_bond[1], wheel_bond[2]};
     motion = probe.flow_probe(motion_bonds);
+    wheels = probe.flow_probe(std::span<const std::size_t>(wheel_bond, 3));
   }
 
   Drive drive;
@@ -164,6 +165,7 @@ struct BondGraphRobotPlan {
   std::shared_ptr<const CompiledBondGraph::Plan> plan;
   std::vector<double> initial;  // the plan's initial state (pose zero)
   std::shared_ptr<const CompiledBondGraph::FlowProbe> motion;  // body and wheel speeds only
+  std::shared_ptr<const CompiledBondGraph::FlowProbe> wheels;  // wheel speeds only (controller ticks)
   std::size_t input[3]{}, wheel_bond[3]{}, slip_bond[3]{}, current_bond[3]{};
   std::size_t vx_bond = 0, vy_bond = 0, w_bond = 0, x = 0, y = 0, theta = 0, supplied = 0, dissipated = 0;
 };
@@ -208,6 +210,11 @@ class BondGraphRobot final : public RobotModel {
     m.velocity = {plan_.flow(s_.vx_bond), plan_.flow(s_.vy_bond), plan_.flow(s_.w_bond)};
     for (int w = 0; w < 3; ++w) m.wheel_speed_rad_s[w] = plan_.flow(s_.wheel_bond[w]);
     return m;
+  }
+
+  Vec3 wheel_speeds(double t, std::span<const double> x) override {
+    plan_.evaluate_flows(*s_.wheels, t, x);
+    return {plan_.flow(s_.wheel_bond[0]), plan_.flow(s_.wheel_bond[1]), plan_.flow(s_.wheel_bond[2])};
   }
 
   RobotObservation observe(double t, std::span<const double> x) override {

@@ -74,6 +74,30 @@ RobotParams resolve_params(const RobotSpec& spec, const std::string& path) {
 // short enough that the states kept for a roll-back stay small (kChunkSamples x state size).
 constexpr std::int64_t kChunkSamples = 32;
 
+// What the firmware of a robot that never had a velocity or path command can change: its odometry,
+// its tick count and a raw input. Such a robot's roll-back copies keep only this; every other field
+// of its ControlState is the same at every sample (open loop, no target, no path).
+struct OpenLoopSample {
+  std::int64_t next_tick = 0;
+  Pose odometry{};
+  Vec3 odometry_wheel_rad_s{};
+  std::int32_t odometry_started = 0;
+  std::int32_t saturated = 0;
+  Vec3 input{};
+
+  static OpenLoopSample of(const ControlState& c) {
+    return {c.next_tick, c.odometry, c.odometry_wheel_rad_s, c.odometry_started, c.saturated, c.input};
+  }
+  void into(ControlState& c) const {
+    c.next_tick = next_tick;
+    c.odometry = odometry;
+    c.odometry_wheel_rad_s = odometry_wheel_rad_s;
+    c.odometry_started = odometry_started;
+    c.saturated = saturated;
+    c.input = input;
+  }
+};
+
 struct Simulation::Robot {
   RobotSpec spec;                         // as created, commands sorted by time
   std::unique_ptr<RobotModel> model;      // destroyed after the integrator that refers to it
@@ -83,7 +107,9 @@ struct Simulation::Robot {
   ControlLaw law;                      // the firmware's constants
   ControlState control;                // the firmware's state now
   ControlState sample_control;         // at the last sample before the chunk, for roll-back
-  std::vector<ControlState> chunk_controls;  // at each sample of the chunk so far
+  std::vector<ControlState> chunk_controls;  // at each sample of the chunk so far, once closed_loop
+  std::vector<OpenLoopSample> chunk_open_loop;  // the same until then (most robots never close a loop)
+  bool closed_loop = false;            // a velocity or path command has been applied
   std::vector<Waypoint> waypoints;     // of every path command given, in order
   std::vector<ControlEvent> tick_events;     // scratch for control_tick
   Trajectory trajectory;
@@ -97,6 +123,14 @@ struct Simulation::Robot {
   // A command when its time comes: an input reaches the model at once (the caller restarts the
   // integrator); a velocity or a path waits for the next tick.
   bool apply(const Command& command, double t_s) {
+    if (command.kind != CommandKind::input && !closed_loop) {
+      // From now on the whole firmware state is kept per sample; the samples of this chunk so far
+      // had only the open-loop part change, so they are the state now with that part put back.
+      closed_loop = true;
+      chunk_controls.assign(static_cast<std::size_t>(kChunkSamples), control);
+      for (std::size_t j = 0; j < chunk_open_loop.size(); ++j) chunk_open_loop[j].into(chunk_controls[j]);
+      chunk_open_loop = {};
+    }
     switch (command.kind) {
       case CommandKind::input:
         command_input(law, control, command.value);
@@ -110,6 +144,22 @@ struct Simulation::Robot {
         return false;
     }
     return false;
+  }
+
+  void keep_control(std::int64_t j) {
+    if (closed_loop) {
+      chunk_controls[static_cast<std::size_t>(j)] = control;
+    } else {
+      chunk_open_loop[static_cast<std::size_t>(j)] = OpenLoopSample::of(control);
+    }
+  }
+  // sample_control = the state kept at sample j of the chunk.
+  void restore_sample_control(std::int64_t j) {
+    if (closed_loop) {
+      sample_control = chunk_controls[static_cast<std::size_t>(j)];
+    } else {
+      chunk_open_loop[static_cast<std::size_t>(j)].into(sample_control);
+    }
   }
 
   ControlObservation control_observation() const {
@@ -214,7 +264,11 @@ Simulation::Simulation(SimulationConfig config) : config_(std::move(config)) {
     robot->sample_state = x0;
     robot->sample_control = robot->control;
     robot->chunk_states.resize(static_cast<std::size_t>(kChunkSamples) * x0.size());
-    robot->chunk_controls.resize(static_cast<std::size_t>(kChunkSamples));
+    if (robot->closed_loop) {
+      robot->chunk_controls.resize(static_cast<std::size_t>(kChunkSamples));
+    } else {
+      robot->chunk_open_loop.resize(static_cast<std::size_t>(kChunkSamples));
+    }
     ids_.push_back(spec.id);
     robots_.push_back(std::move(robot));
   }
@@ -343,7 +397,7 @@ void Simulation::integrate_robot_to(Robot& r, double t_s) const {
     const bool command_due = next_command != r.commands.end() && next_command->first <= t_s;
     if (tick_s <= t_s && (!command_due || tick_s <= next_command->first)) {
       if (tick_s > integrator.t()) go_to(tick_s);
-      const Vec3 wheels = r.model->observe_motion(tick_s, integrator.x()).wheel_speed_rad_s;
+      const Vec3 wheels = r.model->wheel_speeds(tick_s, integrator.x());
       r.tick_events.clear();
       if (control_tick(r.law, r.control, tick_s, wheels, r.tick_events)) {
         r.model->set_input(r.control.input);
@@ -377,7 +431,7 @@ void Simulation::advance_robot(Robot& r, std::int64_t k_first, std::int64_t k_la
       r.integrator->reset_step_budget();
       const auto x = r.integrator->x();
       std::copy(x.begin(), x.end(), r.chunk_states.begin() + static_cast<std::ptrdiff_t>(r.chunk_samples * n));
-      r.chunk_controls[static_cast<std::size_t>(r.chunk_samples)] = r.control;
+      r.keep_control(r.chunk_samples);
       if (config_.record_trajectory) r.record(t_k, r.model->observe_motion(t_k, x), true);
       ++r.chunk_samples;
     }
@@ -422,7 +476,7 @@ void Simulation::advance_chunk(std::int64_t k_first, std::int64_t k_last, double
         const std::size_t size = robot->sample_state.size();
         const auto row = robot->chunk_states.begin() + static_cast<std::ptrdiff_t>((robot->chunk_samples - 1) * size);
         std::copy(row, row + static_cast<std::ptrdiff_t>(size), robot->sample_state.begin());
-        robot->sample_control = robot->chunk_controls[static_cast<std::size_t>(robot->chunk_samples - 1)];
+        robot->restore_sample_control(robot->chunk_samples - 1);
         robot->forget_commands_before(t_sample);
       }
     }
@@ -440,7 +494,7 @@ void Simulation::advance_chunk(std::int64_t k_first, std::int64_t k_last, double
     if (reached > 0) {
       const auto row = robot->chunk_states.begin() + static_cast<std::ptrdiff_t>((reached - 1) * size);
       std::copy(row, row + static_cast<std::ptrdiff_t>(size), robot->sample_state.begin());
-      robot->sample_control = robot->chunk_controls[static_cast<std::size_t>(reached - 1)];
+      robot->restore_sample_control(reached - 1);
     }
     if (config_.record_trajectory) robot->cut_trajectory(robot->chunk_start_size + static_cast<std::size_t>(reached));
     robot->control = robot->sample_control;

@@ -133,6 +133,9 @@ class RobotModel : public OdeSystem {
     const RobotObservation o = observe(t, x);
     return {o.pose, o.velocity, o.wheel_speed_rad_s};
   }
+  // The wheel-speed part of observe_motion(), bit-identical to it: what the firmware reads at every
+  // control tick, open-loop robots included (their odometry), so models give it the cheapest way.
+  virtual Vec3 wheel_speeds(double t, std::span<const double> x) { return observe_motion(t, x).wheel_speed_rad_s; }
 };
 
 // Builds a validated model; throws InputError naming the parameter at fault. Bond-graph robots of
