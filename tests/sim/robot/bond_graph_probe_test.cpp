@@ -88,5 +88,21 @@ TEST_P(RobotMotionProbe, MotionIsTheObservationsMotionBitForBit) {
   }
 }
 
+// The controller's tick reads only the wheel speeds (every robot's odometry, every tick): the same
+// bits as the whole observation's.
+TEST_P(RobotMotionProbe, WheelSpeedsAreTheObservationsBitForBit) {
+  for (ModelKind kind : {ModelKind::bond_graph, ModelKind::newton_euler}) {
+    auto model = make_robot_model(kind, GetParam(), preset("paper"));
+    model->set_input({0.3, -1.2, 0.7});
+    for (const auto& x : test_states(model->state_size())) {
+      const RobotObservation o = model->observe(0.5, x);
+      const Vec3 w = model->wheel_speeds(0.5, x);
+      for (std::size_t k = 0; k < 3; ++k) {
+        ASSERT_TRUE(same_bits(w[k], o.wheel_speed_rad_s[k])) << to_string(kind) << " wheel " << k;
+      }
+    }
+  }
+}
+
 }  // namespace
 }  // namespace twomr::sim

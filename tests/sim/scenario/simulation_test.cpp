@@ -509,5 +509,42 @@ TEST(Scenarios, EveryScenarioFileParsesAndRuns) {
   }
 }
 
+// A robot that starts in open loop keeps only the open-loop part of its firmware state per sample
+// until its first velocity command; when that command comes in the chunk where another robot fails
+// (after the sample the roll-back goes to), the roll-back still finds its whole firmware state at
+// that sample, bit for bit.
+TEST(Simulation, SolverFailureRollsBackTheFirmwareOfARobotThatJustClosedItsLoop) {
+  auto config = [] {
+    RobotSpec turn = ne_robot("turn", Drive::voltage, {{0.0, {0, 3, -3}}});
+    Command velocity;
+    velocity.t_s = 0.345;
+    velocity.kind = CommandKind::velocity;
+    velocity.value = {0.1, 0, 0.5};
+    turn.commands.push_back(velocity);
+    return config_of({turn, unlimited(ne_robot("wild", Drive::voltage, {{0.335, {0, 1e200, 1e200}}}))}, 0.01);
+  };
+  auto firmware = [](const Simulation& sim) {
+    const ControlState& c = sim.control_state("turn");
+    const Trajectory t = sim.trajectory("turn");
+    return nlohmann::json{dump(sim), c.mode == ControlMode::open_loop, c.odometry, c.odometry_wheel_rad_s, c.input,
+                          c.target_rad_s, c.next_tick, t.odometry_x_m, t.odometry_y_m, t.odometry_theta_rad}
+        .dump();
+  };
+  Simulation sim(config());
+  EXPECT_THROW(sim.advance_to(1.0), SolverError);
+  EXPECT_EQ(sim.t(), 33 * 0.01);
+  Simulation reference(config());
+  reference.advance_to(0.33);
+  EXPECT_EQ(firmware(sim), firmware(reference));
+  EXPECT_TRUE(sim.control_state("turn").mode == ControlMode::open_loop);
+
+  // Usable afterwards: the velocity command, given after the sample it went back to, is applied
+  // again. (The continuation restarts CVODE at 0.33 s, so it is not bit-identical to a run that
+  // never failed.)
+  sim.command("wild", 0.335, {0, 1, 1});
+  sim.advance_to(0.6);
+  EXPECT_TRUE(sim.control_state("turn").mode == ControlMode::velocity);
+}
+
 }  // namespace
 }  // namespace twomr::sim
