@@ -13,7 +13,7 @@ namespace twomr::server {
 
 // The estimate of docs/performance.md: a robot's model, integrator and state (and its firmware's
 // state with the copies a roll-back keeps, one per sample of a chunk), plus the trajectory columns
-// of every recorded sample (t, x, y, theta, vx, vy, omega, three wheel speeds and the odometry).
+// of every sample held (t, x, y, theta, vx, vy, omega, three wheel speeds and the odometry).
 constexpr std::size_t kBytesPerRobot = 32'000;
 constexpr std::size_t kBytesPerRecordedSample = 13 * sizeof(double);
 
