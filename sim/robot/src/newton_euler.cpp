@@ -105,6 +105,10 @@ class NewtonEulerRobot final : public RobotModel {
     xdot[kYdot] += force_Y_N / params_.m;
     xdot[kThetadot] += torque_z_Nm / params_.Iz;
   }
+  // observe() reads the wheel speeds straight from the state; the rest of its evaluation is not needed.
+  Vec3 wheel_speeds(double /*t*/, std::span<const double> x) override {
+    return {x[kWheel], x[kWheel + 1], x[kWheel + 2]};
+  }
 
   RobotObservation observe(double /*t*/, std::span<const double> x) override {
     const Evaluation e = evaluate(x);

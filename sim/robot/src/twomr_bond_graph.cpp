@@ -160,6 +160,7 @@ struct BondGraphRobotPlan {
     initial = probe.initial_state();
     const std::size_t motion_bonds[] = {vx_bond, vy_bond, w_bond, wheel_bond[0], wheel_bond[1], wheel_bond[2]};
     motion = probe.flow_probe(motion_bonds);
+    wheels = probe.flow_probe(std::span<const std::size_t>(wheel_bond, 3));
   }
 
   Drive drive;
@@ -167,6 +168,7 @@ struct BondGraphRobotPlan {
   std::shared_ptr<const CompiledBondGraph::Plan> plan;
   std::vector<double> initial;  // the plan's initial state (pose zero)
   std::shared_ptr<const CompiledBondGraph::FlowProbe> motion;  // body and wheel speeds only
+  std::shared_ptr<const CompiledBondGraph::FlowProbe> wheels;  // wheel speeds only (controller ticks)
   std::size_t input[3]{}, wheel_bond[3]{}, slip_bond[3]{}, current_bond[3]{};
   std::size_t vx_bond = 0, vy_bond = 0, w_bond = 0, x = 0, y = 0, theta = 0, supplied = 0, dissipated = 0;
   std::size_t p_x = 0, p_y = 0, p_theta = 0;  // momenta of I:m_x, I:m_y (body frame) and I:Iz
@@ -227,6 +229,10 @@ class BondGraphRobot final : public RobotModel {
     xdot[s_.p_x] += c * force_X_N + s * force_Y_N;
     xdot[s_.p_y] += -s * force_X_N + c * force_Y_N;
     xdot[s_.p_theta] += torque_z_Nm;
+  }
+  Vec3 wheel_speeds(double t, std::span<const double> x) override {
+    plan_.evaluate_flows(*s_.wheels, t, x);
+    return {plan_.flow(s_.wheel_bond[0]), plan_.flow(s_.wheel_bond[1]), plan_.flow(s_.wheel_bond[2])};
   }
 
   RobotObservation observe(double t, std::span<const double> x) override {

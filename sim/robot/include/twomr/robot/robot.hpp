@@ -146,6 +146,9 @@ class RobotModel : public OdeSystem {
   virtual BodyMotion body_motion(std::span<const double> x) const = 0;
   virtual void add_body_wrench(std::span<const double> x, std::span<double> xdot, double force_X_N,
                                double force_Y_N, double torque_z_Nm) const = 0;
+  // The wheel-speed part of observe_motion(), bit-identical to it: what the firmware reads at every
+  // control tick, open-loop robots included (their odometry), so models give it the cheapest way.
+  virtual Vec3 wheel_speeds(double t, std::span<const double> x) { return observe_motion(t, x).wheel_speed_rad_s; }
 };
 
 // Builds a validated model; throws InputError naming the parameter at fault. Bond-graph robots of
