@@ -27,6 +27,15 @@ find_package(SUNDIALS 6.4 REQUIRED COMPONENTS cvode ida nvecserial sunmatrixdens
 find_package(Boost 1.74 REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(PNG REQUIRED)
+# twomr-sim's HDF5 results. Debian installs the serial and the MPI builds side by side
+# (/usr/include/hdf5/serial, .../openmpi), and with both the default hdf5.pc is the MPI one: ask
+# for the serial build, found through its h5cc (libhdf5-dev), and refuse a parallel one, which
+# would need MPI to compile against.
+set(HDF5_PREFER_PARALLEL OFF)
+find_package(HDF5 REQUIRED COMPONENTS C)
+if(HDF5_IS_PARALLEL)
+  message(FATAL_ERROR "twomr-sim needs the serial HDF5 library (Debian: libhdf5-dev), found a parallel one")
+endif()
 find_package(Freetype REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)

@@ -1,7 +1,8 @@
 // twomr-sim: runs a scenario file (docs/protocol.md "Scenario") and writes the result as JSON, in the
-// shape scenario.run answers with: {name, t, robots: [robot state], trajectories: [...]}.
+// shape scenario.run answers with: {name, t, robots: [robot state], trajectories: [...]}, or, when
+// --out ends in .h5 or .hdf5, as HDF5 (docs/protocol.md "Result files: HDF5"; hdf5_result.hpp).
 //
-//   twomr-sim run SCENARIO.json [--out RESULT.json] [--threads N] [--png OUT.png [--width W] [--height H]]
+//   twomr-sim run SCENARIO.json [--out RESULT.json|RESULT.h5] [--threads N] [--png OUT.png [--width W] [--height H]]
 //
 // Exit status: 0 done, 1 the run failed (solver failure, output not writable, no picture could be
 // drawn), 2 bad command line or bad scenario file (the message names the flag or the field, and
@@ -31,6 +32,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "hdf5_handles.hpp"
+#include "hdf5_result.hpp"
 #include "twomr/render/errors.hpp"
 #include "twomr/render/renderer.hpp"
 #include "twomr/scene/tracks.hpp"
@@ -39,16 +42,20 @@
 #include "twomr/scenario/simulation.hpp"
 #include "twomr/scenario/thread_pool.hpp"
 
+#ifndef TWOMR_VERSION
+#define TWOMR_VERSION "0.0.0"
+#endif
+
 namespace {
 
 constexpr int kExitFailed = 1;
 constexpr int kExitUsage = 2;
 
 constexpr const char* kUsage =
-    "usage: twomr-sim run SCENARIO.json [--out RESULT.json] [--threads N] [--png OUT.png [--width W] [--height H]]\n"
+    "usage: twomr-sim run SCENARIO.json [--out RESULT.json|RESULT.h5] [--threads N] [--png OUT.png [--width W] [--height H]]\n"
     "\n"
     "Runs the scenario and writes the result JSON to RESULT.json (default: standard output).\n"
-    "  --out FILE     where to write the result\n"
+    "  --out FILE     where to write the result; a name ending in .h5 or .hdf5 gets HDF5\n"
     "  --threads N    robots advance on N threads (default 1); the result does not depend on N\n"
     "  --png FILE     also draw the trajectories (top view) into FILE\n"
     "  --width W      picture width in pixels (default 800)\n"
@@ -259,6 +266,15 @@ int run(const Options& options) {
       params.push_back(twomr::sim::resolve_params(scenario.config.robots[i],
                                                   "robots[" + std::to_string(i) + "]"));
     }
+    if (options.out_path && twomr::cli::is_hdf5_path(*options.out_path)) {
+      for (std::size_t i = 0; i < scenario.config.robots.size(); ++i) {
+        if (const auto why = twomr::cli::hdf5_unfit_id(scenario.config.robots[i].id)) {
+          throw twomr::sim::InputError("robots[" + std::to_string(i) + "].id",
+                                       "robot id '" + scenario.config.robots[i].id + "' cannot be written to " +
+                                           *options.out_path + ": " + *why + " (a .json result can hold it)");
+        }
+      }
+    }
   } catch (const nlohmann::json::exception& e) {
     // Includes numbers beyond double range (out_of_range 406) and NaN literals (parse_error 101).
     std::cerr << "twomr-sim: " << options.scenario_path << ": not valid JSON: " << e.what() << "\n";
@@ -334,6 +350,17 @@ int run(const Options& options) {
     } catch (const twomr::render::RenderError& e) {
       return report_picture_error(e);
     }
+  }
+
+  if (options.out_path && twomr::cli::is_hdf5_path(*options.out_path)) {
+    try {
+      twomr::cli::write_hdf5_result(*options.out_path, result,
+                                    {scenario.config.sample_dt_s, scenario.duration_s, "twomr-sim", TWOMR_VERSION});
+    } catch (const twomr::cli::Hdf5Error& e) {
+      std::cerr << "twomr-sim: cannot write " << *options.out_path << ": " << e.what() << "\n";
+      return kExitFailed;
+    }
+    return 0;
   }
 
   const std::string text = twomr::protocol::to_json(result).dump() + "\n";

@@ -1,0 +1,229 @@
+// The HDF5 result writer. The layout is in hdf5_result.hpp and docs/protocol.md ("Result files:
+// HDF5"); why it is a group per robot with plain contiguous datasets, and what that costs, is in
+// docs/performance.md ("Large results: HDF5 against JSON").
+//
+// Every number is written as the IEEE double the simulation computed (H5T_IEEE_F64LE, no
+// conversion on a little-endian machine), so the file holds the JSON result's numbers bit for bit.
+// Objects are created without modification times, so the same run writes the same bytes.
+#include "hdf5_result.hpp"
+
+#include <array>
+#include <cstdio>
+#include <exception>
+
+#include "hdf5_handles.hpp"
+
+namespace twomr::cli {
+
+bool is_hdf5_path(const std::string& path) {
+  auto ends_with = [&path](const std::string& suffix) {
+    return path.size() > suffix.size() && path.compare(path.size() - suffix.size(), suffix.size(), suffix) == 0;
+  };
+  return ends_with(".h5") || ends_with(".hdf5");
+}
+
+std::optional<std::string> hdf5_unfit_id(const std::string& id) {
+  if (id.find('/') != std::string::npos) return "an HDF5 group name cannot contain '/'";
+  if (id == ".") return "'.' cannot name an HDF5 group";
+  return std::nullopt;
+}
+
+namespace {
+
+class ResultWriter {
+ public:
+  explicit ResultWriter(const std::string& path) : path_(path) {
+    Hdf5PropertyList fcpl(H5Pcreate(H5P_FILE_CREATE), "H5Pcreate", "file creation");
+    check_hdf5(H5Pset_obj_track_times(fcpl.get(), false), "H5Pset_obj_track_times", path);
+    file_ = Hdf5File(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, fcpl.get(), H5P_DEFAULT), "H5Fcreate", path);
+
+    gcpl_ = Hdf5PropertyList(H5Pcreate(H5P_GROUP_CREATE), "H5Pcreate", "group creation");
+    check_hdf5(H5Pset_obj_track_times(gcpl_.get(), false), "H5Pset_obj_track_times", "groups");
+    // Every element is written right after the dataset is made, so a fill would be wasted work.
+    dcpl_ = Hdf5PropertyList(H5Pcreate(H5P_DATASET_CREATE), "H5Pcreate", "dataset creation");
+    check_hdf5(H5Pset_obj_track_times(dcpl_.get(), false), "H5Pset_obj_track_times", "datasets");
+    check_hdf5(H5Pset_fill_time(dcpl_.get(), H5D_FILL_TIME_NEVER), "H5Pset_fill_time", "datasets");
+
+    text_dcpl_ = Hdf5PropertyList(H5Pcreate(H5P_DATASET_CREATE), "H5Pcreate", "dataset creation");
+    check_hdf5(H5Pset_obj_track_times(text_dcpl_.get(), false), "H5Pset_obj_track_times", "datasets");
+    text_ = Hdf5Datatype(H5Tcopy(H5T_C_S1), "H5Tcopy", "text type");
+    check_hdf5(H5Tset_size(text_.get(), H5T_VARIABLE), "H5Tset_size", "text type");
+    check_hdf5(H5Tset_cset(text_.get(), H5T_CSET_UTF8), "H5Tset_cset", "text type");
+    scalar_ = Hdf5Dataspace(H5Screate(H5S_SCALAR), "H5Screate", "scalar");
+  }
+
+  hid_t root() const { return file_.get(); }
+
+  Hdf5Group group(hid_t parent, const std::string& name, const std::string& what) {
+    return Hdf5Group(H5Gcreate2(parent, name.c_str(), H5P_DEFAULT, gcpl_.get(), H5P_DEFAULT), "H5Gcreate2", what);
+  }
+
+  void text_attribute(hid_t object, const char* name, const std::string& value, const std::string& what) {
+    Hdf5Attribute attribute(H5Acreate2(object, name, text_.get(), scalar_.get(), H5P_DEFAULT, H5P_DEFAULT),
+                            "H5Acreate2", what + "@" + name);
+    const char* data = value.c_str();
+    check_hdf5(H5Awrite(attribute.get(), text_.get(), &data), "H5Awrite", what + "@" + name);
+  }
+
+  void number_attribute(hid_t object, const char* name, double value, const std::string& what) {
+    Hdf5Attribute attribute(
+        H5Acreate2(object, name, H5T_IEEE_F64LE, scalar_.get(), H5P_DEFAULT, H5P_DEFAULT), "H5Acreate2",
+        what + "@" + name);
+    check_hdf5(H5Awrite(attribute.get(), H5T_NATIVE_DOUBLE, &value), "H5Awrite", what + "@" + name);
+  }
+
+  // A dataset of rows x columns doubles (columns == 1: one dimension), row-major, with its units.
+  void numbers(hid_t parent, const char* name, const double* data, std::size_t rows, std::size_t columns,
+               const char* units, const std::string& what) {
+    const hid_t space = dataspace(rows, columns, what);
+    Hdf5Dataset dataset(
+        H5Dcreate2(parent, name, H5T_IEEE_F64LE, space, H5P_DEFAULT, dcpl_.get(), H5P_DEFAULT), "H5Dcreate2", what);
+    if (rows > 0) {
+      check_hdf5(H5Dwrite(dataset.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), "H5Dwrite", what);
+    }
+    text_attribute(dataset.get(), "units", units, what);
+  }
+
+  void texts(hid_t parent, const char* name, const std::vector<const char*>& values, const std::string& what) {
+    const hid_t space = dataspace(values.size(), 1, what);
+    // Variable-length data needs its fill value defined, so not dcpl_ (which never fills).
+    Hdf5Dataset dataset(
+        H5Dcreate2(parent, name, text_.get(), space, H5P_DEFAULT, text_dcpl_.get(), H5P_DEFAULT), "H5Dcreate2", what);
+    if (!values.empty()) {
+      check_hdf5(H5Dwrite(dataset.get(), text_.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()), "H5Dwrite", what);
+    }
+  }
+
+  // Closing the file flushes its metadata: the last place a full disk shows.
+  void finish() {
+    scalar_.close("H5Sclose", "scalar");
+    text_.close("H5Tclose", "text type");
+    for (auto& space : spaces_) space.close("H5Sclose", "dataspace");
+    file_.close("H5Fclose", path_);
+  }
+
+ private:
+  // Dataspaces are kept by shape: every trajectory of a run has the same length, so a run needs
+  // three (n, n x 3, robots x 3) plus one per other length.
+  hid_t dataspace(std::size_t rows, std::size_t columns, const std::string& what) {
+    for (std::size_t i = 0; i < shapes_.size(); ++i) {
+      if (shapes_[i] == std::array<std::size_t, 2>{rows, columns}) return spaces_[i].get();
+    }
+    const std::array<hsize_t, 2> dims{rows, columns};
+    spaces_.emplace_back(H5Screate_simple(columns == 1 ? 1 : 2, dims.data(), nullptr), "H5Screate_simple", what);
+    shapes_.push_back({rows, columns});
+    return spaces_.back().get();
+  }
+
+  std::string path_;
+  Hdf5File file_;
+  Hdf5PropertyList gcpl_, dcpl_, text_dcpl_;
+  Hdf5Datatype text_;
+  Hdf5Dataspace scalar_;
+  std::vector<std::array<std::size_t, 2>> shapes_;
+  std::vector<Hdf5Dataspace> spaces_;
+};
+
+// Three columns of one length as rows of three, into `out`.
+void interleave(const std::array<std::vector<double>, 3>& columns, std::vector<double>& out) {
+  const std::size_t n = columns[0].size();
+  out.resize(3 * n);
+  for (std::size_t i = 0; i < n; ++i) {
+    for (std::size_t k = 0; k < 3; ++k) out[3 * i + k] = columns[k][i];
+  }
+}
+
+void write_trajectory(ResultWriter& w, hid_t robots, const sim::Trajectory& trajectory, std::vector<double>& rows) {
+  const std::string what = "/robots/" + trajectory.id;
+  Hdf5Group group = w.group(robots, trajectory.id, what);
+  const std::size_t n = trajectory.size();
+  const struct {
+    const char* name;
+    const std::vector<double>& values;
+    const char* units;
+  } columns[] = {{"t", trajectory.t_s, "s"},          {"x", trajectory.x_m, "m"},
+                 {"y", trajectory.y_m, "m"},          {"theta", trajectory.theta_rad, "rad"},
+                 {"vx", trajectory.vx_m_s, "m/s"},    {"vy", trajectory.vy_m_s, "m/s"},
+                 {"omega", trajectory.omega_rad_s, "rad/s"}};
+  for (const auto& column : columns) {
+    w.numbers(group.get(), column.name, column.values.data(), n, 1, column.units, what + "/" + column.name);
+  }
+  interleave(trajectory.wheel_speed_rad_s, rows);
+  w.numbers(group.get(), "wheel_speed", rows.data(), n, 3, "rad/s", what + "/wheel_speed");
+  group.close("H5Gclose", what);
+}
+
+void write_final_states(ResultWriter& w, const std::vector<sim::RobotState>& states) {
+  Hdf5Group final_group = w.group(w.root(), "final", "/final");
+  const std::size_t n = states.size();
+  std::vector<double> t(n);
+  for (std::size_t i = 0; i < n; ++i) t[i] = states[i].t_s;
+  w.numbers(final_group.get(), "t", t.data(), n, 1, "s", "/final/t");
+
+  std::vector<double> rows(3 * n);
+  auto triples = [&](const char* name, const char* units, auto member) {
+    for (std::size_t i = 0; i < n; ++i) {
+      const auto& value = member(states[i].obs);
+      for (std::size_t k = 0; k < 3; ++k) rows[3 * i + k] = value[k];
+    }
+    w.numbers(final_group.get(), name, rows.data(), n, 3, units, std::string("/final/") + name);
+  };
+  triples("pose", "[m, m, rad]", [](const sim::RobotObservation& o) -> const auto& { return o.pose; });
+  triples("velocity", "[m/s, m/s, rad/s]", [](const sim::RobotObservation& o) -> const auto& { return o.velocity; });
+  triples("wheel_speed", "rad/s", [](const sim::RobotObservation& o) -> const auto& { return o.wheel_speed_rad_s; });
+  triples("current", "A", [](const sim::RobotObservation& o) -> const auto& { return o.current_A; });
+  triples("slip", "m/s", [](const sim::RobotObservation& o) -> const auto& { return o.slip_m_s; });
+
+  Hdf5Group energy = w.group(final_group.get(), "energy", "/final/energy");
+  auto energies = [&](const char* name, auto member) {
+    for (std::size_t i = 0; i < n; ++i) t[i] = member(states[i].obs.energy);
+    w.numbers(energy.get(), name, t.data(), n, 1, "J", std::string("/final/energy/") + name);
+  };
+  energies("stored", [](const sim::EnergyState& e) { return e.stored_J; });
+  energies("supplied", [](const sim::EnergyState& e) { return e.supplied_J; });
+  energies("dissipated", [](const sim::EnergyState& e) { return e.dissipated_J; });
+  energy.close("H5Gclose", "/final/energy");
+  final_group.close("H5Gclose", "/final");
+}
+
+void write_all(const std::string& path, const sim::ScenarioResult& result, const Hdf5ResultInfo& info,
+               bool& created) {
+  ResultWriter w(path);
+  created = true;
+  w.text_attribute(w.root(), "name", result.name, "/");
+  w.number_attribute(w.root(), "t", result.t_s, "/");
+  w.number_attribute(w.root(), "sample_dt", info.sample_dt_s, "/");
+  w.number_attribute(w.root(), "duration", info.duration_s, "/");
+  w.text_attribute(w.root(), "program", info.program, "/");
+  w.text_attribute(w.root(), "version", info.version, "/");
+
+  std::vector<const char*> ids;
+  ids.reserve(result.final_states.size());
+  for (const auto& state : result.final_states) ids.push_back(state.id.c_str());
+  w.texts(w.root(), "ids", ids, "/ids");
+
+  Hdf5Group robots = w.group(w.root(), "robots", "/robots");
+  std::vector<double> rows;
+  for (const auto& trajectory : result.trajectories) write_trajectory(w, robots.get(), trajectory, rows);
+  robots.close("H5Gclose", "/robots");
+
+  write_final_states(w, result.final_states);
+  w.finish();
+}
+
+}  // namespace
+
+void write_hdf5_result(const std::string& path, const sim::ScenarioResult& result, const Hdf5ResultInfo& info) {
+  static const Hdf5Library library;
+  bool created = false;
+  try {
+    write_all(path, result, info, created);
+  } catch (...) {
+    // Every handle is closed by now (the writer is gone): what was written is no result. A file
+    // that could not even be created is left as it was.
+    if (created) std::remove(path.c_str());
+    throw;
+  }
+}
+
+}  // namespace twomr::cli
