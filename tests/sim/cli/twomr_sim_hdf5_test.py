@@ -1,0 +1,177 @@
+"""Tests of `twomr-sim run --out RESULT.h5`: the file read back with h5py holds the JSON result's
+numbers bit for bit, every dataset has its units, and a bad output is refused before the run.
+
+Run by ctest with the binary's path in TWOMR_SIM and the repository in TWOMR_SOURCE_DIR; needs
+h5py and NumPy (Debian python3-h5py, python3-numpy; scripts/deps.sh installs them).
+"""
+import glob
+import json
+import os
+import subprocess
+import tempfile
+import unittest
+
+import h5py
+import numpy as np
+
+SIM = os.environ["TWOMR_SIM"]
+SCENARIOS = os.path.join(os.environ["TWOMR_SOURCE_DIR"], "scenarios")
+
+# docs/protocol.md "Result files: HDF5": every numeric dataset and its units attribute.
+TRAJECTORY_UNITS = {"t": "s", "x": "m", "y": "m", "theta": "rad", "vx": "m/s", "vy": "m/s",
+                    "omega": "rad/s", "wheel_speed": "rad/s"}
+FINAL_UNITS = {"t": "s", "pose": "[m, m, rad]", "velocity": "[m/s, m/s, rad/s]",
+               "wheel_speed": "rad/s", "current": "A", "slip": "m/s", "energy/stored": "J",
+               "energy/supplied": "J", "energy/dissipated": "J"}
+
+
+def run(*args):
+    return subprocess.run([SIM, *args], capture_output=True, timeout=120)
+
+
+def bits(values):
+    """The IEEE doubles of `values` as bytes, so that equality is bit for bit (and -0.0 != 0.0).
+    JSON writes a non-finite number as null, which would become NaN here: a result holds none."""
+    array = np.asarray(values, dtype="<f8")
+    assert np.all(np.isfinite(array)), "a non-finite number in the result"
+    return array.tobytes()
+
+
+class TwomrSimHdf5(unittest.TestCase):
+    def setUp(self):
+        self.dir = tempfile.TemporaryDirectory()
+
+    def tearDown(self):
+        self.dir.cleanup()
+
+    def path(self, name):
+        return os.path.join(self.dir.name, name)
+
+    def run_both(self, scenario, *extra):
+        out_json, out_h5 = self.path("r.json"), self.path("r.h5")
+        for out in (out_json, out_h5):
+            p = run("run", scenario, "--out", out, *extra)
+            self.assertEqual(p.returncode, 0, p.stderr.decode())
+            self.assertEqual(p.stdout, b"")
+        with open(out_json) as f:
+            return json.load(f), out_h5
+
+    def test_every_number_of_every_robot_equals_the_json_result(self):
+        scenarios = sorted(glob.glob(os.path.join(SCENARIOS, "*.json")))
+        self.assertGreaterEqual(len(scenarios), 4)
+        for scenario in scenarios:
+            with self.subTest(scenario=os.path.basename(scenario)):
+                expected, out_h5 = self.run_both(scenario)
+                with open(scenario) as f:
+                    spec = json.load(f)
+                with h5py.File(out_h5, "r") as f:
+                    self.assertEqual(f.attrs["name"], expected["name"])
+                    self.assertEqual(bits([f.attrs["t"]]), bits([expected["t"]]))
+                    self.assertEqual(f.attrs["sample_dt"], spec.get("sample_dt", 0.01))
+                    self.assertEqual(f.attrs["duration"], spec["duration"])
+                    self.assertEqual(f.attrs["program"], "twomr-sim")
+                    self.assertRegex(f.attrs["version"], r"^\d+\.\d+\.\d+$")
+
+                    ids = [i.decode() if isinstance(i, bytes) else i for i in f["ids"][()]]
+                    self.assertEqual(ids, [r["id"] for r in expected["robots"]])
+                    self.assertEqual(sorted(f["robots"]), sorted(ids))
+
+                    for trajectory in expected["trajectories"]:
+                        group = f["robots"][trajectory["id"]]
+                        self.assertEqual(set(group), set(TRAJECTORY_UNITS))
+                        for name in ("t", "x", "y", "theta", "vx", "vy", "omega"):
+                            self.assertEqual(group[name].shape, (len(trajectory["t"]),))
+                            self.assertEqual(group[name][()].tobytes(), bits(trajectory[name]), name)
+                        # JSON has one array per wheel; HDF5 one row (three wheels) per sample.
+                        self.assertEqual(group["wheel_speed"].shape, (len(trajectory["t"]), 3))
+                        self.assertEqual(group["wheel_speed"][()].tobytes(),
+                                         bits(np.transpose(trajectory["wheel_speed"])))
+
+                    final = f["final"]
+                    robots = expected["robots"]
+                    self.assertEqual(final["t"][()].tobytes(), bits([r["t"] for r in robots]))
+                    for name in ("pose", "velocity", "wheel_speed", "current", "slip"):
+                        self.assertEqual(final[name].shape, (len(robots), 3))
+                        self.assertEqual(final[name][()].tobytes(), bits([r[name] for r in robots]), name)
+                    for name in ("stored", "supplied", "dissipated"):
+                        self.assertEqual(final["energy"][name][()].tobytes(),
+                                         bits([r["energy"][name] for r in robots]), name)
+
+    def test_every_dataset_has_its_units(self):
+        _, out_h5 = self.run_both(os.path.join(SCENARIOS, "multi-robot.json"))
+        with h5py.File(out_h5, "r") as f:
+            numeric = []
+            f.visititems(lambda name, obj: numeric.append(name)
+                         if isinstance(obj, h5py.Dataset) and obj.dtype.kind == "f" else None)
+            self.assertEqual(len(numeric), 10 * len(TRAJECTORY_UNITS) + len(FINAL_UNITS))
+            for name in numeric:
+                parts = name.split("/")
+                if parts[0] == "robots":
+                    expected = TRAJECTORY_UNITS[parts[2]]
+                else:
+                    self.assertEqual(parts[0], "final")
+                    expected = FINAL_UNITS["/".join(parts[1:])]
+                self.assertEqual(f[name].attrs["units"], expected, name)
+
+    def test_threads_do_not_change_a_byte_of_the_file(self):
+        scenario = os.path.join(SCENARIOS, "multi-robot.json")
+        one, four = self.path("1.h5"), self.path("4.h5")
+        self.assertEqual(run("run", scenario, "--out", one, "--threads", "1").returncode, 0)
+        self.assertEqual(run("run", scenario, "--out", four, "--threads", "4").returncode, 0)
+        with open(one, "rb") as a, open(four, "rb") as b:
+            self.assertEqual(a.read(), b.read())
+
+    def long_scenario(self, ids=("a", "b")):
+        # Refused after the run, these would fail in the writer instead: exit status 1, not 2.
+        path = self.path("long.json")
+        with open(path, "w") as f:
+            json.dump({"name": "long", "duration": 20, "sample_dt": 0.01,
+                       "robots": [{"id": i, "commands": [{"t": 0, "torque": [0, 1, -1]}]} for i in ids]}, f)
+        return path
+
+    def test_a_bad_output_is_refused_before_the_run(self):
+        scenario = self.long_scenario()
+        os.mkdir(self.path("dir.h5"))
+        cases = [
+            (os.path.join(self.path("no-such-dir"), "r.h5"), ["--out", "does not exist"]),
+            (self.path("dir.h5"), ["--out", "is a directory"]),
+        ]
+        for out, fragments in cases:
+            with self.subTest(out=out):
+                p = run("run", scenario, "--out", out)
+                self.assertEqual(p.returncode, 2)
+                lines = p.stderr.decode().splitlines()
+                self.assertEqual(len(lines), 1, lines)
+                for fragment in fragments:
+                    self.assertIn(fragment, lines[0])
+                self.assertEqual(p.stdout, b"")
+        self.assertEqual(os.listdir(self.path("dir.h5")), [])
+        self.assertFalse(os.path.exists(self.path("no-such-dir")))
+
+    def test_an_id_that_cannot_name_a_group_is_refused_before_the_run(self):
+        scenario = self.long_scenario(ids=("a", "left/front"))
+        out = self.path("r.h5")
+        p = run("run", scenario, "--out", out)
+        self.assertEqual(p.returncode, 2)
+        message = p.stderr.decode()
+        self.assertEqual(len(message.splitlines()), 1, message)
+        self.assertIn("robots[1].id", message)
+        self.assertIn("'/'", message)
+        self.assertFalse(os.path.exists(out))
+
+    def test_an_existing_file_is_replaced_only_by_a_run_that_succeeds(self):
+        out = self.path("r.h5")
+        with open(out, "w") as f:
+            f.write("previous")
+        scenario = os.path.join(SCENARIOS, "paper-circle.json")
+        p = run("run", scenario, "--out", out, "--png", self.path("p.png"), "--width", "99999")
+        self.assertEqual(p.returncode, 2)
+        with open(out) as f:
+            self.assertEqual(f.read(), "previous")
+        self.assertEqual(run("run", scenario, "--out", out).returncode, 0)
+        with h5py.File(out, "r") as f:
+            self.assertEqual(f.attrs["name"], "paper-circle")
+
+
+if __name__ == "__main__":
+    unittest.main()
