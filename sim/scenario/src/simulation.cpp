@@ -79,6 +79,19 @@ struct Simulation::Robot {
     for (std::size_t k = 0; k < 3; ++k) trajectory.wheel_speed_rad_s[k].push_back(obs.wheel_speed_rad_s[k]);
   }
 
+  // Room for `more` samples in every column, so that recording them never moves a column. Growth
+  // stays geometric, so that many short advances (a server's sim.step) do not copy each time.
+  void reserve_samples(std::size_t more) {
+    const std::size_t needed = trajectory.size() + more;
+    if (trajectory.t_s.capacity() >= needed) return;
+    const std::size_t capacity = std::max(needed, 2 * trajectory.t_s.capacity());
+    for (auto* column : {&trajectory.t_s, &trajectory.x_m, &trajectory.y_m, &trajectory.theta_rad,
+                         &trajectory.vx_m_s, &trajectory.vy_m_s, &trajectory.omega_rad_s}) {
+      column->reserve(capacity);
+    }
+    for (auto& column : trajectory.wheel_speed_rad_s) column.reserve(capacity);
+  }
+
   // Keeps the first `keep` samples of the trajectory (every column, even if a failure left one
   // longer than the others).
   void cut_trajectory(std::size_t keep) {
@@ -228,6 +241,9 @@ void Simulation::advance_to(double t_end_s, ThreadPool* pool) {
     throw InputError("t_end", "end time is too many samples away");
   }
   const std::int64_t k_end = last_sample_at_or_before(t_end_s);
+  if (config_.record_trajectory && k_end > last_sample_) {
+    for (auto& robot : robots_) robot->reserve_samples(static_cast<std::size_t>(k_end - last_sample_));
+  }
   while (t_s_ < t_end_s) {
     const std::int64_t k_first = last_sample_ + 1;
     const std::int64_t k_last = std::min(k_end, k_first + kChunkSamples - 1);
@@ -375,6 +391,17 @@ std::vector<Trajectory> Simulation::trajectories(double since_s, std::size_t str
   return result;
 }
 
+std::vector<Trajectory> Simulation::take_trajectories() {
+  std::vector<Trajectory> result;
+  result.reserve(robots_.size());
+  for (auto& robot : robots_) {
+    result.push_back(std::move(robot->trajectory));
+    robot->trajectory = Trajectory{};
+    robot->trajectory.id = robot->spec.id;
+  }
+  return result;
+}
+
 IntegratorStats Simulation::stats(const std::string& robot_id) const {
   return robot(robot_id).integrator->stats();
 }
@@ -402,7 +429,7 @@ ScenarioResult run_scenario(const Scenario& scenario, ThreadPool* pool,
   result.name = sim.name();
   result.t_s = sim.t();
   result.final_states = sim.states();
-  if (scenario.config.record_trajectory) result.trajectories = sim.trajectories();
+  if (scenario.config.record_trajectory) result.trajectories = sim.take_trajectories();
   return result;
 }
 

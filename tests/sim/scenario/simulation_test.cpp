@@ -454,6 +454,25 @@ TEST(Simulation, TrajectorySinceAndStride) {
   EXPECT_EQ(no_trajectory.state("r").t_s, 0.2);
 }
 
+// take_trajectories hands over exactly what trajectories() copies, and the simulation records on
+// from empty trajectories afterwards, sample times unchanged.
+TEST(Simulation, TakenTrajectoriesAreTheRecordedOnes) {
+  Simulation sim(config_of({ne_robot("a", Drive::torque, {{0.0, {0, 1, 1}}}), ne_robot("b")}));
+  sim.advance_to(0.5);
+  sim.advance_to(1.0);
+  const std::vector<Trajectory> copied = sim.trajectories();
+  const std::vector<Trajectory> taken = sim.take_trajectories();
+  ASSERT_EQ(taken.size(), 2u);
+  EXPECT_EQ(dump(1.0, {}, taken), dump(1.0, {}, copied));
+  EXPECT_EQ(sim.trajectory("a").size(), 0u);
+  EXPECT_EQ(sim.trajectory("b").id, "b");
+  sim.advance_to(1.1);
+  const Trajectory after = sim.trajectory("a");
+  ASSERT_EQ(after.size(), 10u);  // 1.01, ..., 1.1
+  EXPECT_EQ(after.t_s.front(), 101 * 0.01);
+  EXPECT_EQ(after.t_s.back(), 110 * 0.01);
+}
+
 // docs/model.md "Properties", property 1, on the scenario files that run both models side by side.
 TEST(Scenarios, BondGraphAndNewtonEulerAgreeOverTheWholeRun) {
   for (const std::string name : {"paper-straight", "paper-circle", "voltage-drive"}) {

@@ -118,6 +118,9 @@ class Simulation {
   // Samples with t >= since_s, every stride-th one (stride >= 1).
   Trajectory trajectory(const std::string& robot_id, double since_s = 0, std::size_t stride = 1) const;
   std::vector<Trajectory> trajectories(double since_s = 0, std::size_t stride = 1) const;
+  // Every robot's samples moved out, in robot order (what trajectories() copies), for a caller
+  // done with the simulation: the robots keep empty trajectories.
+  std::vector<Trajectory> take_trajectories();
   IntegratorStats stats(const std::string& robot_id) const;
 
  private:
