@@ -8,11 +8,12 @@
 // used for every format.
 //
 //   json              to_json(result).dump() and one write: what twomr-sim --out RESULT.json does
-//   hdf5              the shipped writer (sim/cli/hdf5_result.cpp): a group per robot, contiguous
-//   hdf5_compact      the same layout with compact datasets (data in the object header)
-//   hdf5_chunked      the same layout with one chunk per dataset
-//   hdf5_columnar     one dataset per quantity across robots (robots x samples): no group per robot
-//   npy               one .npy file per quantity (robots x samples), written with fwrite
+//   Hdf5              the shipped writer (sim/cli/hdf5_result.cpp), layout robots: a group per
+//                     robot, contiguous datasets
+//   Hdf5Compact       the same layout with compact datasets (data in the object header)
+//   Hdf5Chunked       the same layout with one chunk per dataset
+//   Hdf5Columns       the shipped writer, layout columns: one dataset per quantity across robots
+//   Npy               one .npy file per quantity (robots x samples), written with fwrite
 #include <benchmark/benchmark.h>
 #include <hdf5.h>
 
@@ -152,17 +153,6 @@ void per_quantity(const ts::ScenarioResult& result, Put&& put) {
   }
 }
 
-void write_hdf5_columnar(const ts::ScenarioResult& result, const std::string& path) {
-  cli::Hdf5File file(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), "H5Fcreate", path);
-  per_quantity(result, [&](const char* name, const std::vector<double>& block, std::size_t robots) {
-    const hsize_t dims[2] = {robots, kSamples};
-    cli::Hdf5Dataspace space(H5Screate_simple(2, dims, nullptr), "H5Screate_simple", name);
-    cli::Hdf5Dataset dataset(H5Dcreate2(file.get(), name, H5T_IEEE_F64LE, space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
-                             "H5Dcreate2", name);
-    cli::check_hdf5(H5Dwrite(dataset.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, block.data()), "H5Dwrite", name);
-  });
-}
-
 // NPY format 1.0: magic, version, header length, a Python dict padded to 64 bytes, the data.
 // One file per quantity, `prefix` + name + ".npy".
 void write_npy(const ts::ScenarioResult& result, const std::string& prefix) {
@@ -197,15 +187,12 @@ void timed(benchmark::State& state, const std::string& name, Write&& write) {
     std::remove(part.c_str());
   }
   state.counters["MB"] = bytes / 1e6;
-  state.counters["us_per_robot_sample"] = benchmark::Counter(
-      static_cast<double>(state.range(0) * static_cast<long>(kSamples)) * 1e-6,
-      benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
 }
 
 void BM_Json(benchmark::State& s) { timed(s, "r.json", write_json); }
 void BM_Hdf5(benchmark::State& s) {
   timed(s, "r.h5", [](const ts::ScenarioResult& r, const std::string& p) {
-    cli::write_hdf5_result(p, r, {0.01, 2.0, "bench", "0"});
+    cli::write_hdf5_result(p, r, {cli::Hdf5Layout::robots, 0.01, 2.0, "bench", "0"});
   });
 }
 void BM_Hdf5Compact(benchmark::State& s) {
@@ -214,7 +201,11 @@ void BM_Hdf5Compact(benchmark::State& s) {
 void BM_Hdf5Chunked(benchmark::State& s) {
   timed(s, "k.h5", [](const ts::ScenarioResult& r, const std::string& p) { write_hdf5_layout(r, p, H5D_CHUNKED); });
 }
-void BM_Hdf5Columnar(benchmark::State& s) { timed(s, "col.h5", write_hdf5_columnar); }
+void BM_Hdf5Columns(benchmark::State& s) {
+  timed(s, "col.h5", [](const ts::ScenarioResult& r, const std::string& p) {
+    cli::write_hdf5_result(p, r, {cli::Hdf5Layout::columns, 0.01, 2.0, "bench", "0"});
+  });
+}
 void BM_Npy(benchmark::State& s) { timed(s, "npy-", write_npy); }
 
 }  // namespace
@@ -226,7 +217,7 @@ TWOMR_RESULT_BENCH(BM_Json);
 TWOMR_RESULT_BENCH(BM_Hdf5);
 TWOMR_RESULT_BENCH(BM_Hdf5Compact);
 TWOMR_RESULT_BENCH(BM_Hdf5Chunked);
-TWOMR_RESULT_BENCH(BM_Hdf5Columnar);
+TWOMR_RESULT_BENCH(BM_Hdf5Columns);
 TWOMR_RESULT_BENCH(BM_Npy);
 
 int main(int argc, char** argv) {

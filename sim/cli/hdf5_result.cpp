@@ -28,7 +28,23 @@ std::optional<std::string> hdf5_unfit_id(const std::string& id) {
   return std::nullopt;
 }
 
+std::optional<Hdf5Layout> hdf5_layout_named(const std::string& name) {
+  if (name == "robots") return Hdf5Layout::robots;
+  if (name == "columns") return Hdf5Layout::columns;
+  return std::nullopt;
+}
+
+const char* to_string(Hdf5Layout layout) { return layout == Hdf5Layout::columns ? "columns" : "robots"; }
+
 namespace {
+
+using Shape = std::vector<hsize_t>;
+
+hsize_t elements(const Shape& dims) {
+  hsize_t count = 1;
+  for (const hsize_t d : dims) count *= d;
+  return count;
+}
 
 class ResultWriter {
  public:
@@ -72,20 +88,20 @@ class ResultWriter {
     check_hdf5(H5Awrite(attribute.get(), H5T_NATIVE_DOUBLE, &value), "H5Awrite", what + "@" + name);
   }
 
-  // A dataset of rows x columns doubles (columns == 1: one dimension), row-major, with its units.
-  void numbers(hid_t parent, const char* name, const double* data, std::size_t rows, std::size_t columns,
-               const char* units, const std::string& what) {
-    const hid_t space = dataspace(rows, columns, what);
+  // A dataset of doubles of shape `dims` (row-major), with its units.
+  void numbers(hid_t parent, const char* name, const double* data, const Shape& dims, const char* units,
+               const std::string& what) {
+    const hid_t space = dataspace(dims, what);
     Hdf5Dataset dataset(
         H5Dcreate2(parent, name, H5T_IEEE_F64LE, space, H5P_DEFAULT, dcpl_.get(), H5P_DEFAULT), "H5Dcreate2", what);
-    if (rows > 0) {
+    if (elements(dims) > 0) {
       check_hdf5(H5Dwrite(dataset.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), "H5Dwrite", what);
     }
     text_attribute(dataset.get(), "units", units, what);
   }
 
   void texts(hid_t parent, const char* name, const std::vector<const char*>& values, const std::string& what) {
-    const hid_t space = dataspace(values.size(), 1, what);
+    const hid_t space = dataspace({values.size()}, what);
     // Variable-length data needs its fill value defined, so not dcpl_ (which never fills).
     Hdf5Dataset dataset(
         H5Dcreate2(parent, name, text_.get(), space, H5P_DEFAULT, text_dcpl_.get(), H5P_DEFAULT), "H5Dcreate2", what);
@@ -104,14 +120,13 @@ class ResultWriter {
 
  private:
   // Dataspaces are kept by shape: every trajectory of a run has the same length, so a run needs
-  // three (n, n x 3, robots x 3) plus one per other length.
-  hid_t dataspace(std::size_t rows, std::size_t columns, const std::string& what) {
+  // a handful whatever its robot count.
+  hid_t dataspace(const Shape& dims, const std::string& what) {
     for (std::size_t i = 0; i < shapes_.size(); ++i) {
-      if (shapes_[i] == std::array<std::size_t, 2>{rows, columns}) return spaces_[i].get();
+      if (shapes_[i] == dims) return spaces_[i].get();
     }
-    const std::array<hsize_t, 2> dims{rows, columns};
-    spaces_.emplace_back(H5Screate_simple(columns == 1 ? 1 : 2, dims.data(), nullptr), "H5Screate_simple", what);
-    shapes_.push_back({rows, columns});
+    spaces_.emplace_back(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr), "H5Screate_simple", what);
+    shapes_.push_back(dims);
     return spaces_.back().get();
   }
 
@@ -120,7 +135,7 @@ class ResultWriter {
   Hdf5PropertyList gcpl_, dcpl_, text_dcpl_;
   Hdf5Datatype text_;
   Hdf5Dataspace scalar_;
-  std::vector<std::array<std::size_t, 2>> shapes_;
+  std::vector<Shape> shapes_;
   std::vector<Hdf5Dataspace> spaces_;
 };
 
@@ -146,11 +161,51 @@ void write_trajectory(ResultWriter& w, hid_t robots, const sim::Trajectory& traj
                  {"vx", trajectory.vx_m_s, "m/s"},    {"vy", trajectory.vy_m_s, "m/s"},
                  {"omega", trajectory.omega_rad_s, "rad/s"}};
   for (const auto& column : columns) {
-    w.numbers(group.get(), column.name, column.values.data(), n, 1, column.units, what + "/" + column.name);
+    w.numbers(group.get(), column.name, column.values.data(), {n}, column.units, what + "/" + column.name);
   }
   interleave(trajectory.wheel_speed_rad_s, rows);
-  w.numbers(group.get(), "wheel_speed", rows.data(), n, 3, "rad/s", what + "/wheel_speed");
+  w.numbers(group.get(), "wheel_speed", rows.data(), {n, 3}, "rad/s", what + "/wheel_speed");
   group.close("H5Gclose", what);
+}
+
+// Layout columns: every robot's samples of one quantity in one dataset, a row per robot. The
+// sample times are the simulation's (k * sample_dt for every robot), so they are written once.
+void write_columns(ResultWriter& w, const std::vector<sim::Trajectory>& trajectories) {
+  Hdf5Group group = w.group(w.root(), "trajectories", "/trajectories");
+  const std::size_t robots = trajectories.size();
+  const std::size_t n = robots > 0 ? trajectories.front().size() : 0;
+  for (const sim::Trajectory& trajectory : trajectories) {
+    if (trajectory.t_s != trajectories.front().t_s) {
+      throw Hdf5Error("robot '" + trajectory.id + "' has other sample times than robot '" +
+                      trajectories.front().id + "': write it with --h5-layout robots");
+    }
+  }
+  w.numbers(group.get(), "t", robots > 0 ? trajectories.front().t_s.data() : nullptr, {n}, "s", "/trajectories/t");
+
+  std::vector<double> block(robots * n * 3);
+  const struct {
+    const char* name;
+    std::vector<double> sim::Trajectory::*values;
+    const char* units;
+  } columns[] = {{"x", &sim::Trajectory::x_m, "m"},           {"y", &sim::Trajectory::y_m, "m"},
+                 {"theta", &sim::Trajectory::theta_rad, "rad"}, {"vx", &sim::Trajectory::vx_m_s, "m/s"},
+                 {"vy", &sim::Trajectory::vy_m_s, "m/s"},     {"omega", &sim::Trajectory::omega_rad_s, "rad/s"}};
+  for (const auto& column : columns) {
+    for (std::size_t r = 0; r < robots; ++r) {
+      const std::vector<double>& values = trajectories[r].*column.values;
+      std::copy(values.begin(), values.end(), block.begin() + static_cast<std::ptrdiff_t>(r * n));
+    }
+    w.numbers(group.get(), column.name, block.data(), {robots, n}, column.units,
+              std::string("/trajectories/") + column.name);
+  }
+  for (std::size_t r = 0; r < robots; ++r) {
+    const auto& wheels = trajectories[r].wheel_speed_rad_s;
+    for (std::size_t i = 0; i < n; ++i) {
+      for (std::size_t k = 0; k < 3; ++k) block[(r * n + i) * 3 + k] = wheels[k][i];
+    }
+  }
+  w.numbers(group.get(), "wheel_speed", block.data(), {robots, n, 3}, "rad/s", "/trajectories/wheel_speed");
+  group.close("H5Gclose", "/trajectories");
 }
 
 void write_final_states(ResultWriter& w, const std::vector<sim::RobotState>& states) {
@@ -158,7 +213,7 @@ void write_final_states(ResultWriter& w, const std::vector<sim::RobotState>& sta
   const std::size_t n = states.size();
   std::vector<double> t(n);
   for (std::size_t i = 0; i < n; ++i) t[i] = states[i].t_s;
-  w.numbers(final_group.get(), "t", t.data(), n, 1, "s", "/final/t");
+  w.numbers(final_group.get(), "t", t.data(), {n}, "s", "/final/t");
 
   std::vector<double> rows(3 * n);
   auto triples = [&](const char* name, const char* units, auto member) {
@@ -166,7 +221,7 @@ void write_final_states(ResultWriter& w, const std::vector<sim::RobotState>& sta
       const auto& value = member(states[i].obs);
       for (std::size_t k = 0; k < 3; ++k) rows[3 * i + k] = value[k];
     }
-    w.numbers(final_group.get(), name, rows.data(), n, 3, units, std::string("/final/") + name);
+    w.numbers(final_group.get(), name, rows.data(), {n, 3}, units, std::string("/final/") + name);
   };
   triples("pose", "[m, m, rad]", [](const sim::RobotObservation& o) -> const auto& { return o.pose; });
   triples("velocity", "[m/s, m/s, rad/s]", [](const sim::RobotObservation& o) -> const auto& { return o.velocity; });
@@ -177,7 +232,7 @@ void write_final_states(ResultWriter& w, const std::vector<sim::RobotState>& sta
   Hdf5Group energy = w.group(final_group.get(), "energy", "/final/energy");
   auto energies = [&](const char* name, auto member) {
     for (std::size_t i = 0; i < n; ++i) t[i] = member(states[i].obs.energy);
-    w.numbers(energy.get(), name, t.data(), n, 1, "J", std::string("/final/energy/") + name);
+    w.numbers(energy.get(), name, t.data(), {n}, "J", std::string("/final/energy/") + name);
   };
   energies("stored", [](const sim::EnergyState& e) { return e.stored_J; });
   energies("supplied", [](const sim::EnergyState& e) { return e.supplied_J; });
@@ -196,16 +251,21 @@ void write_all(const std::string& path, const sim::ScenarioResult& result, const
   w.number_attribute(w.root(), "duration", info.duration_s, "/");
   w.text_attribute(w.root(), "program", info.program, "/");
   w.text_attribute(w.root(), "version", info.version, "/");
+  w.text_attribute(w.root(), "layout", to_string(info.layout), "/");
 
   std::vector<const char*> ids;
   ids.reserve(result.final_states.size());
   for (const auto& state : result.final_states) ids.push_back(state.id.c_str());
   w.texts(w.root(), "ids", ids, "/ids");
 
-  Hdf5Group robots = w.group(w.root(), "robots", "/robots");
-  std::vector<double> rows;
-  for (const auto& trajectory : result.trajectories) write_trajectory(w, robots.get(), trajectory, rows);
-  robots.close("H5Gclose", "/robots");
+  if (info.layout == Hdf5Layout::columns) {
+    write_columns(w, result.trajectories);
+  } else {
+    Hdf5Group robots = w.group(w.root(), "robots", "/robots");
+    std::vector<double> rows;
+    for (const auto& trajectory : result.trajectories) write_trajectory(w, robots.get(), trajectory, rows);
+    robots.close("H5Gclose", "/robots");
+  }
 
   write_final_states(w, result.final_states);
   w.finish();

@@ -2,7 +2,8 @@
 // shape scenario.run answers with: {name, t, robots: [robot state], trajectories: [...]}, or, when
 // --out ends in .h5 or .hdf5, as HDF5 (docs/protocol.md "Result files: HDF5"; hdf5_result.hpp).
 //
-//   twomr-sim run SCENARIO.json [--out RESULT.json|RESULT.h5] [--threads N] [--png OUT.png [--width W] [--height H]]
+//   twomr-sim run SCENARIO.json [--out RESULT.json|RESULT.h5 [--h5-layout robots|columns]] [--threads N]
+//                 [--png OUT.png [--width W] [--height H]]
 //
 // Exit status: 0 done, 1 the run failed (solver failure, output not writable, no picture could be
 // drawn), 2 bad command line or bad scenario file (the message names the flag or the field, and
@@ -52,10 +53,13 @@ constexpr int kExitFailed = 1;
 constexpr int kExitUsage = 2;
 
 constexpr const char* kUsage =
-    "usage: twomr-sim run SCENARIO.json [--out RESULT.json|RESULT.h5] [--threads N] [--png OUT.png [--width W] [--height H]]\n"
+    "usage: twomr-sim run SCENARIO.json [--out RESULT.json|RESULT.h5 [--h5-layout robots|columns]] [--threads N]\n"
+    "                     [--png OUT.png [--width W] [--height H]]\n"
     "\n"
     "Runs the scenario and writes the result JSON to RESULT.json (default: standard output).\n"
     "  --out FILE     where to write the result; a name ending in .h5 or .hdf5 gets HDF5\n"
+    "  --h5-layout L  robots (default): a group per robot; columns: a dataset per quantity for\n"
+    "                 all robots, much faster to write and read for many robots\n"
     "  --threads N    robots advance on N threads (default 1); the result does not depend on N\n"
     "  --png FILE     also draw the trajectories (top view) into FILE\n"
     "  --width W      picture width in pixels (default 800)\n"
@@ -64,6 +68,7 @@ constexpr const char* kUsage =
 struct Options {
   std::string scenario_path;
   std::optional<std::string> out_path;
+  std::optional<twomr::cli::Hdf5Layout> h5_layout;
   std::size_t threads = 1;
   std::optional<std::string> png_path;
   int width_px = 800;
@@ -116,6 +121,10 @@ Options parse_command_line(int argc, char** argv) {
     };
     if (arg == "--out") {
       options.out_path = path_value();
+    } else if (arg == "--h5-layout") {
+      const std::string& name = value();
+      options.h5_layout = twomr::cli::hdf5_layout_named(name);
+      if (!options.h5_layout) throw bad_value("--h5-layout takes robots or columns, not '" + name + "'");
     } else if (arg == "--threads") {
       const std::string& text = value();
       std::size_t threads = 0;
@@ -148,6 +157,9 @@ Options parse_command_line(int argc, char** argv) {
   if (options.scenario_path.empty()) throw UsageError{"missing SCENARIO.json"};
   if (size_flag && !options.png_path) {
     throw bad_value(*size_flag + " sets the size of the picture: it needs --png OUT.png");
+  }
+  if (options.h5_layout && !(options.out_path && twomr::cli::is_hdf5_path(*options.out_path))) {
+    throw bad_value("--h5-layout sets the layout of an HDF5 result: it needs --out RESULT.h5");
   }
   if (options.out_path && options.png_path && *options.out_path == *options.png_path) {
     throw bad_value("--out and --png both name '" + *options.out_path + "': give two files");
@@ -355,7 +367,8 @@ int run(const Options& options) {
   if (options.out_path && twomr::cli::is_hdf5_path(*options.out_path)) {
     try {
       twomr::cli::write_hdf5_result(*options.out_path, result,
-                                    {scenario.config.sample_dt_s, scenario.duration_s, "twomr-sim", TWOMR_VERSION});
+                                    {options.h5_layout.value_or(twomr::cli::Hdf5Layout::robots),
+                                     scenario.config.sample_dt_s, scenario.duration_s, "twomr-sim", TWOMR_VERSION});
     } catch (const twomr::cli::Hdf5Error& e) {
       std::cerr << "twomr-sim: cannot write " << *options.out_path << ": " << e.what() << "\n";
       return kExitFailed;

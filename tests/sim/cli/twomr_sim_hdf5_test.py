@@ -47,67 +47,95 @@ class TwomrSimHdf5(unittest.TestCase):
     def path(self, name):
         return os.path.join(self.dir.name, name)
 
-    def run_both(self, scenario, *extra):
+    def run_both(self, scenario, *h5_options):
         out_json, out_h5 = self.path("r.json"), self.path("r.h5")
-        for out in (out_json, out_h5):
+        for out, extra in ((out_json, []), (out_h5, list(h5_options))):
             p = run("run", scenario, "--out", out, *extra)
             self.assertEqual(p.returncode, 0, p.stderr.decode())
             self.assertEqual(p.stdout, b"")
         with open(out_json) as f:
             return json.load(f), out_h5
 
+    def check_against_json(self, scenario, layout):
+        extra = [] if layout is None else ["--h5-layout", layout]
+        expected, out_h5 = self.run_both(scenario, *extra)
+        with open(scenario) as f:
+            spec = json.load(f)
+        with h5py.File(out_h5, "r") as f:
+            self.assertEqual(f.attrs["name"], expected["name"])
+            self.assertEqual(bits([f.attrs["t"]]), bits([expected["t"]]))
+            self.assertEqual(f.attrs["sample_dt"], spec.get("sample_dt", 0.01))
+            self.assertEqual(f.attrs["duration"], spec["duration"])
+            self.assertEqual(f.attrs["program"], "twomr-sim")
+            self.assertRegex(f.attrs["version"], r"^\d+\.\d+\.\d+$")
+            self.assertEqual(f.attrs["layout"], layout or "robots")
+
+            ids = [i.decode() if isinstance(i, bytes) else i for i in f["ids"][()]]
+            self.assertEqual(ids, [r["id"] for r in expected["robots"]])
+            self.assertEqual([t["id"] for t in expected["trajectories"]], ids)
+
+            if layout == "columns":
+                self.assertNotIn("robots", f)
+                columns = f["trajectories"]
+                self.assertEqual(set(columns), set(TRAJECTORY_UNITS))
+                n = len(expected["trajectories"][0]["t"])
+                self.assertEqual(columns["t"].shape, (n,))
+                self.assertEqual(columns["wheel_speed"].shape, (len(ids), n, 3))
+            else:
+                self.assertNotIn("trajectories", f)
+                self.assertEqual(sorted(f["robots"]), sorted(ids))
+            for row, trajectory in enumerate(expected["trajectories"]):
+                if layout == "columns":
+                    # One row per robot in /ids order; the sample times once, shared by all.
+                    read = {name: columns[name][()] if name == "t" else columns[name][row]
+                            for name in TRAJECTORY_UNITS}
+                else:
+                    group = f["robots"][trajectory["id"]]
+                    self.assertEqual(set(group), set(TRAJECTORY_UNITS))
+                    read = {name: group[name][()] for name in TRAJECTORY_UNITS}
+                for name in ("t", "x", "y", "theta", "vx", "vy", "omega"):
+                    self.assertEqual(read[name].shape, (len(trajectory["t"]),))
+                    self.assertEqual(read[name].tobytes(), bits(trajectory[name]), name)
+                # JSON has one array per wheel; HDF5 one row (three wheels) per sample.
+                self.assertEqual(read["wheel_speed"].shape, (len(trajectory["t"]), 3))
+                self.assertEqual(read["wheel_speed"].tobytes(), bits(np.transpose(trajectory["wheel_speed"])))
+
+            final = f["final"]
+            robots = expected["robots"]
+            self.assertEqual(final["t"][()].tobytes(), bits([r["t"] for r in robots]))
+            for name in ("pose", "velocity", "wheel_speed", "current", "slip"):
+                self.assertEqual(final[name].shape, (len(robots), 3))
+                self.assertEqual(final[name][()].tobytes(), bits([r[name] for r in robots]), name)
+            for name in ("stored", "supplied", "dissipated"):
+                self.assertEqual(final["energy"][name][()].tobytes(),
+                                 bits([r["energy"][name] for r in robots]), name)
+
     def test_every_number_of_every_robot_equals_the_json_result(self):
         scenarios = sorted(glob.glob(os.path.join(SCENARIOS, "*.json")))
         self.assertGreaterEqual(len(scenarios), 4)
         for scenario in scenarios:
-            with self.subTest(scenario=os.path.basename(scenario)):
-                expected, out_h5 = self.run_both(scenario)
-                with open(scenario) as f:
-                    spec = json.load(f)
-                with h5py.File(out_h5, "r") as f:
-                    self.assertEqual(f.attrs["name"], expected["name"])
-                    self.assertEqual(bits([f.attrs["t"]]), bits([expected["t"]]))
-                    self.assertEqual(f.attrs["sample_dt"], spec.get("sample_dt", 0.01))
-                    self.assertEqual(f.attrs["duration"], spec["duration"])
-                    self.assertEqual(f.attrs["program"], "twomr-sim")
-                    self.assertRegex(f.attrs["version"], r"^\d+\.\d+\.\d+$")
-
-                    ids = [i.decode() if isinstance(i, bytes) else i for i in f["ids"][()]]
-                    self.assertEqual(ids, [r["id"] for r in expected["robots"]])
-                    self.assertEqual(sorted(f["robots"]), sorted(ids))
-
-                    for trajectory in expected["trajectories"]:
-                        group = f["robots"][trajectory["id"]]
-                        self.assertEqual(set(group), set(TRAJECTORY_UNITS))
-                        for name in ("t", "x", "y", "theta", "vx", "vy", "omega"):
-                            self.assertEqual(group[name].shape, (len(trajectory["t"]),))
-                            self.assertEqual(group[name][()].tobytes(), bits(trajectory[name]), name)
-                        # JSON has one array per wheel; HDF5 one row (three wheels) per sample.
-                        self.assertEqual(group["wheel_speed"].shape, (len(trajectory["t"]), 3))
-                        self.assertEqual(group["wheel_speed"][()].tobytes(),
-                                         bits(np.transpose(trajectory["wheel_speed"])))
-
-                    final = f["final"]
-                    robots = expected["robots"]
-                    self.assertEqual(final["t"][()].tobytes(), bits([r["t"] for r in robots]))
-                    for name in ("pose", "velocity", "wheel_speed", "current", "slip"):
-                        self.assertEqual(final[name].shape, (len(robots), 3))
-                        self.assertEqual(final[name][()].tobytes(), bits([r[name] for r in robots]), name)
-                    for name in ("stored", "supplied", "dissipated"):
-                        self.assertEqual(final["energy"][name][()].tobytes(),
-                                         bits([r["energy"][name] for r in robots]), name)
+            for layout in (None, "columns"):  # None: the default, robots
+                with self.subTest(scenario=os.path.basename(scenario), layout=layout):
+                    self.check_against_json(scenario, layout)
 
     def test_every_dataset_has_its_units(self):
-        _, out_h5 = self.run_both(os.path.join(SCENARIOS, "multi-robot.json"))
+        for layout, per_trajectory in (("robots", 10), ("columns", 1)):
+            with self.subTest(layout=layout):
+                self.check_units(layout, per_trajectory)
+
+    def check_units(self, layout, trajectory_sets):
+        _, out_h5 = self.run_both(os.path.join(SCENARIOS, "multi-robot.json"), "--h5-layout", layout)
         with h5py.File(out_h5, "r") as f:
             numeric = []
             f.visititems(lambda name, obj: numeric.append(name)
                          if isinstance(obj, h5py.Dataset) and obj.dtype.kind == "f" else None)
-            self.assertEqual(len(numeric), 10 * len(TRAJECTORY_UNITS) + len(FINAL_UNITS))
+            self.assertEqual(len(numeric), trajectory_sets * len(TRAJECTORY_UNITS) + len(FINAL_UNITS))
             for name in numeric:
                 parts = name.split("/")
                 if parts[0] == "robots":
                     expected = TRAJECTORY_UNITS[parts[2]]
+                elif parts[0] == "trajectories":
+                    expected = TRAJECTORY_UNITS[parts[1]]
                 else:
                     self.assertEqual(parts[0], "final")
                     expected = FINAL_UNITS["/".join(parts[1:])]
@@ -147,6 +175,24 @@ class TwomrSimHdf5(unittest.TestCase):
                 self.assertEqual(p.stdout, b"")
         self.assertEqual(os.listdir(self.path("dir.h5")), [])
         self.assertFalse(os.path.exists(self.path("no-such-dir")))
+
+    def test_a_layout_needs_an_hdf5_output_and_a_known_name(self):
+        scenario = self.long_scenario()
+        cases = [
+            (["--out", self.path("r.json"), "--h5-layout", "columns"], ["--h5-layout", "--out RESULT.h5"]),
+            (["--h5-layout", "robots"], ["--h5-layout", "--out RESULT.h5"]),
+            (["--out", self.path("r.h5"), "--h5-layout", "rows"], ["--h5-layout", "robots or columns", "'rows'"]),
+        ]
+        for args, fragments in cases:
+            with self.subTest(args=args):
+                p = run("run", scenario, *args)
+                self.assertEqual(p.returncode, 2)
+                lines = p.stderr.decode().splitlines()
+                self.assertEqual(len(lines), 1, lines)
+                for fragment in fragments:
+                    self.assertIn(fragment, lines[0])
+                self.assertEqual(p.stdout, b"")
+        self.assertEqual(os.listdir(self.dir.name), ["long.json"])
 
     def test_an_id_that_cannot_name_a_group_is_refused_before_the_run(self):
         scenario = self.long_scenario(ids=("a", "left/front"))
