@@ -7,16 +7,12 @@
 // reason ("unable to open file", ...), instead of a stack dump on stderr.
 #include <hdf5.h>
 
-#include <stdexcept>
 #include <string>
 #include <utility>
 
-namespace twomr::cli {
+#include "hdf5_error.hpp"
 
-class Hdf5Error : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
+namespace twomr::cli {
 
 // "H5Fcreate 'out.h5': unable to truncate a file which is already open": the call, what it
 // was about, and the description of the deepest entry of the library's error stack.

@@ -15,27 +15,6 @@
 
 namespace twomr::cli {
 
-bool is_hdf5_path(const std::string& path) {
-  auto ends_with = [&path](const std::string& suffix) {
-    return path.size() > suffix.size() && path.compare(path.size() - suffix.size(), suffix.size(), suffix) == 0;
-  };
-  return ends_with(".h5") || ends_with(".hdf5");
-}
-
-std::optional<std::string> hdf5_unfit_id(const std::string& id) {
-  if (id.find('/') != std::string::npos) return "an HDF5 group name cannot contain '/'";
-  if (id == ".") return "'.' cannot name an HDF5 group";
-  return std::nullopt;
-}
-
-std::optional<Hdf5Layout> hdf5_layout_named(const std::string& name) {
-  if (name == "robots") return Hdf5Layout::robots;
-  if (name == "columns") return Hdf5Layout::columns;
-  return std::nullopt;
-}
-
-const char* to_string(Hdf5Layout layout) { return layout == Hdf5Layout::columns ? "columns" : "robots"; }
-
 namespace {
 
 using Shape = std::vector<hsize_t>;

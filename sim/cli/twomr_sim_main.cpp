@@ -33,7 +33,6 @@
 
 #include <nlohmann/json.hpp>
 
-#include "hdf5_handles.hpp"
 #include "hdf5_result.hpp"
 #include "twomr/render/errors.hpp"
 #include "twomr/render/renderer.hpp"
@@ -261,6 +260,15 @@ int run(const Options& options) {
   if (options.out_path) check_output_file("--out", *options.out_path);
   if (options.png_path) check_output_file("--png", *options.png_path);
 
+  if (options.out_path && twomr::cli::is_hdf5_path(*options.out_path)) {
+    try {
+      twomr::cli::load_hdf5_writer();
+    } catch (const twomr::cli::Hdf5Error& e) {
+      std::cerr << "twomr-sim: --out " << *options.out_path << ": " << e.what() << "\n";
+      return kExitFailed;
+    }
+  }
+
   std::ifstream in(options.scenario_path);
   if (!in) {
     std::cerr << "twomr-sim: cannot read " << options.scenario_path << "\n";
@@ -366,9 +374,10 @@ int run(const Options& options) {
 
   if (options.out_path && twomr::cli::is_hdf5_path(*options.out_path)) {
     try {
-      twomr::cli::write_hdf5_result(*options.out_path, result,
-                                    {options.h5_layout.value_or(twomr::cli::Hdf5Layout::robots),
-                                     scenario.config.sample_dt_s, scenario.duration_s, "twomr-sim", TWOMR_VERSION});
+      twomr::cli::write_hdf5_result_with_module(*options.out_path, result,
+                                                {options.h5_layout.value_or(twomr::cli::Hdf5Layout::robots),
+                                                 scenario.config.sample_dt_s, scenario.duration_s, "twomr-sim",
+                                                 TWOMR_VERSION});
     } catch (const twomr::cli::Hdf5Error& e) {
       std::cerr << "twomr-sim: cannot write " << *options.out_path << ": " << e.what() << "\n";
       return kExitFailed;

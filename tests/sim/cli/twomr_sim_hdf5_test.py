@@ -7,6 +7,7 @@ h5py and NumPy (Debian python3-h5py, python3-numpy; scripts/deps.sh installs the
 import glob
 import json
 import os
+import shutil
 import subprocess
 import tempfile
 import unittest
@@ -193,6 +194,22 @@ class TwomrSimHdf5(unittest.TestCase):
                     self.assertIn(fragment, lines[0])
                 self.assertEqual(p.stdout, b"")
         self.assertEqual(os.listdir(self.dir.name), ["long.json"])
+
+    def test_a_missing_writer_module_is_reported_before_the_run(self):
+        # twomr-sim loads its HDF5 writer (libtwomr_sim_hdf5.so) from its own directory.
+        alone = self.path("twomr-sim")
+        shutil.copy(SIM, alone)
+        out = self.path("r.h5")
+        p = subprocess.run([alone, "run", self.long_scenario(), "--out", out], capture_output=True, timeout=120)
+        self.assertEqual(p.returncode, 1)
+        lines = p.stderr.decode().splitlines()
+        self.assertEqual(len(lines), 1, lines)
+        self.assertIn("libtwomr_sim_hdf5.so", lines[0])
+        self.assertFalse(os.path.exists(out))
+        # JSON needs no module.
+        p = subprocess.run([alone, "run", self.long_scenario(), "--out", self.path("r.json")],
+                           capture_output=True, timeout=120)
+        self.assertEqual(p.returncode, 0, p.stderr.decode())
 
     def test_an_id_that_cannot_name_a_group_is_refused_before_the_run(self):
         scenario = self.long_scenario(ids=("a", "left/front"))
