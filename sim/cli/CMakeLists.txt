@@ -5,9 +5,11 @@ target_link_libraries(twomr-sim PRIVATE twomr_scenario twomr_protocol twomr_scen
 target_compile_definitions(twomr-sim PRIVATE TWOMR_VERSION="${PROJECT_VERSION}")
 
 # --out RESULT.h5: the HDF5 writer (C API, serial) as a module next to twomr-sim, loaded on the
-# first HDF5 result (hdf5_result.hpp says why). It uses only the scenario library's headers.
+# first HDF5 result (hdf5_result.hpp says why). It takes the few functions it uses from the
+# scenario library (the control modes' names), so the libraries are position-independent, as the
+# Python module makes them too.
 add_library(twomr_sim_hdf5 MODULE hdf5_module.cpp hdf5_result.cpp)
-target_include_directories(twomr_sim_hdf5 PRIVATE $<TARGET_PROPERTY:twomr_scenario,INTERFACE_INCLUDE_DIRECTORIES>)
-target_link_libraries(twomr_sim_hdf5 PRIVATE HDF5::HDF5 nlohmann_json::nlohmann_json)
+set_property(TARGET twomr_ode twomr_bondgraph twomr_robot twomr_scenario PROPERTY POSITION_INDEPENDENT_CODE ON)
+target_link_libraries(twomr_sim_hdf5 PRIVATE twomr_scenario HDF5::HDF5)
 set_target_properties(twomr_sim_hdf5 PROPERTIES PREFIX "lib" CXX_VISIBILITY_PRESET hidden)
 add_dependencies(twomr-sim twomr_sim_hdf5)

@@ -8,6 +8,7 @@
 #include "hdf5_result.hpp"
 
 #include <array>
+#include <cstdint>
 #include <cstdio>
 #include <exception>
 
@@ -89,6 +90,16 @@ class ResultWriter {
     }
   }
 
+  void integers(hid_t parent, const char* name, const std::vector<std::int64_t>& values, const std::string& what) {
+    const hid_t space = dataspace({values.size()}, what);
+    Hdf5Dataset dataset(
+        H5Dcreate2(parent, name, H5T_STD_I64LE, space, H5P_DEFAULT, dcpl_.get(), H5P_DEFAULT), "H5Dcreate2", what);
+    if (!values.empty()) {
+      check_hdf5(H5Dwrite(dataset.get(), H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()), "H5Dwrite",
+                 what);
+    }
+  }
+
   // Closing the file flushes its metadata: the last place a full disk shows.
   void finish() {
     scalar_.close("H5Sclose", "scalar");
@@ -138,7 +149,8 @@ void write_trajectory(ResultWriter& w, hid_t robots, const sim::Trajectory& traj
   } columns[] = {{"t", trajectory.t_s, "s"},          {"x", trajectory.x_m, "m"},
                  {"y", trajectory.y_m, "m"},          {"theta", trajectory.theta_rad, "rad"},
                  {"vx", trajectory.vx_m_s, "m/s"},    {"vy", trajectory.vy_m_s, "m/s"},
-                 {"omega", trajectory.omega_rad_s, "rad/s"}};
+                 {"omega", trajectory.omega_rad_s, "rad/s"}, {"odometry_x", trajectory.odometry_x_m, "m"},
+                 {"odometry_y", trajectory.odometry_y_m, "m"}, {"odometry_theta", trajectory.odometry_theta_rad, "rad"}};
   for (const auto& column : columns) {
     w.numbers(group.get(), column.name, column.values.data(), {n}, column.units, what + "/" + column.name);
   }
@@ -168,7 +180,10 @@ void write_columns(ResultWriter& w, const std::vector<sim::Trajectory>& trajecto
     const char* units;
   } columns[] = {{"x", &sim::Trajectory::x_m, "m"},           {"y", &sim::Trajectory::y_m, "m"},
                  {"theta", &sim::Trajectory::theta_rad, "rad"}, {"vx", &sim::Trajectory::vx_m_s, "m/s"},
-                 {"vy", &sim::Trajectory::vy_m_s, "m/s"},     {"omega", &sim::Trajectory::omega_rad_s, "rad/s"}};
+                 {"vy", &sim::Trajectory::vy_m_s, "m/s"},     {"omega", &sim::Trajectory::omega_rad_s, "rad/s"},
+                 {"odometry_x", &sim::Trajectory::odometry_x_m, "m"},
+                 {"odometry_y", &sim::Trajectory::odometry_y_m, "m"},
+                 {"odometry_theta", &sim::Trajectory::odometry_theta_rad, "rad"}};
   for (const auto& column : columns) {
     for (std::size_t r = 0; r < robots; ++r) {
       const std::vector<double>& values = trajectories[r].*column.values;
@@ -207,6 +222,23 @@ void write_final_states(ResultWriter& w, const std::vector<sim::RobotState>& sta
   triples("wheel_speed", "rad/s", [](const sim::RobotObservation& o) -> const auto& { return o.wheel_speed_rad_s; });
   triples("current", "A", [](const sim::RobotObservation& o) -> const auto& { return o.current_A; });
   triples("slip", "m/s", [](const sim::RobotObservation& o) -> const auto& { return o.slip_m_s; });
+  auto control_triples = [&](const char* name, const char* units, auto member) {
+    for (std::size_t i = 0; i < n; ++i) {
+      const auto& value = member(states[i].control);
+      for (std::size_t k = 0; k < 3; ++k) rows[3 * i + k] = value[k];
+    }
+    w.numbers(final_group.get(), name, rows.data(), {n, 3}, units, std::string("/final/") + name);
+  };
+  control_triples("odometry", "[m, m, rad]", [](const sim::ControlObservation& c) -> const auto& { return c.odometry; });
+  control_triples("target", "rad/s", [](const sim::ControlObservation& c) -> const auto& { return c.target_rad_s; });
+  std::vector<const char*> modes;
+  std::vector<std::int64_t> saturated;
+  for (const auto& state : states) {
+    modes.push_back(sim::to_string(state.control.mode));
+    saturated.push_back(state.control.saturated ? 1 : 0);
+  }
+  w.texts(final_group.get(), "control", modes, "/final/control");
+  w.integers(final_group.get(), "saturated", saturated, "/final/saturated");
 
   Hdf5Group energy = w.group(final_group.get(), "energy", "/final/energy");
   auto energies = [&](const char* name, auto member) {
@@ -218,6 +250,28 @@ void write_final_states(ResultWriter& w, const std::vector<sim::RobotState>& sta
   energies("dissipated", [](const sim::EnergyState& e) { return e.dissipated_J; });
   energy.close("H5Gclose", "/final/energy");
   final_group.close("H5Gclose", "/final");
+}
+
+// The run's events in order, a row each: t, robot, event, index (-1 when the event has none)
+// and with ("" when it names no other robot; robot ids are never empty).
+void write_events(ResultWriter& w, const std::vector<sim::SimEvent>& events) {
+  Hdf5Group group = w.group(w.root(), "events", "/events");
+  std::vector<double> t;
+  std::vector<const char*> robots, kinds, others;
+  std::vector<std::int64_t> indices;
+  for (const auto& event : events) {
+    t.push_back(event.t_s);
+    robots.push_back(event.robot.c_str());
+    kinds.push_back(event.event.c_str());
+    indices.push_back(event.index.value_or(-1));
+    others.push_back(event.with ? event.with->c_str() : "");
+  }
+  w.numbers(group.get(), "t", t.data(), {t.size()}, "s", "/events/t");
+  w.texts(group.get(), "robot", robots, "/events/robot");
+  w.texts(group.get(), "event", kinds, "/events/event");
+  w.integers(group.get(), "index", indices, "/events/index");
+  w.texts(group.get(), "with", others, "/events/with");
+  group.close("H5Gclose", "/events");
 }
 
 void write_all(const std::string& path, const sim::ScenarioResult& result, const Hdf5ResultInfo& info,
@@ -247,6 +301,7 @@ void write_all(const std::string& path, const sim::ScenarioResult& result, const
   }
 
   write_final_states(w, result.final_states);
+  write_events(w, result.events);
   w.finish();
 }
 

@@ -20,10 +20,14 @@ SCENARIOS = os.path.join(os.environ["TWOMR_SOURCE_DIR"], "scenarios")
 
 # docs/protocol.md "Result files: HDF5": every numeric dataset and its units attribute.
 TRAJECTORY_UNITS = {"t": "s", "x": "m", "y": "m", "theta": "rad", "vx": "m/s", "vy": "m/s",
-                    "omega": "rad/s", "wheel_speed": "rad/s"}
+                    "omega": "rad/s", "wheel_speed": "rad/s", "odometry_x": "m", "odometry_y": "m",
+                    "odometry_theta": "rad"}
+SERIES = [name for name in TRAJECTORY_UNITS if name != "wheel_speed"]
 FINAL_UNITS = {"t": "s", "pose": "[m, m, rad]", "velocity": "[m/s, m/s, rad/s]",
-               "wheel_speed": "rad/s", "current": "A", "slip": "m/s", "energy/stored": "J",
-               "energy/supplied": "J", "energy/dissipated": "J"}
+               "wheel_speed": "rad/s", "current": "A", "slip": "m/s", "odometry": "[m, m, rad]",
+               "target": "rad/s", "energy/stored": "J", "energy/supplied": "J",
+               "energy/dissipated": "J"}
+OTHER_UNITS = {"events/t": "s"}
 
 
 def run(*args):
@@ -94,7 +98,7 @@ class TwomrSimHdf5(unittest.TestCase):
                     group = f["robots"][trajectory["id"]]
                     self.assertEqual(set(group), set(TRAJECTORY_UNITS))
                     read = {name: group[name][()] for name in TRAJECTORY_UNITS}
-                for name in ("t", "x", "y", "theta", "vx", "vy", "omega"):
+                for name in SERIES:
                     self.assertEqual(read[name].shape, (len(trajectory["t"]),))
                     self.assertEqual(read[name].tobytes(), bits(trajectory[name]), name)
                 # JSON has one array per wheel; HDF5 one row (three wheels) per sample.
@@ -104,20 +108,43 @@ class TwomrSimHdf5(unittest.TestCase):
             final = f["final"]
             robots = expected["robots"]
             self.assertEqual(final["t"][()].tobytes(), bits([r["t"] for r in robots]))
-            for name in ("pose", "velocity", "wheel_speed", "current", "slip"):
+            for name in ("pose", "velocity", "wheel_speed", "current", "slip", "odometry", "target"):
                 self.assertEqual(final[name].shape, (len(robots), 3))
                 self.assertEqual(final[name][()].tobytes(), bits([r[name] for r in robots]), name)
             for name in ("stored", "supplied", "dissipated"):
                 self.assertEqual(final["energy"][name][()].tobytes(),
                                  bits([r["energy"][name] for r in robots]), name)
+            self.assertEqual(list(final["control"].asstr()[()]), [r["control"] for r in robots])
+            self.assertEqual([bool(v) for v in final["saturated"][()]], [r["saturated"] for r in robots])
+
+            events = f["events"]
+            self.assertEqual(events["t"][()].tobytes(), bits([e["t"] for e in expected["events"]]))
+            self.assertEqual(list(events["robot"].asstr()[()]), [e["robot"] for e in expected["events"]])
+            self.assertEqual(list(events["event"].asstr()[()]), [e["event"] for e in expected["events"]])
+            self.assertEqual(list(events["index"][()]), [e.get("index", -1) for e in expected["events"]])
+            self.assertEqual(list(events["with"].asstr()[()]), [e.get("with", "") for e in expected["events"]])
+            return len(expected["events"])
 
     def test_every_number_of_every_robot_equals_the_json_result(self):
         scenarios = sorted(glob.glob(os.path.join(SCENARIOS, "*.json")))
         self.assertGreaterEqual(len(scenarios), 4)
+        scenarios.append(self.path_scenario())
+        events = 0
         for scenario in scenarios:
             for layout in (None, "columns"):  # None: the default, robots
                 with self.subTest(scenario=os.path.basename(scenario), layout=layout):
-                    self.check_against_json(scenario, layout)
+                    events += self.check_against_json(scenario, layout)
+        self.assertGreater(events, 0)  # the events' columns were compared with something
+
+    def path_scenario(self):
+        # A path follower, so that the result has events (waypoints, arrival), odometry and
+        # closed-loop final states.
+        path = self.path("path.json")
+        with open(path, "w") as f:
+            json.dump({"name": "path", "duration": 6, "robots": [
+                {"id": "p", "commands": [{"t": 0, "waypoints": [[0.3, 0], [0.3, 0.3]], "speed": 0.3}]},
+                {"id": "q", "pose": [1, 1, 0], "commands": [{"t": 0, "velocity": [0.1, 0, 0.2]}]}]}, f)
+        return path
 
     def test_every_dataset_has_its_units(self):
         for layout, per_trajectory in (("robots", 10), ("columns", 1)):
@@ -130,10 +157,13 @@ class TwomrSimHdf5(unittest.TestCase):
             numeric = []
             f.visititems(lambda name, obj: numeric.append(name)
                          if isinstance(obj, h5py.Dataset) and obj.dtype.kind == "f" else None)
-            self.assertEqual(len(numeric), trajectory_sets * len(TRAJECTORY_UNITS) + len(FINAL_UNITS))
+            self.assertEqual(len(numeric),
+                             trajectory_sets * len(TRAJECTORY_UNITS) + len(FINAL_UNITS) + len(OTHER_UNITS))
             for name in numeric:
                 parts = name.split("/")
-                if parts[0] == "robots":
+                if name in OTHER_UNITS:
+                    expected = OTHER_UNITS[name]
+                elif parts[0] == "robots":
                     expected = TRAJECTORY_UNITS[parts[2]]
                 elif parts[0] == "trajectories":
                     expected = TRAJECTORY_UNITS[parts[1]]
