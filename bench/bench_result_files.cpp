@@ -2,7 +2,9 @@
 // (docs/performance.md, "Large results: HDF5 against JSON").
 //
 // The result is made up, not simulated, so that only the writing is timed: N robots of 201
-// samples (2 s at sample_dt 0.01, the run), each number a full-precision double (the
+// samples (2 s at sample_dt 0.01, the run) of the thirteen columns of a trajectory
+// (npy and the other per-robot HDF5 layouts write the ten of docs/protocol.md's first version),
+// each number a full-precision double (the
 // number formatter's cost depends on the digits). Each benchmark writes one file (or one folder)
 // under $TMPDIR and times the process CPU and the wall clock of making it; the same result is
 // used for every format.
@@ -65,7 +67,8 @@ const ts::ScenarioResult& result_of(std::size_t robots) {
     for (std::size_t k = 0; k < kSamples; ++k) {
       trajectory.t_s.push_back(static_cast<double>(k) * 0.01);
       for (auto* column : {&trajectory.x_m, &trajectory.y_m, &trajectory.theta_rad, &trajectory.vx_m_s,
-                           &trajectory.vy_m_s, &trajectory.omega_rad_s}) {
+                           &trajectory.vy_m_s, &trajectory.omega_rad_s, &trajectory.odometry_x_m,
+                           &trajectory.odometry_y_m, &trajectory.odometry_theta_rad}) {
         column->push_back(next() * 4 - 2);
       }
       for (auto& column : trajectory.wheel_speed_rad_s) column.push_back(next() * 40 - 20);

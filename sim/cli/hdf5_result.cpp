@@ -129,6 +129,20 @@ class ResultWriter {
   std::vector<Hdf5Dataspace> spaces_;
 };
 
+// Every column of a trajectory has one value per sample time: what the writers below rely on.
+void check_columns(const sim::Trajectory& trajectory) {
+  const std::size_t n = trajectory.size();
+  for (const auto* column : {&trajectory.x_m, &trajectory.y_m, &trajectory.theta_rad, &trajectory.vx_m_s,
+                             &trajectory.vy_m_s, &trajectory.omega_rad_s, &trajectory.wheel_speed_rad_s[0],
+                             &trajectory.wheel_speed_rad_s[1], &trajectory.wheel_speed_rad_s[2],
+                             &trajectory.odometry_x_m, &trajectory.odometry_y_m, &trajectory.odometry_theta_rad}) {
+    if (column->size() != n) {
+      throw Hdf5Error("robot '" + trajectory.id + "': a trajectory column has " + std::to_string(column->size()) +
+                      " samples, not " + std::to_string(n));
+    }
+  }
+}
+
 // Three columns of one length as rows of three, into `out`.
 void interleave(const std::array<std::vector<double>, 3>& columns, std::vector<double>& out) {
   const std::size_t n = columns[0].size();
@@ -139,6 +153,7 @@ void interleave(const std::array<std::vector<double>, 3>& columns, std::vector<d
 }
 
 void write_trajectory(ResultWriter& w, hid_t robots, const sim::Trajectory& trajectory, std::vector<double>& rows) {
+  check_columns(trajectory);
   const std::string what = "/robots/" + trajectory.id;
   Hdf5Group group = w.group(robots, trajectory.id, what);
   const std::size_t n = trajectory.size();
@@ -166,6 +181,7 @@ void write_columns(ResultWriter& w, const std::vector<sim::Trajectory>& trajecto
   const std::size_t robots = trajectories.size();
   const std::size_t n = robots > 0 ? trajectories.front().size() : 0;
   for (const sim::Trajectory& trajectory : trajectories) {
+    check_columns(trajectory);
     if (trajectory.t_s != trajectories.front().t_s) {
       throw Hdf5Error("robot '" + trajectory.id + "' has other sample times than robot '" +
                       trajectories.front().id + "': write it with --h5-layout robots");
