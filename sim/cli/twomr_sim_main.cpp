@@ -1,7 +1,9 @@
 // twomr-sim: runs a scenario file (docs/protocol.md "Scenario") and writes the result as JSON, in the
-// shape scenario.run answers with: {name, t, robots: [robot state], trajectories: [...]}.
+// shape scenario.run answers with: {name, t, robots: [robot state], trajectories: [...]}, or, when
+// --out ends in .h5 or .hdf5, as HDF5 (docs/protocol.md "Result files: HDF5"; hdf5_result.hpp).
 //
-//   twomr-sim run SCENARIO.json [--out RESULT.json] [--threads N] [--png OUT.png [--width W] [--height H] [--title T]]
+//   twomr-sim run SCENARIO.json [--out RESULT.json|RESULT.h5 [--h5-layout robots|columns]] [--threads N]
+//                 [--png OUT.png [--width W] [--height H] [--title T]]
 //   twomr-sim bondgraph run GRAPH.json [--inputs INPUTS.json] --duration T [--sample-dt DT] [--out RESULT.json]
 //     (any bond graph: bondgraph_command.cpp)
 //   twomr-sim replay LOG.json [--verify] [--out RESULT.json]     (replay.cpp)
@@ -35,6 +37,7 @@
 #include <nlohmann/json.hpp>
 
 #include "bondgraph_command.hpp"
+#include "hdf5_result.hpp"
 #include "twomr/render/errors.hpp"
 #include "twomr/render/renderer.hpp"
 #include "twomr/scene/tracks.hpp"
@@ -44,17 +47,24 @@
 #include "twomr/scenario/thread_pool.hpp"
 #include "replay.hpp"
 
+#ifndef TWOMR_VERSION
+#define TWOMR_VERSION "0.0.0"
+#endif
+
 namespace {
 
 constexpr int kExitFailed = 1;
 constexpr int kExitUsage = 2;
 
 constexpr const char* kUsage =
-    "usage: twomr-sim run SCENARIO.json [--out RESULT.json] [--threads N] [--png OUT.png [--width W] [--height H] [--title T]]\n"
+    "usage: twomr-sim run SCENARIO.json [--out RESULT.json|RESULT.h5 [--h5-layout robots|columns]] [--threads N]\n"
+    "                     [--png OUT.png [--width W] [--height H] [--title T]]\n"
     "       twomr-sim replay LOG.json [--verify] [--out RESULT.json]   (twomr-sim replay --help)\n"
     "\n"
     "Runs the scenario and writes the result JSON to RESULT.json (default: standard output).\n"
-    "  --out FILE     where to write the result\n"
+    "  --out FILE     where to write the result; a name ending in .h5 or .hdf5 gets HDF5\n"
+    "  --h5-layout L  robots (default): a group per robot; columns: a dataset per quantity for\n"
+    "                 all robots, much faster to write and read for many robots\n"
     "  --threads N    robots advance on N threads (default 1); the result does not depend on N\n"
     "  --png FILE     also draw the trajectories (top view) into FILE\n"
     "  --width W      picture width in pixels (default 800; with only --height, the scene's aspect)\n"
@@ -67,6 +77,7 @@ constexpr const char* kUsage =
 struct Options {
   std::string scenario_path;
   std::optional<std::string> out_path;
+  std::optional<twomr::cli::Hdf5Layout> h5_layout;
   std::size_t threads = 1;
   std::optional<std::string> png_path;
   int width_px = 800;
@@ -122,6 +133,10 @@ Options parse_command_line(int argc, char** argv) {
     };
     if (arg == "--out") {
       options.out_path = path_value();
+    } else if (arg == "--h5-layout") {
+      const std::string& name = value();
+      options.h5_layout = twomr::cli::hdf5_layout_named(name);
+      if (!options.h5_layout) throw bad_value("--h5-layout takes robots or columns, not '" + name + "'");
     } else if (arg == "--threads") {
       const std::string& text = value();
       std::size_t threads = 0;
@@ -160,6 +175,9 @@ Options parse_command_line(int argc, char** argv) {
   if (size_flag && !options.png_path) {
     throw bad_value(*size_flag + (*size_flag == "--title" ? " sets the caption" : " sets the size") +
                     " of the picture: it needs --png OUT.png");
+  }
+  if (options.h5_layout && !(options.out_path && twomr::cli::is_hdf5_path(*options.out_path))) {
+    throw bad_value("--h5-layout sets the layout of an HDF5 result: it needs --out RESULT.h5");
   }
   if (options.out_path && options.png_path && *options.out_path == *options.png_path) {
     throw bad_value("--out and --png both name '" + *options.out_path + "': give two files");
@@ -261,6 +279,15 @@ int run(const Options& options) {
   if (options.out_path) check_output_file("--out", *options.out_path);
   if (options.png_path) check_output_file("--png", *options.png_path);
 
+  if (options.out_path && twomr::cli::is_hdf5_path(*options.out_path)) {
+    try {
+      twomr::cli::load_hdf5_writer();
+    } catch (const twomr::cli::Hdf5Error& e) {
+      std::cerr << "twomr-sim: --out " << *options.out_path << ": " << e.what() << "\n";
+      return kExitFailed;
+    }
+  }
+
   std::ifstream in(options.scenario_path);
   if (!in) {
     std::cerr << "twomr-sim: cannot read " << options.scenario_path << "\n";
@@ -277,6 +304,15 @@ int run(const Options& options) {
     for (std::size_t i = 0; i < scenario.config.robots.size(); ++i) {
       params.push_back(twomr::sim::resolve_params(scenario.config.robots[i],
                                                   "robots[" + std::to_string(i) + "]"));
+    }
+    if (options.out_path && twomr::cli::is_hdf5_path(*options.out_path)) {
+      for (std::size_t i = 0; i < scenario.config.robots.size(); ++i) {
+        if (const auto why = twomr::cli::hdf5_unfit_id(scenario.config.robots[i].id)) {
+          throw twomr::sim::InputError("robots[" + std::to_string(i) + "].id",
+                                       "robot id '" + scenario.config.robots[i].id + "' cannot be written to " +
+                                           *options.out_path + ": " + *why + " (a .json result can hold it)");
+        }
+      }
     }
   } catch (const nlohmann::json::exception& e) {
     // Includes numbers beyond double range (out_of_range 406) and NaN literals (parse_error 101).
@@ -359,6 +395,19 @@ int run(const Options& options) {
     } catch (const twomr::render::RenderError& e) {
       return report_picture_error(e);
     }
+  }
+
+  if (options.out_path && twomr::cli::is_hdf5_path(*options.out_path)) {
+    try {
+      twomr::cli::write_hdf5_result_with_module(*options.out_path, result,
+                                                {options.h5_layout.value_or(twomr::cli::Hdf5Layout::robots),
+                                                 scenario.config.sample_dt_s, scenario.duration_s, "twomr-sim",
+                                                 TWOMR_VERSION});
+    } catch (const twomr::cli::Hdf5Error& e) {
+      std::cerr << "twomr-sim: cannot write " << *options.out_path << ": " << e.what() << "\n";
+      return kExitFailed;
+    }
+    return 0;
   }
 
   const std::string text = twomr::protocol::to_json(result).dump() + "\n";

@@ -696,6 +696,14 @@ std::vector<Trajectory> Simulation::trajectories(double since_s, std::size_t str
   return result;
 }
 
+std::vector<Trajectory> Simulation::take_trajectories() {
+  // The samples live in each robot's window, whose layout is not a Trajectory's: they are copied
+  // out, then dropped, so that the caller holds the only copy.
+  std::vector<Trajectory> result = trajectories();
+  for (auto& robot : robots_) robot->cut_trajectory(robot->samples.recorded() - robot->samples.size());
+  return result;
+}
+
 IntegratorStats Simulation::stats(const std::string& robot_id) const {
   return robot(robot_id).integrator->stats();
 }
@@ -832,7 +840,7 @@ ScenarioResult run_scenario(const Scenario& scenario, ThreadPool* pool,
   result.name = sim.name();
   result.t_s = sim.t();
   result.final_states = sim.states();
-  if (scenario.config.record_trajectory) result.trajectories = sim.trajectories();
+  if (scenario.config.record_trajectory) result.trajectories = sim.take_trajectories();
   result.events = sim.events();
   return result;
 }
