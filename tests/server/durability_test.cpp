@@ -30,8 +30,12 @@ void drive(TestClient& c, const std::string& sim, double first_dt) {
 }
 
 json state_of(TestClient& c, const std::string& sim) { return c.result("sim.state", {{"sim", sim}}); }
+// The samples since `since`; without from_t, which differs on purpose: a fork or a restored
+// snapshot holds samples from the checkpoint it was replayed from on, the original from t = 0.
 json trajectory_of(TestClient& c, const std::string& sim, double since) {
-  return c.result("sim.trajectory", {{"sim", sim}, {"since", since}});
+  json answer = c.result("sim.trajectory", {{"sim", sim}, {"since", since}});
+  answer.erase("from_t");
+  return answer;
 }
 
 std::string read_text(const std::string& path) {

@@ -511,7 +511,7 @@ void Simulation::advance_island(Island& island, std::int64_t k_first, std::int64
         const auto state = island.system->member_state(x, m);
         std::copy(state.begin(), state.end(),
                   r.chunk_states.begin() + static_cast<std::ptrdiff_t>(r.chunk_samples * state.size()));
-        r.chunk_controls[static_cast<std::size_t>(r.chunk_samples)] = r.control;
+        r.keep_control(r.chunk_samples);
         if (config_.record_trajectory) r.record(t_k, r.model->observe_motion(t_k, state), true);
         ++r.chunk_samples;
       }
@@ -799,6 +799,13 @@ void Simulation::restore(const SimulationCheckpoint& checkpoint) {
     r.commands_done_s = saved.commands_done_s;
     r.control = saved.control;
     r.sample_control = saved.control;
+    // The checkpoint does not say whether the robot's firmware ever closed its loop, so a restored
+    // robot keeps the whole firmware state per sample (the open-loop copies are only a saving).
+    if (!r.closed_loop) {
+      r.closed_loop = true;
+      r.chunk_controls.assign(static_cast<std::size_t>(kChunkSamples), r.control);
+      r.chunk_open_loop = {};
+    }
     r.model->set_input(r.control.input);
     r.sample_state = saved.x;
     r.integrator->reset(checkpoint.t_s, saved.x);
