@@ -18,37 +18,48 @@ void require_duration(const sim::Scenario& scenario) {
   }
 }
 
-// Calls visit(state, is_sample) at t = 0, at every sample time k * sample_dt before the duration,
-// and at the duration (is_sample when that is a sample time too).
+// Calls visit(m, state, is_sample) for every robot ids[m] at t = 0, at every sample time
+// k * sample_dt before the duration, and at the duration (is_sample when that is a sample time too).
 template <class Visit>
-void walk_samples(sim::Simulation& simulation, const std::string& id, double duration_s, Visit&& visit) {
-  visit(simulation.state(id), true);
+void walk_samples(sim::Simulation& simulation, const std::vector<std::string>& ids, double duration_s, Visit&& visit) {
+  auto visit_all = [&](bool is_sample) {
+    for (std::size_t m = 0; m < ids.size(); ++m) visit(m, simulation.state(ids[m]), is_sample);
+  };
+  visit_all(true);
   const double dt = simulation.sample_dt();
   for (std::int64_t k = 1;; ++k) {
     const double t_k = static_cast<double>(k) * dt;
     if (t_k >= duration_s) break;
     simulation.advance_to(t_k);
-    visit(simulation.state(id), true);
+    visit_all(true);
     if (simulation.t() >= duration_s) return;
   }
   const double before = simulation.t();
   simulation.advance_to(duration_s);
   if (simulation.t() == before) return;  // the duration snapped onto the sample just visited
   const double t = simulation.t();
-  visit(simulation.state(id), t == std::round(t / dt) * dt);
+  visit_all(t == std::round(t / dt) * dt);
 }
 
-// Each robot of a simulation moves on its own (they never interact: no contact between robots is
-// modelled), so a robot run alone in a simulation of its own gives its bits, and its events; robot after robot keeps each one's data in the cache
-// while the run is cut at every sample. The whole config is checked first, so that errors name
-// the robot's place in the scenario. A solver failure is the one a simulation of all the robots
-// would report: the first in sim time (the lowest index among equals), with the time every robot
-// would be back at.
-template <class PerRobot>
-void for_each_robot(const sim::Scenario& scenario, sim::ThreadPool* pool, PerRobot&& per_robot) {
+// Without a world the robots of a simulation move on their own (nothing couples them), so a robot
+// run alone in a simulation of its own gives its bits, and its events; robot after robot keeps each
+// one's data in the cache while the run is cut at every sample. With a world they may touch, so
+// they run together, as one group. The whole config is checked first, so that errors name the
+// robot's place in the scenario. A solver failure is the one a simulation of all the robots would
+// report: the first in sim time (the lowest index among equals), with the time every robot would be
+// back at. per_group(members, simulation) gets the robots' indices in the scenario.
+template <class PerGroup>
+void for_each_group(const sim::Scenario& scenario, sim::ThreadPool* pool, PerGroup&& per_group) {
   require_duration(scenario);
   { const sim::Simulation check(scenario.config); }
   const std::size_t n = scenario.config.robots.size();
+  if (scenario.config.world) {
+    std::vector<std::size_t> all(n);
+    for (std::size_t i = 0; i < n; ++i) all[i] = i;
+    sim::Simulation simulation(scenario.config);
+    per_group(all, simulation);
+    return;
+  }
   std::vector<std::exception_ptr> errors(n);
   std::vector<double> reached(n, 0.0);
   auto task = [&](std::size_t i) {
@@ -56,7 +67,7 @@ void for_each_robot(const sim::Scenario& scenario, sim::ThreadPool* pool, PerRob
     alone.robots = {scenario.config.robots[i]};
     try {
       sim::Simulation simulation(std::move(alone));
-      per_robot(i, simulation);
+      per_group(std::vector<std::size_t>{i}, simulation);
     } catch (const sim::SolverError& e) {
       errors[i] = std::current_exception();
       reached[i] = e.t_reached_s();
@@ -77,6 +88,12 @@ void for_each_robot(const sim::Scenario& scenario, sim::ThreadPool* pool, PerRob
   if (first) std::rethrow_exception(errors[*first]);
 }
 
+std::vector<std::string> ids_of(const sim::Scenario& scenario, const std::vector<std::size_t>& members) {
+  std::vector<std::string> ids;
+  for (std::size_t i : members) ids.push_back(scenario.config.robots[i].id);
+  return ids;
+}
+
 }  // namespace
 
 ObservedRun run_observed(const sim::Scenario& scenario, sim::ThreadPool* pool) {
@@ -87,11 +104,11 @@ ObservedRun run_observed(const sim::Scenario& scenario, sim::ThreadPool* pool) {
   out.result.final_states.resize(n);
   std::vector<double> end(n, 0.0);
   std::vector<std::vector<sim::SimEvent>> events(n);
-  for_each_robot(scenario, pool, [&](std::size_t i, sim::Simulation& simulation) {
-    const std::string& id = scenario.config.robots[i].id;
-    StateColumns& c = out.states[i];
-    walk_samples(simulation, id, scenario.duration_s, [&c](const sim::RobotState& state, bool is_sample) {
+  for_each_group(scenario, pool, [&](const std::vector<std::size_t>& members, sim::Simulation& simulation) {
+    const std::vector<std::string> ids = ids_of(scenario, members);
+    walk_samples(simulation, ids, scenario.duration_s, [&](std::size_t m, const sim::RobotState& state, bool is_sample) {
       if (!is_sample) return;  // the trajectory holds samples only
+      StateColumns& c = out.states[members[m]];
       const sim::RobotObservation& o = state.obs;
       for (std::size_t w = 0; w < 3; ++w) {
         c.current_A[w].push_back(o.current_A[w]);
@@ -101,10 +118,14 @@ ObservedRun run_observed(const sim::Scenario& scenario, sim::ThreadPool* pool) {
       c.energy_supplied_J.push_back(o.energy.supplied_J);
       c.energy_dissipated_J.push_back(o.energy.dissipated_J);
     });
-    out.result.final_states[i] = simulation.state(id);
-    if (scenario.config.record_trajectory) out.result.trajectories[i] = simulation.trajectory(id);
-    events[i] = simulation.events();
-    end[i] = simulation.t();
+    for (std::size_t m = 0; m < members.size(); ++m) {
+      const std::size_t i = members[m];
+      out.result.final_states[i] = simulation.state(ids[m]);
+      if (scenario.config.record_trajectory) out.result.trajectories[i] = simulation.trajectory(ids[m]);
+      end[i] = simulation.t();
+    }
+    // A group's events are in the simulation's order already: they go with its first robot.
+    events[members.front()] = simulation.events();
   });
   // The simulation's order: by time, equal times in robot order, then in the order found.
   for (std::vector<sim::SimEvent>& robot_events : events) {
@@ -122,14 +143,14 @@ ObservedRun run_observed(const sim::Scenario& scenario, sim::ThreadPool* pool) {
 std::vector<RunSummary> summarize(sim::Scenario scenario, sim::ThreadPool* pool) {
   scenario.config.record_trajectory = false;  // only the running measures are kept
   std::vector<RunSummary> out(scenario.config.robots.size());
-  for_each_robot(scenario, pool, [&](std::size_t i, sim::Simulation& simulation) {
-    RunSummary& s = out[i];
-    bool first = true;
-    walk_samples(simulation, scenario.config.robots[i].id, scenario.duration_s,
-                 [&](const sim::RobotState& state, bool) {
+  std::vector<char> first(out.size(), 1);
+  for_each_group(scenario, pool, [&](const std::vector<std::size_t>& members, sim::Simulation& simulation) {
+    walk_samples(simulation, ids_of(scenario, members), scenario.duration_s,
+                 [&](std::size_t m, const sim::RobotState& state, bool) {
+                   RunSummary& s = out[members[m]];
                    const sim::RobotObservation& o = state.obs;
-                   if (!first) s.path_length_m += std::hypot(o.pose[0] - s.pose[0], o.pose[1] - s.pose[1]);
-                   first = false;
+                   if (!first[members[m]]) s.path_length_m += std::hypot(o.pose[0] - s.pose[0], o.pose[1] - s.pose[1]);
+                   first[members[m]] = 0;
                    for (double slip : o.slip_m_s) s.max_slip_m_s = std::max(s.max_slip_m_s, std::abs(slip));
                    s.id = state.id;
                    s.t_s = state.t_s;

@@ -48,6 +48,11 @@ def test_energy_is_conserved_at_every_sample(path):
     # The accumulators are integrated with the state, so the balance holds to the solver's
     # tolerance relative to the energy that went through.
     scenario = load_scenario(path)
+    if "world" in scenario:
+        # Contact moves energy between robots and into the contact's own dissipation, which a
+        # robot's accumulators do not see; the balance with the contact's terms is checked in
+        # tests/sim/robot/contact_test.cpp.
+        pytest.skip("robots in contact exchange energy: the per-robot balance does not apply")
     rtol = scenario.get("solver", {}).get("rtol", 1e-6)
     for robot, traj in twomr.run_scenario(scenario).trajectories.items():
         imbalance = traj.energy_supplied - traj.energy_dissipated - traj.energy_stored
