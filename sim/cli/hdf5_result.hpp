@@ -4,9 +4,10 @@
 //
 //   /                     attributes name, t (s), sample_dt (s), duration (s), program, version, layout
 //   /ids                  the robot ids, in the scenario's order
-//   /robots/<id>/         t, x, y, theta, vx, vy, omega (n), wheel_speed (n x 3)      [layout robots]
-//   /trajectories/        t (n); x, y, theta, vx, vy, omega (robots x n),             [layout columns]
-//                         wheel_speed (robots x n x 3), rows in /ids order
+//   /trajectories/        t (n); x, y, theta, vx, vy, omega, odometry_* (robots x n), [layout columns,
+//                         wheel_speed (robots x n x 3), rows in /ids order              the default]
+//   /robots/<id>/         t, x, y, theta, vx, vy, omega, odometry_* (n), wheel_speed  [layout robots]
+//                         (n x 3)
 //   /final/               the final states, one row per robot in /ids order: t, pose, velocity,
 //                         wheel_speed, current, slip (robots x 3), energy/{stored,supplied,dissipated}
 //
@@ -38,8 +39,10 @@ inline std::optional<std::string> hdf5_unfit_id(const std::string& id) {
   return std::nullopt;
 }
 
-// robots: a group per robot (eight HDF5 objects per robot, each with a units attribute);
-// columns: one dataset per quantity for all robots, a few objects whatever the robot count.
+// columns (the default): one dataset per quantity for all robots, a row per robot, a few objects
+// whatever the robot count; robots: a group per robot (eleven HDF5 objects per robot, each
+// dataset with a units attribute), which costs a fifth of a 10,000-robot run to write
+// (docs/performance.md, "Large results: HDF5 against JSON").
 enum class Hdf5Layout { robots, columns };
 
 // "robots" / "columns" -> the layout; nothing for another name.
@@ -52,7 +55,7 @@ inline std::optional<Hdf5Layout> hdf5_layout_named(const std::string& name) {
 inline const char* to_string(Hdf5Layout layout) { return layout == Hdf5Layout::columns ? "columns" : "robots"; }
 
 struct Hdf5ResultInfo {
-  Hdf5Layout layout = Hdf5Layout::robots;
+  Hdf5Layout layout = Hdf5Layout::columns;
   double sample_dt_s = 0;
   double duration_s = 0;
   std::string program;  // "twomr-sim"

@@ -63,8 +63,8 @@ constexpr const char* kUsage =
     "\n"
     "Runs the scenario and writes the result JSON to RESULT.json (default: standard output).\n"
     "  --out FILE     where to write the result; a name ending in .h5 or .hdf5 gets HDF5\n"
-    "  --h5-layout L  robots (default): a group per robot; columns: a dataset per quantity for\n"
-    "                 all robots, much faster to write and read for many robots\n"
+    "  --h5-layout L  columns (default): a dataset per quantity for all robots, a row per robot\n"
+    "                 in /ids order; robots: a group per robot, slow to write for many robots\n"
     "  --threads N    robots advance on N threads (default 1); the result does not depend on N\n"
     "  --png FILE     also draw the trajectories (top view) into FILE\n"
     "  --width W      picture width in pixels (default 800; with only --height, the scene's aspect)\n"
@@ -305,12 +305,14 @@ int run(const Options& options) {
       params.push_back(twomr::sim::resolve_params(scenario.config.robots[i],
                                                   "robots[" + std::to_string(i) + "]"));
     }
-    if (options.out_path && twomr::cli::is_hdf5_path(*options.out_path)) {
+    // Only the robots layout names a group after each robot; columns keeps the ids as strings.
+    if (options.out_path && twomr::cli::is_hdf5_path(*options.out_path) &&
+        options.h5_layout == twomr::cli::Hdf5Layout::robots) {
       for (std::size_t i = 0; i < scenario.config.robots.size(); ++i) {
         if (const auto why = twomr::cli::hdf5_unfit_id(scenario.config.robots[i].id)) {
           throw twomr::sim::InputError("robots[" + std::to_string(i) + "].id",
                                        "robot id '" + scenario.config.robots[i].id + "' cannot be written to " +
-                                           *options.out_path + ": " + *why + " (a .json result can hold it)");
+                                           *options.out_path + ": " + *why + " (the columns layout or a .json result can hold it)");
         }
       }
     }
@@ -400,7 +402,7 @@ int run(const Options& options) {
   if (options.out_path && twomr::cli::is_hdf5_path(*options.out_path)) {
     try {
       twomr::cli::write_hdf5_result_with_module(*options.out_path, result,
-                                                {options.h5_layout.value_or(twomr::cli::Hdf5Layout::robots),
+                                                {options.h5_layout.value_or(twomr::cli::Hdf5Layout::columns),
                                                  scenario.config.sample_dt_s, scenario.duration_s, "twomr-sim",
                                                  TWOMR_VERSION});
     } catch (const twomr::cli::Hdf5Error& e) {

@@ -63,6 +63,7 @@ class TwomrSimHdf5(unittest.TestCase):
 
     def check_against_json(self, scenario, layout):
         extra = [] if layout is None else ["--h5-layout", layout]
+        layout = layout or "columns"  # the default
         expected, out_h5 = self.run_both(scenario, *extra)
         with open(scenario) as f:
             spec = json.load(f)
@@ -73,7 +74,7 @@ class TwomrSimHdf5(unittest.TestCase):
             self.assertEqual(f.attrs["duration"], spec["duration"])
             self.assertEqual(f.attrs["program"], "twomr-sim")
             self.assertRegex(f.attrs["version"], r"^\d+\.\d+\.\d+$")
-            self.assertEqual(f.attrs["layout"], layout or "robots")
+            self.assertEqual(f.attrs["layout"], layout)
 
             ids = [i.decode() if isinstance(i, bytes) else i for i in f["ids"][()]]
             self.assertEqual(ids, [r["id"] for r in expected["robots"]])
@@ -131,7 +132,7 @@ class TwomrSimHdf5(unittest.TestCase):
         scenarios.append(self.path_scenario())
         events = 0
         for scenario in scenarios:
-            for layout in (None, "columns"):  # None: the default, robots
+            for layout in (None, "robots"):  # None: the default, columns
                 with self.subTest(scenario=os.path.basename(scenario), layout=layout):
                     events += self.check_against_json(scenario, layout)
         self.assertGreater(events, 0)  # the events' columns were compared with something
@@ -244,13 +245,22 @@ class TwomrSimHdf5(unittest.TestCase):
     def test_an_id_that_cannot_name_a_group_is_refused_before_the_run(self):
         scenario = self.long_scenario(ids=("a", "left/front"))
         out = self.path("r.h5")
-        p = run("run", scenario, "--out", out)
+        p = run("run", scenario, "--out", out, "--h5-layout", "robots")
         self.assertEqual(p.returncode, 2)
         message = p.stderr.decode()
         self.assertEqual(len(message.splitlines()), 1, message)
         self.assertIn("robots[1].id", message)
         self.assertIn("'/'", message)
         self.assertFalse(os.path.exists(out))
+        # The default layout names no group after a robot: the id is a string of /ids, and the
+        # robot's row is found by it, as docs/protocol.md reads a robot.
+        p = run("run", scenario, "--out", out)
+        self.assertEqual(p.returncode, 0, p.stderr.decode())
+        with h5py.File(out, "r") as f:
+            row = {robot: i for i, robot in enumerate(f["ids"].asstr()[()])}["left/front"]
+            self.assertEqual(row, 1)
+            self.assertEqual(f["trajectories"]["y"][row].shape, f["trajectories"]["t"].shape)
+            self.assertLess(f["trajectories"]["y"][row][-1], 0)  # torques [0, 1, -1]: along -Y
 
     def test_an_existing_file_is_replaced_only_by_a_run_that_succeeds(self):
         out = self.path("r.h5")
