@@ -5,6 +5,8 @@
 #   python.install  `cmake --install` of the package, imported from the install tree
 #   python.example  python/examples/paper_experiments.py (docs/python.md), its figures and numbers
 #   python.bondgraph  bondgraph_simulate against `twomr-sim bondgraph run` bit for bit, its errors
+#   python.durability snapshot(), from_snapshot() and fork(t): the same bits as the original, and
+#                     a snapshot twomr-sim replay verifies
 if(NOT TARGET twomr_python)
   return()
 endif()
@@ -37,7 +39,7 @@ if(TWOMR_SANITIZE)
     "LD_PRELOAD=${twomr_asan_runtime}:${twomr_cxx_runtime}"
     "ASAN_OPTIONS=detect_leaks=0:abort_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1:check_initialization_order=1")
 endif()
-foreach(suite module threads errors install example sweep state_columns bondgraph)
+foreach(suite module threads errors install example sweep state_columns bondgraph durability)
   add_test(NAME python.${suite}
     COMMAND ${TWOMR_PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider
             ${CMAKE_CURRENT_SOURCE_DIR}/test_${suite}.py)
