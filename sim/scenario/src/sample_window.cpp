@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <stdexcept>
+#include <utility>
 
 namespace twomr::sim {
 
@@ -114,19 +115,7 @@ Trajectory SampleWindow::extract(const std::string& id, double t_min_s, std::siz
   }
   Trajectory out;
   out.id = id;
-  std::vector<double>* outputs[kColumns] = {&out.t_s,
-                                            &out.x_m,
-                                            &out.y_m,
-                                            &out.theta_rad,
-                                            &out.vx_m_s,
-                                            &out.vy_m_s,
-                                            &out.omega_rad_s,
-                                            &out.wheel_speed_rad_s[0],
-                                            &out.wheel_speed_rad_s[1],
-                                            &out.wheel_speed_rad_s[2],
-                                            &out.odometry_x_m,
-                                            &out.odometry_y_m,
-                                            &out.odometry_theta_rad};
+  const auto outputs = columns_of(out);
   const std::size_t count = lo < size_ ? (size_ - lo + stride - 1) / stride : 0;
   for (std::size_t c = 0; c < kColumns; ++c) {
     std::vector<double>& to = *outputs[c];
@@ -135,6 +124,39 @@ Trajectory SampleWindow::extract(const std::string& id, double t_min_s, std::siz
     for (std::size_t i = lo; i < size_; i += stride) to.push_back(from[slot(i)]);
   }
   return out;
+}
+
+Trajectory SampleWindow::take(const std::string& id) {
+  if (ring_) {
+    Trajectory out = extract(id, -std::numeric_limits<double>::infinity(), 1);
+    truncate_to_recorded(dropped_);
+    return out;
+  }
+  Trajectory out;
+  out.id = id;
+  const auto outputs = columns_of(out);
+  for (std::size_t c = 0; c < kColumns; ++c) {
+    *outputs[c] = std::move(columns_[c]);
+    columns_[c] = std::vector<double>();
+  }
+  size_ = 0;
+  return out;
+}
+
+std::array<std::vector<double>*, SampleWindow::kColumns> SampleWindow::columns_of(Trajectory& trajectory) {
+  return {&trajectory.t_s,
+          &trajectory.x_m,
+          &trajectory.y_m,
+          &trajectory.theta_rad,
+          &trajectory.vx_m_s,
+          &trajectory.vy_m_s,
+          &trajectory.omega_rad_s,
+          &trajectory.wheel_speed_rad_s[0],
+          &trajectory.wheel_speed_rad_s[1],
+          &trajectory.wheel_speed_rad_s[2],
+          &trajectory.odometry_x_m,
+          &trajectory.odometry_y_m,
+          &trajectory.odometry_theta_rad};
 }
 
 }  // namespace twomr::sim

@@ -42,6 +42,11 @@ class SampleWindow {
   double t_at(std::size_t i) const { return columns_[0][slot(i)]; }  // i-th held sample's time
   // The held samples with t >= t_min_s, every stride-th of them, as a Trajectory named `id`.
   Trajectory extract(const std::string& id, double t_min_s, std::size_t stride) const;
+  // Every held sample as a Trajectory named `id`, leaving the window empty (as
+  // truncate_to_recorded of the samples dropped so far leaves it). Plain columns are a
+  // Trajectory's, so they are moved out, not copied: a scenario result then holds the only copy of
+  // its samples, and its end costs no second set of them (docs/performance.md, "Large results").
+  Trajectory take(const std::string& id);
 
  private:
   // t, x, y, theta, vx, vy, omega, the three wheel speeds and the odometry's x, y, theta, as in
@@ -53,6 +58,8 @@ class SampleWindow {
   }
   // Makes the columns a ring of capacity() slots (the held samples first, in order).
   void make_ring();
+  // A trajectory's columns in the order of columns_.
+  static std::array<std::vector<double>*, kColumns> columns_of(Trajectory& trajectory);
 
   std::array<std::vector<double>, kColumns> columns_;
   std::size_t window_ = kUnbounded;

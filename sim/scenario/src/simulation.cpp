@@ -697,10 +697,14 @@ std::vector<Trajectory> Simulation::trajectories(double since_s, std::size_t str
 }
 
 std::vector<Trajectory> Simulation::take_trajectories() {
-  // The samples live in each robot's window, whose layout is not a Trajectory's: they are copied
-  // out, then dropped, so that the caller holds the only copy.
-  std::vector<Trajectory> result = trajectories();
-  for (auto& robot : robots_) robot->cut_trajectory(robot->samples.recorded() - robot->samples.size());
+  // Moved out of each robot's window (copied only from a ring), so that the caller holds the only
+  // copy: a large result never holds two.
+  std::vector<Trajectory> result;
+  result.reserve(ids_.size());
+  for (const std::string& id : ids_) {
+    Robot& r = robot(id);
+    result.push_back(r.samples.take(r.spec.id));
+  }
   return result;
 }
 

@@ -480,6 +480,23 @@ TEST(Simulation, TakenTrajectoriesAreTheRecordedOnes) {
   EXPECT_EQ(after.t_s.back(), 110 * 0.01);
 }
 
+// Taken from a window of the latest samples (a ring, copied out rather than moved): the same
+// samples trajectories() gives, and the window records on from empty.
+TEST(Simulation, TakenTrajectoriesOfAWindowAreItsLatestSamples) {
+  Simulation sim(config_of({ne_robot("a", Drive::torque, {{0.0, {0, 1, 1}}}), ne_robot("b")}));
+  sim.keep_latest_samples(30);
+  sim.advance_to(1.0);
+  const std::vector<Trajectory> copied = sim.trajectories();
+  ASSERT_EQ(copied[0].size(), 30u);
+  const std::vector<Trajectory> taken = sim.take_trajectories();
+  EXPECT_EQ(dump(1.0, {}, taken), dump(1.0, {}, copied));
+  EXPECT_EQ(sim.trajectory("a").size(), 0u);
+  sim.advance_to(1.05);
+  const Trajectory after = sim.trajectory("a");
+  ASSERT_EQ(after.size(), 5u);  // 1.01, ..., 1.05
+  EXPECT_EQ(after.t_s.front(), 101 * 0.01);
+}
+
 // docs/model.md "Properties", property 1, on the scenario files that run both models side by side.
 TEST(Scenarios, BondGraphAndNewtonEulerAgreeOverTheWholeRun) {
   for (const std::string name : {"paper-straight", "paper-circle", "voltage-drive"}) {
