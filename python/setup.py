@@ -5,6 +5,9 @@ one folder up) and puts it into the wheel next to the Python files.
 
 CMake is configured for the interpreter that runs this (sys.executable), without the tests and
 benchmarks; ccache is used when it is on PATH. CMAKE_BUILD_PARALLEL_LEVEL sets the build's jobs.
+TWOMR_PREBUILT_MODULE=/path/to/_twomr.cpython-*.so packages that module as it is instead of building
+one (the module a `cmake --build` made for this interpreter; tests/python/test_install.py uses it to
+check pip's part, the package and its metadata, in seconds).
 """
 
 import os
@@ -33,6 +36,12 @@ class CMakeExtension(Extension):
 
 class CMakeBuild(build_ext):
     def build_extension(self, ext):
+        target = Path(self.get_ext_fullpath(ext.name))
+        target.parent.mkdir(parents=True, exist_ok=True)
+        prebuilt = os.environ.get("TWOMR_PREBUILT_MODULE")
+        if prebuilt:
+            shutil.copy2(prebuilt, target)
+            return
         build_dir = Path(self.build_temp).resolve() / "cmake"
         configure = ["cmake", "-S", str(ROOT), "-B", str(build_dir),
                      "-DCMAKE_BUILD_TYPE=Release",
@@ -48,8 +57,6 @@ class CMakeBuild(build_ext):
         built = sorted((build_dir / "python" / "twomr").glob("_twomr*.so"))
         if len(built) != 1:
             raise RuntimeError(f"expected one compiled module in {build_dir / 'python' / 'twomr'}, found {built}")
-        target = Path(self.get_ext_fullpath(ext.name))
-        target.parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(built[0], target)
 
 

@@ -42,3 +42,39 @@ def test_cmake_install_gives_an_importable_package(tmp_path):
     assert Path(out[0]).resolve() == (prefix / package / "__init__.py").resolve()
     assert out[1] == "True"
     assert out[2] == "2"
+
+
+def test_pip_install_offline_into_a_virtual_environment(tmp_path):
+    """docs/python.md "Installing", way 2: a venv that sees Debian's packages, and `pip install
+    --no-build-isolation` of python/, with no package index. The module is the one this build
+    made (TWOMR_PREBUILT_MODULE, setup.py): what is checked is pip's part, the package, its
+    metadata and its dependencies found offline; setup.py's own CMake build is the one
+    `cmake --build` runs, which every other test uses."""
+    import shutil
+    source = Path(os.environ["TWOMR_SOURCE_DIR"])
+    build_dir = Path(os.environ["TWOMR_BUILD_DIR"])
+    # pip builds in the folder it is given (build/, twomr.egg-info): a copy, not the checkout.
+    tree = tmp_path / "src"
+    shutil.copytree(source / "python", tree / "python", ignore=shutil.ignore_patterns("build", "*.egg-info"))
+    shutil.copy2(source / "CMakeLists.txt", tree / "CMakeLists.txt")  # setup.py reads the version there
+    module = sorted((build_dir / "python" / "twomr").glob("_twomr*.so"))
+    assert len(module) == 1, module
+
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", "--system-site-packages", "--without-pip", str(venv)], check=True)
+    python = venv / "bin" / "python"
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    env.update(TWOMR_PREBUILT_MODULE=str(module[0]), PIP_NO_INDEX="1", PIP_DISABLE_PIP_VERSION_CHECK="1")
+    done = subprocess.run([str(python), "-m", "pip", "install", "--no-build-isolation", str(tree / "python")],
+                          capture_output=True, text=True, env=env, cwd=tmp_path)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "Successfully installed twomr-" in done.stdout
+
+    code = ("import twomr, twomr.sweep, importlib.metadata as m; print(twomr.__file__); "
+            "print(m.version('twomr') == twomr.__version__); "
+            "r = twomr.run_scenario({'duration': 0.1, 'robots': [{'id': 'r', 'commands': [{'t': 0, 'torque': [0, 1, -1]}]}]}); "
+            "print(r.final['r']['pose'][1] < 0)")
+    out = subprocess.run([str(python), "-c", code], check=True, capture_output=True, text=True, env=env,
+                         cwd=tmp_path).stdout.split()
+    assert Path(out[0]).is_relative_to(venv), out[0]
+    assert out[1:] == ["True", "True"]
