@@ -40,7 +40,7 @@ inline std::optional<std::string> hdf5_unfit_id(const std::string& id) {
 }
 
 // columns (the default): one dataset per quantity for all robots, a row per robot, a few objects
-// whatever the robot count; robots: a group per robot (eleven HDF5 objects per robot, each
+// whatever the robot count; robots: a group per robot (a group and eleven datasets per robot, each
 // dataset with a units attribute), which costs a fifth of a 10,000-robot run to write
 // (docs/performance.md, "Large results: HDF5 against JSON").
 enum class Hdf5Layout { robots, columns };

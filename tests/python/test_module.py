@@ -25,7 +25,9 @@ def run_twomr_sim(twomr_sim, path, tmp_path):
 
 def test_the_shipped_scenarios_are_found():
     assert {p.name for p in SCENARIOS} >= {"paper-straight.json", "paper-circle.json",
-                                           "multi-robot.json", "voltage-drive.json"}
+                                           "multi-robot.json", "voltage-drive.json", "square-path.json",
+                                           "slip-drift.json", "formation.json", "arena-swarm.json",
+                                           "head-on.json"}
 
 
 @pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: p.stem)
@@ -198,8 +200,17 @@ def test_render_draws_pngs_like_twomr_sim(twomr_sim, tmp_path):
 def test_help_shows_the_docstrings():
     text = __import__("pydoc").render_doc(twomr, renderer=__import__("pydoc").plaintext)
     for name in ("run_scenario", "Simulation", "Result", "Trajectory", "InputError", "SolverError",
-                 "step(dt)", "command(robot", "GIL"):
+                 "step(dt)", "command(robot", "GIL", "snapshot()", "fork(t=None)", "from_snapshot(snapshot"):
         assert name in text
+    # Every public member says what it is; a method's text starts with its signature in Python
+    # terms (the C++ one pybind11 would write names handles).
+    for cls in (twomr.Simulation, twomr.Result, twomr.Trajectory):
+        for name in (n for n in dir(cls) if not n.startswith("_")):
+            member = getattr(cls, name)
+            doc = member.__doc__ or ""
+            assert len(doc) > 10, f"{cls.__name__}.{name} has no docstring"
+            if callable(member) and not isinstance(member, property):
+                assert doc.startswith(("Simulation." if name == "from_snapshot" else "") + name + "("), (cls, name, doc)
     assert twomr.Simulation.__module__ == "twomr"
     assert twomr.__version__.count(".") == 2
 

@@ -212,6 +212,11 @@ def test_the_command_line_writes_the_table_from_a_local_cluster(tmp_path):
 # ---- a real cluster on loopback ----------------------------------------------------------------
 
 def _dask(*args):
+    # Debian's `dask scheduler` / `dask worker`, the commands docs/python.md gives for a cluster,
+    # installed beside this interpreter; the same entry points through it where they are not.
+    command = os.path.join(os.path.dirname(sys.executable), "dask")
+    if os.access(command, os.X_OK):
+        return [command, *args]
     return [sys.executable, "-m", "distributed.cli.dask_" + args[0], *args[1:]]
 
 
