@@ -7,6 +7,7 @@
 // Objects are created without modification times, so the same run writes the same bytes.
 #include "hdf5_result.hpp"
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <cstdio>
@@ -80,6 +81,38 @@ class ResultWriter {
     text_attribute(dataset.get(), "units", units, what);
   }
 
+  // A dataset of doubles of shape `dims` (row-major), with its units, written a slab of whole
+  // rows (first index) at a time: fill(first_row, rows, out) puts rows [first_row, first_row +
+  // rows) into `out`. The slab stays in the cache between filling and writing, and a result of
+  // many robots needs no buffer the size of a whole dataset (48 MB for 10,000 robots' wheels).
+  template <class Fill>
+  void numbers_by_rows(hid_t parent, const char* name, const Shape& dims, const char* units, const std::string& what,
+                       Fill&& fill) {
+    const hid_t space = dataspace(dims, what);
+    Hdf5Dataset dataset(
+        H5Dcreate2(parent, name, H5T_IEEE_F64LE, space, H5P_DEFAULT, dcpl_.get(), H5P_DEFAULT), "H5Dcreate2", what);
+    const hsize_t rows = dims.front();
+    if (elements(dims) > 0) {
+      const hsize_t per_row = elements(dims) / rows;
+      const hsize_t slab_rows = std::min(rows, std::max<hsize_t>(1, kSlabDoubles / per_row));
+      slab_.resize(slab_rows * per_row);
+      Hdf5Dataspace file_space(H5Dget_space(dataset.get()), "H5Dget_space", what);
+      Shape start(dims.size(), 0);
+      Shape count = dims;
+      for (hsize_t first = 0; first < rows; first += slab_rows) {
+        start[0] = first;
+        count[0] = std::min(slab_rows, rows - first);
+        fill(static_cast<std::size_t>(first), static_cast<std::size_t>(count[0]), slab_.data());
+        check_hdf5(H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start.data(), nullptr, count.data(), nullptr),
+                   "H5Sselect_hyperslab", what);
+        const hid_t memory = dataspace(count, what);
+        check_hdf5(H5Dwrite(dataset.get(), H5T_NATIVE_DOUBLE, memory, file_space.get(), H5P_DEFAULT, slab_.data()),
+                   "H5Dwrite", what);
+      }
+    }
+    text_attribute(dataset.get(), "units", units, what);
+  }
+
   void texts(hid_t parent, const char* name, const std::vector<const char*>& values, const std::string& what) {
     const hid_t space = dataspace({values.size()}, what);
     // Variable-length data needs its fill value defined, so not dcpl_ (which never fills).
@@ -120,7 +153,11 @@ class ResultWriter {
     return spaces_.back().get();
   }
 
+  // 256 KiB of doubles: a slab that stays in the cache.
+  static constexpr hsize_t kSlabDoubles = 32768;
+
   std::string path_;
+  std::vector<double> slab_;
   Hdf5File file_;
   Hdf5PropertyList gcpl_, dcpl_, text_dcpl_;
   Hdf5Datatype text_;
@@ -189,7 +226,6 @@ void write_columns(ResultWriter& w, const std::vector<sim::Trajectory>& trajecto
   }
   w.numbers(group.get(), "t", robots > 0 ? trajectories.front().t_s.data() : nullptr, {n}, "s", "/trajectories/t");
 
-  std::vector<double> block(robots * n * 3);
   const struct {
     const char* name;
     std::vector<double> sim::Trajectory::*values;
@@ -201,20 +237,23 @@ void write_columns(ResultWriter& w, const std::vector<sim::Trajectory>& trajecto
                  {"odometry_y", &sim::Trajectory::odometry_y_m, "m"},
                  {"odometry_theta", &sim::Trajectory::odometry_theta_rad, "rad"}};
   for (const auto& column : columns) {
-    for (std::size_t r = 0; r < robots; ++r) {
-      const std::vector<double>& values = trajectories[r].*column.values;
-      std::copy(values.begin(), values.end(), block.begin() + static_cast<std::ptrdiff_t>(r * n));
-    }
-    w.numbers(group.get(), column.name, block.data(), {robots, n}, column.units,
-              std::string("/trajectories/") + column.name);
+    w.numbers_by_rows(group.get(), column.name, {robots, n}, column.units, std::string("/trajectories/") + column.name,
+                      [&](std::size_t first, std::size_t rows, double* out) {
+                        for (std::size_t r = first; r < first + rows; ++r) {
+                          const std::vector<double>& values = trajectories[r].*column.values;
+                          out = std::copy(values.begin(), values.end(), out);
+                        }
+                      });
   }
-  for (std::size_t r = 0; r < robots; ++r) {
-    const auto& wheels = trajectories[r].wheel_speed_rad_s;
-    for (std::size_t i = 0; i < n; ++i) {
-      for (std::size_t k = 0; k < 3; ++k) block[(r * n + i) * 3 + k] = wheels[k][i];
-    }
-  }
-  w.numbers(group.get(), "wheel_speed", block.data(), {robots, n, 3}, "rad/s", "/trajectories/wheel_speed");
+  w.numbers_by_rows(group.get(), "wheel_speed", {robots, n, 3}, "rad/s", "/trajectories/wheel_speed",
+                    [&](std::size_t first, std::size_t rows, double* out) {
+                      for (std::size_t r = first; r < first + rows; ++r) {
+                        const auto& wheels = trajectories[r].wheel_speed_rad_s;
+                        for (std::size_t i = 0; i < n; ++i) {
+                          for (std::size_t k = 0; k < 3; ++k) *out++ = wheels[k][i];
+                        }
+                      }
+                    });
   group.close("H5Gclose", "/trajectories");
 }
 

@@ -137,6 +137,18 @@ class TwomrSimHdf5(unittest.TestCase):
                     events += self.check_against_json(scenario, layout)
         self.assertGreater(events, 0)  # the events' columns were compared with something
 
+    def test_many_robots_are_written_in_several_slabs_bit_for_bit(self):
+        # The columns writer writes whole robots' rows of at most 32768 numbers at a time: 40
+        # robots x 1001 samples is a slab of 32 robots and a short one of 8 for each quantity,
+        # and four of 10 robots for the wheel speeds (three numbers per sample); every number must
+        # still be where its robot and sample say.
+        path = self.path("many.json")
+        with open(path, "w") as f:
+            json.dump({"name": "many", "duration": 10, "sample_dt": 0.01, "robots": [
+                {"id": "r%d" % i, "pose": [i, 0, 0], "commands": [{"t": 0, "torque": [0.01 * i, 1, -1]}]}
+                for i in range(40)]}, f)
+        self.check_against_json(path, None)
+
     def path_scenario(self):
         # A path follower, so that the result has events (waypoints, arrival), odometry and
         # closed-loop final states.
