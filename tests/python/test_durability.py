@@ -149,3 +149,20 @@ def test_bad_forks_and_snapshots_name_the_field():
     assert field_of(lambda: twomr.Simulation.from_snapshot(edited)) == "snapshot"
     # A refused call changes nothing.
     assert sim.t == 0.3 and sim.snapshot() == snapshot
+
+
+def test_a_simulation_with_a_world_forks_and_restores_too():
+    # Robots that may touch run together and take no checkpoints (docs/protocol.md "Durability"):
+    # a fork or a snapshot replays from t = 0, and still gives the original's bits.
+    from conftest import SOURCE_DIR, load_scenario
+    scenario = load_scenario(SOURCE_DIR / "scenarios" / "head-on.json")
+    def make():
+        return twomr.Simulation(scenario["robots"], sample_dt=scenario.get("sample_dt", 0.01),
+                                world=scenario["world"])
+    original = make()
+    original.step(0.5)
+    fork = original.fork(0.25)
+    fork.step(0.25)
+    assert_same_simulation(fork, original)
+    assert assert_same_samples(fork, original) == 0.0
+    assert_same_simulation(twomr.Simulation.from_snapshot(original.snapshot()), original)
