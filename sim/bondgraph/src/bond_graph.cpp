@@ -104,6 +104,29 @@ ResistorLaw ResistorLaw::custom(std::string name) {
   return l;
 }
 
+ResistorLaw ResistorLaw::hunt_crossley(double damping) {
+  ResistorLaw l;
+  l.kind = Kind::hunt_crossley;
+  l.damping = damping;
+  return l;
+}
+
+ResistorLaw ResistorLaw::modulated_by(Signal signal) const {
+  ResistorLaw l = *this;
+  l.modulation = std::move(signal);
+  return l;
+}
+
+CapacitorLaw CapacitorLaw::linear() { return {}; }
+
+CapacitorLaw CapacitorLaw::one_sided_power(double stiffness, double exponent) {
+  CapacitorLaw l;
+  l.kind = Kind::one_sided_power;
+  l.stiffness = stiffness;
+  l.exponent = exponent;
+  return l;
+}
+
 namespace {
 struct LawRegistry {
   std::mutex mutex;
@@ -214,6 +237,11 @@ BondGraph& BondGraph::r(const std::string& name, ResistorLaw law) {
 BondGraph& BondGraph::c(const std::string& name, double capacitance, double initial_displacement) {
   return add(make(name, ElementKind::C, capacitance, initial_displacement));
 }
+BondGraph& BondGraph::c(const std::string& name, CapacitorLaw law, double initial_displacement) {
+  Element e = make(name, ElementKind::C, 0, initial_displacement);
+  e.capacitor_law = law;
+  return add(std::move(e));
+}
 BondGraph& BondGraph::i(const std::string& name, double inertance, double initial_momentum) {
   return add(make(name, ElementKind::I, inertance, initial_momentum));
 }
@@ -288,6 +316,38 @@ void require_positive(const Element& e, const std::string& field, double v) {
 }
 }  // namespace
 
+void BondGraph::check_signal(const Element& e, const std::string& label, const std::string& field,
+                             const Signal& s) const {
+  require_finite(e, field + ".gain", s.gain);
+  require_finite(e, field + ".offset", s.offset);
+  const std::string where = detail::element_field(e, field + ".name");
+  switch (s.source) {
+    case Signal::Source::time: break;
+    case Signal::Source::input: {
+      bool found = false;
+      for (const auto& in : inputs_) found = found || in == s.name;
+      if (!found) throw InputError(where, label + ": signal names unknown input '" + s.name + "'");
+      break;
+    }
+    case Signal::Source::state: {
+      auto idx = element_index(s.name);
+      if (!idx) throw InputError(where, label + ": signal names unknown element '" + s.name + "'");
+      const ElementKind k2 = elements_[*idx].kind;
+      if (k2 != ElementKind::I && k2 != ElementKind::C && k2 != ElementKind::FI) {
+        throw InputError(where, label + ": signal source '" + s.name + "' is a " + to_string(k2) +
+                                    ", which has no state (use an I, C or FI)");
+      }
+      break;
+    }
+    case Signal::Source::effort:
+    case Signal::Source::flow:
+      if (!bond_index(s.name)) {
+        throw InputError(where, label + ": signal names unknown bond '" + s.name + "'");
+      }
+      break;
+  }
+}
+
 void BondGraph::validate() const {
   for (std::size_t k = 0; k < elements_.size(); ++k) {
     const Element& e = elements_[k];
@@ -322,7 +382,16 @@ void BondGraph::validate() const {
         require_finite(e, "initial", e.initial);
         break;
       case ElementKind::C:
-        require_positive(e, "capacitance", e.value);
+        if (e.capacitor_law.is_linear()) {
+          require_positive(e, "capacitance", e.value);
+        } else {
+          require_positive(e, "law.stiffness", e.capacitor_law.stiffness);
+          require_finite(e, "law.exponent", e.capacitor_law.exponent);
+          if (!(e.capacitor_law.exponent >= 1)) {
+            throw InputError(detail::element_field(e, "law.exponent"),
+                             label + ": exponent must be >= 1 (got " + std::to_string(e.capacitor_law.exponent) + ")");
+          }
+        }
         require_finite(e, "initial", e.initial);
         break;
       case ElementKind::FI: require_finite(e, "initial", e.initial); break;
@@ -353,42 +422,22 @@ void BondGraph::validate() const {
                                label + ": no resistor law named '" + e.law.custom_name + "' is registered");
             }
             break;
+          case ResistorLaw::Kind::hunt_crossley:
+            require_finite(e, "law.damping", e.law.damping);
+            if (e.law.damping < 0) {
+              throw InputError(detail::element_field(e, "law.damping"),
+                               label + ": damping must be >= 0 (a negative one creates energy)");
+            }
+            break;
         }
+        if (e.law.modulation) check_signal(e, label, "law.modulation", *e.law.modulation);
         break;
       case ElementKind::MSe:
       case ElementKind::MSf:
       case ElementKind::MTF:
       case ElementKind::MGY: {
-        const Signal& s = e.signal;
-        const std::string field = (e.kind == ElementKind::MSe || e.kind == ElementKind::MSf) ? "signal" : "modulus";
-        require_finite(e, field + ".gain", s.gain);
-        require_finite(e, field + ".offset", s.offset);
-        const std::string where = detail::element_field(e, field + ".name");
-        switch (s.source) {
-          case Signal::Source::time: break;
-          case Signal::Source::input: {
-            bool found = false;
-            for (const auto& in : inputs_) found = found || in == s.name;
-            if (!found) throw InputError(where, label + ": signal names unknown input '" + s.name + "'");
-            break;
-          }
-          case Signal::Source::state: {
-            auto idx = element_index(s.name);
-            if (!idx) throw InputError(where, label + ": signal names unknown element '" + s.name + "'");
-            const ElementKind k2 = elements_[*idx].kind;
-            if (k2 != ElementKind::I && k2 != ElementKind::C && k2 != ElementKind::FI) {
-              throw InputError(where, label + ": signal source '" + s.name + "' is a " + to_string(k2) +
-                                          ", which has no state (use an I, C or FI)");
-            }
-            break;
-          }
-          case Signal::Source::effort:
-          case Signal::Source::flow:
-            if (!bond_index(s.name)) {
-              throw InputError(where, label + ": signal names unknown bond '" + s.name + "'");
-            }
-            break;
-        }
+                const std::string field = (e.kind == ElementKind::MSe || e.kind == ElementKind::MSf) ? "signal" : "modulus";
+        check_signal(e, label, field, e.signal);
         break;
       }
       case ElementKind::Zero:

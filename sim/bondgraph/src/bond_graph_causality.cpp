@@ -236,12 +236,12 @@ class CausalityAssigner {
   void check_resistor_laws() const {
     for (std::size_t k = 0; k < g_.elements().size(); ++k) {
       const Element& e = g_.elements()[k];
-      if (e.kind != ElementKind::R || e.law.kind == ResistorLaw::Kind::linear) continue;
+      if (e.kind != ElementKind::R || e.law.invertible()) continue;
       const std::size_t b = g_.bonds_of(k).front();
       if (!*sets_effort(b, k)) {
         const std::size_t j = other_end(b, k);
         throw CausalityError(CausalityError::Kind::conflict, {e.name, name(origin_[b])}, name(j),
-                             "resistor '" + e.name + "' has a nonlinear law, which needs flow-in causality, "
+                             "resistor '" + e.name + "' has a nonlinear or modulated law, which needs flow-in causality, "
                              "but '" + name(origin_[b]) + "' fixes its effort at '" + name(j) + "'. To make "
                              "the graph solvable: give it its flow (an inertia in series with it), or use a linear "
                              "law, which takes either causality.");

@@ -43,7 +43,8 @@ json signal_json(const Signal& s) {
 
 ResistorLaw parse_law(const JsonValue& value) {
   JsonReader reader(value);
-  const std::size_t kind = reader.required("kind").one_of({"linear", "atan", "tanh", "custom"}, "resistor law");
+  const std::size_t kind =
+      reader.required("kind").one_of({"linear", "atan", "tanh", "custom", "hunt_crossley"}, "resistor law");
   ResistorLaw law;
   if (kind == 0) {
     law = ResistorLaw::linear(reader.required<double>("resistance"));
@@ -51,21 +52,41 @@ ResistorLaw parse_law(const JsonValue& value) {
     const double F = reader.required<double>("saturation");
     const double k = reader.required<double>("sharpness");
     law = kind == 1 ? ResistorLaw::atan(F, k) : ResistorLaw::tanh(F, k);
-  } else {
+  } else if (kind == 3) {
     law = ResistorLaw::custom(reader.required<std::string>("name"));
+  } else {
+    law = ResistorLaw::hunt_crossley(reader.required<double>("damping"));
   }
+  if (auto modulation = reader.find("modulation")) law.modulation = parse_signal(*modulation);
   reader.finish();
   return law;
 }
 
 json law_json(const ResistorLaw& l) {
+  json j;
   switch (l.kind) {
-    case ResistorLaw::Kind::linear: return {{"kind", "linear"}, {"resistance", l.resistance}};
-    case ResistorLaw::Kind::atan: return {{"kind", "atan"}, {"saturation", l.saturation}, {"sharpness", l.sharpness}};
-    case ResistorLaw::Kind::tanh: return {{"kind", "tanh"}, {"saturation", l.saturation}, {"sharpness", l.sharpness}};
-    case ResistorLaw::Kind::custom: return {{"kind", "custom"}, {"name", l.custom_name}};
+    case ResistorLaw::Kind::linear: j = {{"kind", "linear"}, {"resistance", l.resistance}}; break;
+    case ResistorLaw::Kind::atan: j = {{"kind", "atan"}, {"saturation", l.saturation}, {"sharpness", l.sharpness}}; break;
+    case ResistorLaw::Kind::tanh: j = {{"kind", "tanh"}, {"saturation", l.saturation}, {"sharpness", l.sharpness}}; break;
+    case ResistorLaw::Kind::custom: j = {{"kind", "custom"}, {"name", l.custom_name}}; break;
+    case ResistorLaw::Kind::hunt_crossley: j = {{"kind", "hunt_crossley"}, {"damping", l.damping}}; break;
   }
-  return {};
+  if (l.modulation) j["modulation"] = signal_json(*l.modulation);
+  return j;
+}
+
+// A capacitor's law other than linear (whose capacitance is the element's value).
+CapacitorLaw parse_capacitor_law(const JsonValue& value) {
+  JsonReader reader(value);
+  reader.required("kind").one_of({"one_sided_power"}, "capacitor law");
+  const double stiffness = reader.required<double>("stiffness");
+  const double exponent = reader.required<double>("exponent");
+  reader.finish();
+  return CapacitorLaw::one_sided_power(stiffness, exponent);
+}
+
+json capacitor_law_json(const CapacitorLaw& l) {
+  return {{"kind", "one_sided_power"}, {"stiffness", l.stiffness}, {"exponent", l.exponent}};
 }
 
 // The kind-specific field of an element holding its constant value, if any.
@@ -114,7 +135,10 @@ BondGraph bond_graph_from_json(const json& j) {
     reader.known("comment");
     const JsonValue kind = reader.required("kind");
     e.kind = *parse_element_kind(kElementKinds[kind.one_of(kElementKinds, "element kind")]);
-    if (const char* field = value_field(e.kind)) {
+    // A capacitor has a capacitance (linear) or a law.
+    if (auto law = e.kind == ElementKind::C ? reader.find("law") : std::nullopt) {
+      e.capacitor_law = parse_capacitor_law(*law);
+    } else if (const char* field = value_field(e.kind)) {
       e.value = reader.required<double>(field);
     }
     if (has_initial(e.kind)) e.initial = reader.optional<double>("initial", e.initial);
@@ -174,7 +198,11 @@ json to_json(const BondGraph& g, const std::vector<EffortSetter>* causality) {
   json elements = json::array();
   for (const Element& e : g.elements()) {
     json je = {{"name", e.name}, {"kind", to_string(e.kind)}};
-    if (const char* field = value_field(e.kind)) je[field] = e.value;
+    if (e.kind == ElementKind::C && !e.capacitor_law.is_linear()) {
+      je["law"] = capacitor_law_json(e.capacitor_law);
+    } else if (const char* field = value_field(e.kind)) {
+      je[field] = e.value;
+    }
     if (has_initial(e.kind)) je["initial"] = e.initial;
     if (e.kind == ElementKind::MSe || e.kind == ElementKind::MSf) je["signal"] = signal_json(e.signal);
     if (e.kind == ElementKind::MTF || e.kind == ElementKind::MGY) je["modulus"] = signal_json(e.signal);

@@ -13,6 +13,7 @@
 // their sum. Each slot is written by exactly one operation, and the operations are sorted so that
 // each reads only slots already written. The same plan runs on doubles (rhs) and on dual numbers
 // (one Jacobian column per pass, forward-mode differentiation).
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -47,12 +48,24 @@ struct Operation {
   Signal::Function function = Signal::Function::linear;
 };
 
+// A nonlinear law: saturation and sharpness for atan and tanh, sharpness the damping for
+// hunt_crossley, saturation the stiffness and sharpness the exponent for one_sided_power.
 struct Law {
-  ResistorLaw::Kind kind;
+  LawKind kind;
   double saturation = 0;
   double sharpness = 0;
   std::shared_ptr<const detail::CustomLaw> custom;
 };
+
+// A nonlinear capacitor's stored energy: stiffness * max(x[state], 0)^(exponent + 1) / (exponent + 1).
+struct NonlinearEnergy {
+  std::uint32_t state;
+  double stiffness;
+  double exponent;
+};
+inline double nonlinear_energy(const NonlinearEnergy& e, double q) {
+  return q > 0 ? e.stiffness * std::pow(q, e.exponent + 1) / (e.exponent + 1) : 0.0;
+}
 
 struct Derivative {
   std::uint32_t state;
@@ -158,7 +171,8 @@ struct CompiledBondGraph::Plan {
   std::vector<std::uint32_t> effort_slot, flow_slot;  // per bond
   std::vector<std::string> state_names;
   std::vector<std::size_t> state_element;  // element index per dynamic state
-  std::vector<double> stored_energy_weight;  // 1/(2*I) or 1/(2*C) per dynamic state, 0 for FI
+  std::vector<double> stored_energy_weight;  // 1/(2*I) or 1/(2*C) per dynamic state, 0 for FI and nonlinear C
+  std::vector<plan::NonlinearEnergy> nonlinear_energy;  // per nonlinear C
   std::size_t dynamic_states = 0;
   std::optional<std::size_t> supplied_index, dissipated_index;
   std::size_t input_count = 0;
@@ -190,7 +204,7 @@ struct CompiledBondGraph::Plan {
   // The batches of a program alone: the values of its slots, no derivatives or powers.
   template <class T>
   void run_batches(const plan::Program& program, double t, const T* x, T* v) const;
-  template <ResistorLaw::Kind L, class T>
+  template <plan::LawKind L, class T>
   const std::byte* run_laws(const std::byte* pc, std::uint32_t count, T* v) const;
 };
 

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <map>
 #include <numeric>
+#include <stdexcept>
 #include <string>
 #include <tuple>
 #include <utility>
@@ -26,6 +27,18 @@ struct UnionFind {
   }
   void unite(std::uint32_t a, std::uint32_t b) { parent[find(a)] = find(b); }
 };
+
+// The plan's law for a nonlinear (not linear) resistor law.
+Law plan_law(const ResistorLaw& l) {
+  switch (l.kind) {
+    case ResistorLaw::Kind::atan: return Law{LawKind::atan, l.saturation, l.sharpness, nullptr};
+    case ResistorLaw::Kind::tanh: return Law{LawKind::tanh, l.saturation, l.sharpness, nullptr};
+    case ResistorLaw::Kind::custom: return Law{LawKind::custom, 0, 0, detail::find_resistor_law(l.custom_name)};
+    case ResistorLaw::Kind::hunt_crossley: return Law{LawKind::hunt_crossley, 1.0, l.damping, nullptr};
+    case ResistorLaw::Kind::linear: break;
+  }
+  throw std::logic_error("plan_law: a linear law is a scaling");
+}
 
 Operation simple(Code code, std::uint32_t out, std::uint32_t a, double c) {
   Operation op;
@@ -81,7 +94,13 @@ class PlanBuilder {
         state_of_element_[k] = static_cast<std::int64_t>(p_.state_names.size());
         p_.state_names.push_back(elements_[k].name);
         p_.state_element.push_back(k);
-        p_.stored_energy_weight.push_back(kind == ElementKind::FI ? 0.0 : 0.5 / elements_[k].value);
+        const bool nonlinear = kind == ElementKind::C && !elements_[k].capacitor_law.is_linear();
+        p_.stored_energy_weight.push_back(kind == ElementKind::FI || nonlinear ? 0.0 : 0.5 / elements_[k].value);
+        if (nonlinear) {
+          const CapacitorLaw& law = elements_[k].capacitor_law;
+          p_.nonlinear_energy.push_back(
+              {static_cast<std::uint32_t>(state_of_element_[k]), law.stiffness, law.exponent});
+        }
       }
     }
     p_.dynamic_states = p_.state_names.size();
@@ -205,6 +224,15 @@ class PlanBuilder {
     if (e.kind == ElementKind::I) {
       emit(k, simple(Code::state, p_.flow_slot[b], state, 1.0 / e.value), {});
       p_.derivatives.push_back({state, p_.effort_slot[b], s});
+    } else if (e.kind == ElementKind::C && !e.capacitor_law.is_linear()) {
+      // The displacement into a slot of its own, then the law on it.
+      const auto q = static_cast<std::uint32_t>(p_.slot_count++);
+      emit(k, simple(Code::state, q, state, 1.0), {});
+      Operation op = simple(Code::law, p_.effort_slot[b], q, 1.0);
+      op.m = static_cast<std::uint32_t>(p_.laws.size());
+      p_.laws.push_back(Law{LawKind::one_sided_power, e.capacitor_law.stiffness, e.capacitor_law.exponent, nullptr});
+      emit(k, op, {q});
+      p_.derivatives.push_back({state, p_.flow_slot[b], s});
     } else if (e.kind == ElementKind::C) {
       emit(k, simple(Code::state, p_.effort_slot[b], state, 1.0 / e.value), {});
       p_.derivatives.push_back({state, p_.flow_slot[b], s});
@@ -212,6 +240,27 @@ class PlanBuilder {
       emit(k, simple(Code::constant, p_.effort_slot[b], 0, 0.0), {});
       p_.derivatives.push_back({state, p_.flow_slot[b], s});
     }
+  }
+
+  // e = phi(s * f) into `out` from the flow in slot `flow`: a scaling for a linear law, a law
+  // operation otherwise; with a modulation, phi into a slot of its own, times the signal's value.
+  void emit_law(std::size_t k, std::uint32_t out, std::uint32_t flow, double s) {
+    const ResistorLaw& law = elements_[k].law;
+    const std::uint32_t phi = law.modulation ? static_cast<std::uint32_t>(p_.slot_count++) : out;
+    if (law.kind == ResistorLaw::Kind::linear) {
+      emit(k, simple(Code::scale, phi, flow, s * law.resistance), {flow});
+    } else {
+      Operation op = simple(Code::law, phi, flow, s);
+      op.m = static_cast<std::uint32_t>(p_.laws.size());
+      p_.laws.push_back(plan_law(law));
+      emit(k, op, {flow});
+    }
+    if (!law.modulation) return;
+    const auto m = static_cast<std::uint32_t>(p_.slot_count++);
+    emit_signal(k, *law.modulation, m);
+    Operation op = simple(Code::mul, out, phi, 1.0);
+    op.m = m;
+    emit(k, op, {phi, m});
   }
 
   void emit_resistor(std::size_t k) {
@@ -228,29 +277,11 @@ class PlanBuilder {
       a.residual_slot = flow;
       a.gain = 1.0;
       emit(k, simple(Code::state, a.read_slot, a.index, 1.0), {});
-      if (e.law.kind == ResistorLaw::Kind::linear) {
-        emit(k, simple(Code::scale, effort, a.read_slot, s * e.law.resistance), {a.read_slot});
-      } else {
-        Law law{e.law.kind, e.law.saturation, e.law.sharpness, nullptr};
-        if (e.law.kind == ResistorLaw::Kind::custom) law.custom = detail::find_resistor_law(e.law.custom_name);
-        Operation op = simple(Code::law, effort, a.read_slot, s);
-        op.m = static_cast<std::uint32_t>(p_.laws.size());
-        p_.laws.push_back(law);
-        emit(k, op, {a.read_slot});
-      }
+      emit_law(k, effort, a.read_slot, s);
       return;
     }
     if (sets_effort(b, k)) {
-      if (e.law.kind == ResistorLaw::Kind::linear) {
-        emit(k, simple(Code::scale, effort, flow, s * e.law.resistance), {flow});
-      } else {
-        Law law{e.law.kind, e.law.saturation, e.law.sharpness, nullptr};
-        if (e.law.kind == ResistorLaw::Kind::custom) law.custom = detail::find_resistor_law(e.law.custom_name);
-        Operation op = simple(Code::law, effort, flow, s);
-        op.m = static_cast<std::uint32_t>(p_.laws.size());
-        p_.laws.push_back(law);
-        emit(k, op, {flow});
-      }
+      emit_law(k, effort, flow, s);
     } else {
       if (e.law.resistance == 0) {
         throw CausalityError(CausalityError::Kind::conflict, {e.name}, "",

@@ -102,7 +102,7 @@ void CompiledBondGraph::Plan::formulate_dae(const BondGraph& given, const Causal
         std::size_t tear = *given.element_index(resistors.front());
         for (const std::string& name : resistors) {
           const std::size_t k = *given.element_index(name);
-          if (elements[k].law.kind != ResistorLaw::Kind::linear) {
+          if (!elements[k].law.invertible()) {
             tear = k;
             break;
           }
@@ -384,6 +384,7 @@ double BondGraphDae::stored_energy(std::span<const double> y) const {
   const Plan& p = *impl_->plan;
   double e = 0;
   for (std::size_t i = 0; i < p.dynamic_states; ++i) e += p.stored_energy_weight[i] * y[i] * y[i];
+  for (const plan::NonlinearEnergy& c : p.nonlinear_energy) e += plan::nonlinear_energy(c, y[c.state]);
   for (const Algebraic& a : p.algebraic) {
     if (!a.derivative) continue;
     const double v = impl_->values[a.residual_slot];

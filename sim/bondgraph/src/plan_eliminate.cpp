@@ -191,6 +191,18 @@ void CompiledBondGraph::Plan::build(BondGraph given) {
     if (e.kind() == CausalityError::Kind::conflict) throw;
     original = e;
   }
+  if (original) {
+    // Elimination reflects capacitances and the DAE path differentiates linear storage: neither
+    // carries a nonlinear capacitor law, so such graphs run on the explicit path only.
+    for (const Element& e : given.elements()) {
+      if (e.kind == ElementKind::C && !e.capacitor_law.is_linear()) {
+        throw CausalityError(original->kind(), original->elements(), original->junction(),
+                             std::string(original->what()) + " (the graph has the nonlinear capacitor '" + e.name +
+                                 "': a graph with one compiles only when every storage element takes integral "
+                                 "causality)");
+      }
+    }
+  }
   if (!original) {
     graph = std::move(given);
     report.path = CompileReport::Path::explicit_ode;

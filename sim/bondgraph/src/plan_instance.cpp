@@ -88,6 +88,12 @@ void CompiledBondGraph::set_input(std::size_t index, double value) {
     if (s.input == index) w.values[s.slot] = plan::signal_value(s, value);
   }
 }
+void CompiledBondGraph::set_inputs(std::span<const double> values) {
+  Impl& w = *impl_;
+  if (values.size() != w.inputs.size()) throw std::invalid_argument("set_inputs: wrong number of inputs");
+  std::copy(values.begin(), values.end(), w.inputs.begin());
+  for (const plan::HoistedSignal& s : w.plan->hoisted_signals) w.values[s.slot] = plan::signal_value(s, w.inputs[s.input]);
+}
 double CompiledBondGraph::input(std::size_t index) const { return impl_->inputs.at(index); }
 
 std::shared_ptr<const CompiledBondGraph::FlowProbe> CompiledBondGraph::flow_probe(std::span<const std::size_t> bonds) const {
@@ -154,6 +160,7 @@ double CompiledBondGraph::stored_energy(std::span<const double> x) const {
   const Plan& p = *impl_->plan;
   double e = 0;
   for (std::size_t i = 0; i < p.dynamic_states; ++i) e += p.stored_energy_weight[i] * x[i] * x[i];
+  for (const plan::NonlinearEnergy& c : p.nonlinear_energy) e += plan::nonlinear_energy(c, x[c.state]);
   return e;
 }
 

@@ -1,6 +1,7 @@
 // The interpreter of a plan's byte code (plan_records.hpp), on doubles (rhs, evaluate) and on dual
 // numbers (the Jacobian), and the instance calls that run it.
 #include <algorithm>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <span>
@@ -84,8 +85,8 @@ inline T signal_argument(Source source, std::uint32_t a, double t, const T* x, c
 }  // namespace
 
 // `count` resistors with laws of kind L: e = phi(s*f), the law applied to the flow into the
-// resistor (s, the sign, is +-1).
-template <ResistorLaw::Kind L, class T>
+// resistor (s, the sign, is +-1); or capacitors of the one_sided_power law, e = psi(q).
+template <plan::LawKind L, class T>
 inline const std::byte* CompiledBondGraph::Plan::run_laws(const std::byte* pc, std::uint32_t count, T* v) const {
   using plan::LawRecord;
   for (std::uint32_t i = 0; i < count; ++i, pc += sizeof(LawRecord)) {
@@ -95,24 +96,36 @@ inline const std::byte* CompiledBondGraph::Plan::run_laws(const std::byte* pc, s
     const double scale = TWOMR_RECORD_FIELD(LawRecord, scale, pc);
     T& out = v[TWOMR_RECORD_FIELD(LawRecord, out, pc)];
     if constexpr (std::is_same_v<T, double>) {
-      if constexpr (L == ResistorLaw::Kind::atan) {
+      if constexpr (L == plan::LawKind::atan) {
         out = scale * std::atan(sharpness * fv);
-      } else if constexpr (L == ResistorLaw::Kind::tanh) {
+      } else if constexpr (L == plan::LawKind::tanh) {
         out = scale * std::tanh(sharpness * fv);
+      } else if constexpr (L == plan::LawKind::hunt_crossley) {
+        out = std::max(-1.0, sharpness * fv);
+      } else if constexpr (L == plan::LawKind::one_sided_power) {
+        out = fv > 0 ? scale * std::pow(fv, sharpness) : 0.0;
       } else {
         out = laws[TWOMR_RECORD_FIELD(LawRecord, law, pc)].custom->phi(fv);
       }
     } else {
       const double dscale = TWOMR_RECORD_FIELD(LawRecord, dscale, pc);
       double phi = 0, dphi = 0;
-      if constexpr (L == ResistorLaw::Kind::atan) {
+      if constexpr (L == plan::LawKind::atan) {
         const double kf = sharpness * fv;
         phi = scale * std::atan(kf);
         dphi = dscale / (1.0 + kf * kf);
-      } else if constexpr (L == ResistorLaw::Kind::tanh) {
+      } else if constexpr (L == plan::LawKind::tanh) {
         const double th = std::tanh(sharpness * fv);
         phi = scale * th;
         dphi = dscale * (1.0 - th * th);
+      } else if constexpr (L == plan::LawKind::hunt_crossley) {
+        const double cf = sharpness * fv;
+        phi = std::max(-1.0, cf);
+        dphi = cf > -1.0 ? sharpness : 0.0;
+      } else if constexpr (L == plan::LawKind::one_sided_power) {
+        // d/dq k q^n = n k q^(n-1), with dscale = n k.
+        phi = fv > 0 ? scale * std::pow(fv, sharpness) : 0.0;
+        dphi = fv > 0 ? dscale * std::pow(fv, sharpness - 1.0) : 0.0;
       } else {
         const detail::CustomLaw& custom = *laws[TWOMR_RECORD_FIELD(LawRecord, law, pc)].custom;
         phi = custom.phi(fv);
@@ -188,9 +201,11 @@ void CompiledBondGraph::Plan::run_batches(const plan::Program& program, double t
               TWOMR_RECORD_FIELD(SinCosRecord, c_cos, pc) * cosine + T{TWOMR_RECORD_FIELD(SinCosRecord, offset_cos, pc)};
         }
         break;
-      case BatchKind::law_atan: pc = run_laws<ResistorLaw::Kind::atan>(pc, count, v); break;
-      case BatchKind::law_tanh: pc = run_laws<ResistorLaw::Kind::tanh>(pc, count, v); break;
-      case BatchKind::law_custom: pc = run_laws<ResistorLaw::Kind::custom>(pc, count, v); break;
+      case BatchKind::law_atan: pc = run_laws<plan::LawKind::atan>(pc, count, v); break;
+      case BatchKind::law_tanh: pc = run_laws<plan::LawKind::tanh>(pc, count, v); break;
+      case BatchKind::law_custom: pc = run_laws<plan::LawKind::custom>(pc, count, v); break;
+      case BatchKind::law_hunt_crossley: pc = run_laws<plan::LawKind::hunt_crossley>(pc, count, v); break;
+      case BatchKind::law_power: pc = run_laws<plan::LawKind::one_sided_power>(pc, count, v); break;
       case BatchKind::law: break;  // only a scheduling kind
     }
   }

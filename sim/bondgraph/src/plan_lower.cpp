@@ -109,7 +109,7 @@ class Emitter {
   void law_record(const Operation& op) {
     const Law& law = laws_[op.m];
     double scale = law.saturation, dscale = law.saturation * law.sharpness;
-    if (law.kind == ResistorLaw::Kind::atan) {
+    if (law.kind == LawKind::atan) {
       // The same products, in the same order, as saturation * (2/pi) * atan(sharpness * f)
       // and saturation * (2/pi) * sharpness / (1 + (sharpness * f)^2).
       scale = law.saturation * (2.0 / std::numbers::pi);
@@ -233,12 +233,14 @@ plan::Program CompiledBondGraph::Plan::lower(const std::vector<plan::Operation>&
         return static_cast<int>(law_kind(a)) < static_cast<int>(law_kind(b));
       });
       for (std::size_t first = 0; first < batch.size();) {
-        const ResistorLaw::Kind kind = law_kind(batch[first]);
+        const LawKind kind = law_kind(batch[first]);
         std::size_t last = first;
         while (last < batch.size() && law_kind(batch[last]) == kind) ++last;
-        emit.header(kind == ResistorLaw::Kind::atan   ? BatchKind::law_atan
-                    : kind == ResistorLaw::Kind::tanh ? BatchKind::law_tanh
-                                                      : BatchKind::law_custom,
+        emit.header(kind == LawKind::atan            ? BatchKind::law_atan
+                    : kind == LawKind::tanh          ? BatchKind::law_tanh
+                    : kind == LawKind::hunt_crossley ? BatchKind::law_hunt_crossley
+                    : kind == LawKind::one_sided_power ? BatchKind::law_power
+                                                       : BatchKind::law_custom,
                     last - first);
         for (std::size_t k = first; k < last; ++k) emit.record(nodes[batch[k]]);
         first = last;

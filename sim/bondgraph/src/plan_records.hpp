@@ -21,11 +21,17 @@ namespace twomr::sim::plan {
 // Where a signal's argument comes from; an input's signals are hoisted out of the programs.
 enum class Source : std::uint8_t { time, input, state, slot };
 
-// law is scheduled as one kind and emitted as law_atan, law_tanh or law_custom batches; signal as
+// The nonlinear laws a plan runs: the resistor laws (ResistorLaw::Kind but linear, which is a
+// scaling) and the capacitor law one_sided_power (CapacitorLaw), applied to a C's displacement.
+enum class LawKind : std::uint32_t { atan, tanh, custom, hunt_crossley, one_sided_power };
+
+// law is scheduled as one kind and emitted as law_atan, law_tanh, law_custom, law_hunt_crossley or
+// law_power batches; signal as
 // signal and sincos (a sine and a cosine of one source) batches; sum as sum1 .. sum4 (unrolled)
 // for one to four terms and sum for any other number.
 enum class BatchKind : std::uint8_t {
-  state, scale, mul, div, signal, law, sum, sum1, sum2, sum3, sum4, law_atan, law_tanh, law_custom, sincos
+  state, scale, mul, div, signal, law, sum, sum1, sum2, sum3, sum4, law_atan, law_tanh, law_custom, sincos,
+  law_hunt_crossley, law_power
 };
 // The kinds the lowering schedules by (state .. sum); the others are the forms they are emitted as.
 constexpr std::size_t kScheduledKinds = static_cast<std::size_t>(BatchKind::sum) + 1;
@@ -83,12 +89,14 @@ struct SinCosRecord {
 };
 
 // A resistor of a nonlinear law, e = phi(sign * f) with f = v[a]: atan and tanh are
-// scale * atan|tanh(sharpness * f), with dscale the factor of their derivative; custom laws are
-// looked up by `law` in the plan's laws.
+// scale * atan|tanh(sharpness * f), with dscale the factor of their derivative; hunt_crossley is
+// max(-1, sharpness * f) (sharpness the damping); custom laws are looked up by `law` in the plan's
+// laws. A one_sided_power capacitor, e = scale * max(q, 0)^sharpness with q = v[a], dscale =
+// scale * sharpness.
 struct LawRecord {
   std::uint32_t out;
   std::uint32_t a;
-  ResistorLaw::Kind kind;
+  LawKind kind;
   std::uint32_t law;
   double sign;
   double sharpness;

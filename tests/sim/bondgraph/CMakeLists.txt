@@ -1,6 +1,7 @@
 add_executable(twomr_bondgraph_tests
   bond_graph_api_test.cpp
   bond_graph_causality_test.cpp
+  bond_graph_contact_law_test.cpp
   bond_graph_custom_law_test.cpp
   bond_graph_dae_test.cpp
   bond_graph_elimination_test.cpp

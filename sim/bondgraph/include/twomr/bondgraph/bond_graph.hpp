@@ -9,8 +9,9 @@
 // - A bond carries power e*f from `from` to `to` (the half arrow points at `to`).
 // - A storage/resistor/source element sees the power s*e*f flowing INTO it, with s = +1 when the
 //   bond points at the element and -1 when it leaves it: I: dp/dt = s*e, f = p/I;
-//   C: dq/dt = s*f, e = q/C; R: e = law(s*f) (the law of the flow into it, so s*e*f >= 0 for a
-//   passive law whatever the bond's direction); FI (flow integrator): dx/dt = s*f, e = 0.
+//   C: dq/dt = s*f, e = q/C (or e = psi(q), CapacitorLaw); R: e = law(s*f) (the law of the flow
+//   into it, so s*e*f >= 0 for a passive law whatever the bond's direction), times the value of
+//   its modulating signal if it has one; FI (flow integrator): dx/dt = s*f, e = 0.
 // - TF and MTF (one bond in, one bond out): e_in = n*e_out, f_out = n*f_in.
 // - GY and MGY (one bond in, one bond out): e_in = r*f_out, e_out = r*f_in.
 // - Modulated elements take a Signal: value = gain*function(source) + offset, where the source is
@@ -52,19 +53,45 @@ struct Signal {
   static Signal flow(std::string bond, double gain = 1.0);
 };
 
-// Constitutive law of a resistor, e = phi(f_in), f_in the flow into the resistor.
+// Constitutive law of a resistor, e = phi(f_in), f_in the flow into the resistor; with a
+// modulation, e = m * phi(f_in), m the signal's value (a force that scales a friction law, say).
+// A modulated or nonlinear law needs flow-in causality.
 struct ResistorLaw {
-  enum class Kind { linear, atan, tanh, custom };
+  enum class Kind { linear, atan, tanh, custom, hunt_crossley };
   Kind kind = Kind::linear;
   double resistance = 0;   // linear: e = resistance * f
   double saturation = 0;   // atan: e = saturation * (2/pi) * atan(sharpness * f); tanh: saturation * tanh(...)
   double sharpness = 0;
+  // hunt_crossley: e = max(-1, damping * f) (damping in s per unit flow). Modulated by a contact
+  // spring's effort k delta^n it is the damping part of a Hunt-Crossley normal force
+  // k delta^n (1 + c delta_dot) that never pulls: k delta^n max(-1, c delta_dot), passive.
+  double damping = 0;
   std::string custom_name;  // custom: a law registered with register_resistor_law
+  std::optional<Signal> modulation;  // e = value * phi(f); the value must not be negative
 
   static ResistorLaw linear(double resistance);
   static ResistorLaw atan(double saturation, double sharpness);
   static ResistorLaw tanh(double saturation, double sharpness);
   static ResistorLaw custom(std::string name);
+  static ResistorLaw hunt_crossley(double damping);
+  // This law times the signal's value.
+  ResistorLaw modulated_by(Signal signal) const;
+  // A law that takes either causality: linear and unmodulated.
+  bool invertible() const { return kind == Kind::linear && !modulation; }
+};
+
+// Constitutive law of a capacitor, e = psi(q), q its displacement.
+struct CapacitorLaw {
+  enum class Kind { linear, one_sided_power };
+  Kind kind = Kind::linear;  // linear: e = q / capacitance (the element's value)
+  // one_sided_power: e = stiffness * max(q, 0)^exponent, a contact spring that only pushes
+  // (q the overlap); stored energy stiffness * max(q, 0)^(exponent + 1) / (exponent + 1).
+  double stiffness = 0;
+  double exponent = 1;  // >= 1, so that the law has a derivative everywhere
+
+  static CapacitorLaw linear();
+  static CapacitorLaw one_sided_power(double stiffness, double exponent);
+  bool is_linear() const { return kind == Kind::linear; }
 };
 
 // A user-supplied resistor law e = phi(f) with its derivative (for the analytic Jacobian).
@@ -79,6 +106,7 @@ struct Element {
   double value = 0;
   Signal signal;        // MSe/MSf value, MTF/MGY modulus
   ResistorLaw law;      // R
+  CapacitorLaw capacitor_law;  // C (linear: value is the capacitance; otherwise value is unused)
   double initial = 0;   // initial state of I (momentum), C (displacement), FI (value)
 };
 
@@ -108,6 +136,7 @@ class BondGraph {
   BondGraph& r(const std::string& name, double resistance);
   BondGraph& r(const std::string& name, ResistorLaw law);
   BondGraph& c(const std::string& name, double capacitance, double initial_displacement = 0);
+  BondGraph& c(const std::string& name, CapacitorLaw law, double initial_displacement = 0);
   BondGraph& i(const std::string& name, double inertance, double initial_momentum = 0);
   BondGraph& tf(const std::string& name, double modulus);
   BondGraph& gy(const std::string& name, double modulus);
@@ -131,6 +160,8 @@ class BondGraph {
 
  private:
   void add_name(const std::string& name, const char* what);
+  // A signal's parameters are finite and it names an existing input, state or bond.
+  void check_signal(const Element& e, const std::string& label, const std::string& field, const Signal& s) const;
   std::string name_;
   std::vector<Element> elements_;
   std::vector<Bond> bonds_;
@@ -258,6 +289,9 @@ class CompiledBondGraph : public OdeSystem {
 
   std::size_t input_index(const std::string& name) const;  // throws InputError
   void set_input(std::size_t index, double value);
+  // Every input at once, in graph().inputs() order: one pass over the input signals, where
+  // set_input takes one per input (a graph with many inputs sets them all at every evaluation).
+  void set_inputs(std::span<const double> values);
   double input(std::size_t index) const;
 
   void rhs(double t, std::span<const double> x, std::span<double> xdot) override;
@@ -272,7 +306,8 @@ class CompiledBondGraph : public OdeSystem {
   double flow(std::size_t bond) const;
   double supplied_power() const;    // W: sum of power delivered by the sources (after evaluate)
   double dissipated_power() const;  // W: sum of power taken by the resistors (after evaluate)
-  double stored_energy(std::span<const double> x) const;  // J: sum of p^2/2I and q^2/2C
+  // J: sum of p^2/2I, q^2/2C and each nonlinear C's stored energy (CapacitorLaw).
+  double stored_energy(std::span<const double> x) const;
 
   // A reduced evaluation for callers that read a few flows often (a trajectory's velocities at
   // every sample): only the operations those flows depend on. After evaluate_flows(probe, t, x),
