@@ -1,7 +1,9 @@
 # twomr_robot: the TWOMR. Parameters and presets, the RobotModel interface, the model assembled from
 # subsystem bond graphs (motor, gear, wheel, body, yaw) and the independent Newton–Euler model.
 add_library(twomr_robot
+  src/bond_graph_contact.cpp
   src/contact.cpp
+  src/newton_euler_contact.cpp
   src/newton_euler.cpp
   src/robot_factory.cpp
   src/robot_kernels.cpp

@@ -1,36 +1,16 @@
-// The contact law and the contact island (twomr/robot/contact.hpp).
+// The contact island (twomr/robot/contact.hpp): the members' own dynamics and the contact's, the
+// law run by one of its two implementations (contact_model.hpp).
 #include "twomr/robot/contact.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <numbers>
 #include <stdexcept>
 
+#include "contact_model.hpp"
+#include "twomr/bondgraph/bond_graph.hpp"
+
 namespace twomr::sim {
-namespace {
-
-// The state of one body at its port.
-struct Port {
-  double X, Y, vX, vY, omega;
-};
-
-}  // namespace
-
-ContactForce contact_force(const ContactLaw& law, double overlap_m, double overlap_rate_m_s, double slip_m_s) {
-  ContactForce f;
-  if (!(overlap_m > 0)) return f;
-  const double spring_N = law.stiffness * std::pow(overlap_m, law.exponent);
-  f.normal_N = std::max(0.0, spring_N * (1 + law.damping_s_m * overlap_rate_m_s));
-  f.tangential_N = law.friction * f.normal_N * (2 / std::numbers::pi) * std::atan(law.k_slip_s_m * slip_m_s);
-  f.dissipated_W = (f.normal_N - spring_N) * overlap_rate_m_s + f.tangential_N * slip_m_s;
-  return f;
-}
-
-double contact_stored_energy_J(const ContactLaw& law, double overlap_m) {
-  if (!(overlap_m > 0)) return 0;
-  return law.stiffness * std::pow(overlap_m, law.exponent + 1) / (law.exponent + 1);
-}
 
 double contact_penetration_bound_m(const ContactLaw& law, double m_kg, double v_m_s, double push_N) {
   const double kinetic_J = 0.5 * m_kg * v_m_s * v_m_s;
@@ -45,8 +25,10 @@ double contact_penetration_bound_m(const ContactLaw& law, double m_kg, double v_
   return hi;
 }
 
-ContactIsland::ContactIsland(const World& world, std::vector<RobotModel*> members) : world_(world) {
+ContactIsland::ContactIsland(const World& world, std::vector<RobotModel*> members) {
   std::size_t largest = 0;
+  bool all_newton_euler = true;
+  std::vector<double> radii;
   for (RobotModel* model : members) {
     if (model == nullptr) throw std::invalid_argument("ContactIsland: null member");
     Member m;
@@ -57,13 +39,36 @@ ContactIsland::ContactIsland(const World& world, std::vector<RobotModel*> member
     n_ += m.size;
     largest = std::max(largest, m.size);
     members_.push_back(m);
+    radii.push_back(m.radius_m);
+    all_newton_euler = all_newton_euler && model->kind() == ModelKind::newton_euler;
   }
-  n_ += 1;  // the contact's dissipated energy
-  elements_ = world_element_count(world_);
+  // Newton-Euler robots have their own contact code; bond-graph robots (and a mixed island, whose
+  // bond-graph members need the engine to see the contact) run it as a bond graph.
+  contact_ = all_newton_euler ? make_newton_euler_contact(world, radii) : make_bond_graph_contact(world, radii);
+  contact_offset_ = n_;
+  n_ += contact_->state_size();
   member_jac_.resize(largest * largest);
   base_.resize(n_);
   perturbed_.resize(n_);
   x_work_.resize(n_);
+  own_dot_.resize(n_ - contact_offset_);
+  ports_.resize(members_.size());
+  wrenches_.resize(members_.size());
+}
+
+ContactIsland::~ContactIsland() = default;
+
+std::size_t ContactIsland::dissipated_index() const { return contact_offset_ + contact_->dissipated_index(); }
+
+const CompiledBondGraph* ContactIsland::contact_bond_graph() const { return contact_->bond_graph(); }
+
+std::vector<BodyPort> ContactIsland::ports(std::span<const double> x) const {
+  std::vector<BodyPort> out(members_.size());
+  for (std::size_t i = 0; i < members_.size(); ++i) {
+    const BodyMotion b = members_[i].model->body_motion(x.subspan(members_[i].offset, members_[i].size));
+    out[i] = {b.pose[0], b.pose[1], b.vX_m_s, b.vY_m_s, b.omega_rad_s, members_[i].radius_m};
+  }
+  return out;
 }
 
 std::vector<double> ContactIsland::join(const std::vector<std::span<const double>>& member_states,
@@ -75,7 +80,9 @@ std::vector<double> ContactIsland::join(const std::vector<std::span<const double
     if (member_states[i].size() != members_[i].size) throw std::invalid_argument("ContactIsland::join: wrong state size");
     x.insert(x.end(), member_states[i].begin(), member_states[i].end());
   }
-  x.push_back(dissipated_J);
+  x.resize(n_);
+  const std::vector<BodyPort> bodies = ports(x);
+  contact_->initial_state(bodies, dissipated_J, std::span<double>(x).subspan(contact_offset_));
   return x;
 }
 
@@ -85,12 +92,12 @@ std::vector<std::string> ContactIsland::state_names() const {
     const std::string prefix = "member" + std::to_string(i) + ".";
     for (const std::string& name : members_[i].model->state_names()) names.push_back(prefix + name);
   }
-  names.push_back("contact_dissipated_J");
+  for (const std::string& name : contact_->state_names()) names.push_back(name);
   return names;
 }
 
 double ContactIsland::atol_scale(std::size_t index) const {
-  if (index == n_ - 1) return 1e3;  // an energy integral, like the robots' own
+  if (index >= contact_offset_) return contact_->atol_scale(index - contact_offset_);
   for (const Member& m : members_) {
     if (index < m.offset + m.size) return m.model->atol_scale(index - m.offset);
   }
@@ -99,61 +106,25 @@ double ContactIsland::atol_scale(std::size_t index) const {
 
 void ContactIsland::rhs(double t, std::span<const double> x, std::span<double> xdot) {
   for (const Member& m : members_) m.model->rhs(t, x.subspan(m.offset, m.size), xdot.subspan(m.offset, m.size));
-  xdot[n_ - 1] = 0;
-  add_contacts(x, xdot);
+  std::fill(xdot.begin() + static_cast<std::ptrdiff_t>(contact_offset_), xdot.end(), 0.0);
+  add_contacts(t, x, xdot);
 }
 
-bool ContactIsland::add_contacts(std::span<const double> x, std::span<double> xdot) const {
-  const ContactLaw& law = world_.contact;
-  bool any = false;
-  // Ports first: each body's pose and velocity, read once.
-  auto port = [&](std::size_t i) {
-    const BodyMotion b = members_[i].model->body_motion(x.subspan(members_[i].offset, members_[i].size));
-    return Port{b.pose[0], b.pose[1], b.vX_m_s, b.vY_m_s, b.omega_rad_s};
-  };
-  auto push = [&](std::size_t i, double fX, double fY, double tau) {
-    const Member& m = members_[i];
-    m.model->add_body_wrench(x.subspan(m.offset, m.size), xdot.subspan(m.offset, m.size), fX, fY, tau);
-  };
+bool ContactIsland::add_contacts(double t, std::span<const double> x, std::span<double> xdot) const {
   for (std::size_t i = 0; i < members_.size(); ++i) {
-    const Port a = port(i);
-    const double ra = members_[i].radius_m;
-    for (std::size_t j = i + 1; j < members_.size(); ++j) {
-      const double rb = members_[j].radius_m;
-      const BodyMotion bm = members_[j].model->body_motion(x.subspan(members_[j].offset, members_[j].size));
-      const double dx = bm.pose[0] - a.X, dy = bm.pose[1] - a.Y;
-      const double d = std::hypot(dx, dy);
-      const double overlap = ra + rb - d;
-      if (!(overlap > 0)) continue;
-      any = true;
-      // n from a to b, t = n rotated +90 degrees; the lever arms reach the middle of the overlap.
-      const double nx = d > 0 ? dx / d : 1.0, ny = d > 0 ? dy / d : 0.0;
-      const double tx = -ny, ty = nx;
-      const double la = ra - 0.5 * overlap, lb = rb - 0.5 * overlap;
-      const double rel_vx = bm.vX_m_s - a.vX, rel_vy = bm.vY_m_s - a.vY;
-      const double rate = -(rel_vx * nx + rel_vy * ny);
-      const double slip = rel_vx * tx + rel_vy * ty - bm.omega_rad_s * lb - a.omega * la;
-      const ContactForce f = contact_force(law, overlap, rate, slip);
-      // On a: -F_n n + F_t t, torque la F_t; on b the opposite force, torque lb F_t.
-      push(i, -f.normal_N * nx + f.tangential_N * tx, -f.normal_N * ny + f.tangential_N * ty, la * f.tangential_N);
-      push(j, f.normal_N * nx - f.tangential_N * tx, f.normal_N * ny - f.tangential_N * ty, lb * f.tangential_N);
-      xdot[n_ - 1] += f.dissipated_W;
-    }
-    for (std::size_t e = 0; e < elements_; ++e) {
-      const WorldProximity p = world_proximity(world_, e, {a.X, a.Y});
-      const double overlap = ra - p.distance_m;
-      if (!(overlap > 0)) continue;
-      any = true;
-      const double nx = p.normal[0], ny = p.normal[1];
-      const double tx = -ny, ty = nx;
-      const double la = ra - 0.5 * overlap;
-      // The element is fixed: the relative velocity is minus the body's.
-      const double rate = a.vX * nx + a.vY * ny;
-      const double slip = -(a.vX * tx + a.vY * ty) - a.omega * la;
-      const ContactForce f = contact_force(law, overlap, rate, slip);
-      push(i, -f.normal_N * nx + f.tangential_N * tx, -f.normal_N * ny + f.tangential_N * ty, la * f.tangential_N);
-      xdot[n_ - 1] += f.dissipated_W;
-    }
+    const BodyMotion b = members_[i].model->body_motion(x.subspan(members_[i].offset, members_[i].size));
+    ports_[i] = {b.pose[0], b.pose[1], b.vX_m_s, b.vY_m_s, b.omega_rad_s, members_[i].radius_m};
+  }
+  const std::size_t own = n_ - contact_offset_;
+  // The contact's own derivatives go to the workspace's tail, then add to xdot's.
+  const std::span<double> own_dot(own_dot_);
+  const bool any = contact_->forces(t, ports_, x.subspan(contact_offset_, own), own_dot, wrenches_);
+  for (std::size_t k = 0; k < own; ++k) xdot[contact_offset_ + k] += own_dot[k];
+  for (std::size_t i = 0; i < members_.size(); ++i) {
+    const BodyWrench& w = wrenches_[i];
+    if (w.fX == 0 && w.fY == 0 && w.tau == 0) continue;
+    const Member& m = members_[i];
+    m.model->add_body_wrench(x.subspan(m.offset, m.size), xdot.subspan(m.offset, m.size), w.fX, w.fY, w.tau);
   }
   return any;
 }
@@ -167,9 +138,10 @@ void ContactIsland::jacobian(double t, std::span<const double> x, std::span<doub
       for (std::size_t r = 0; r < m.size; ++r) jac[(m.offset + c) * n_ + m.offset + r] = block[c * m.size + r];
     }
   }
-  // The contact's part, by forward differences over every state of each member that touches something.
+  // The contact's part, by forward differences over every state of each member that touches
+  // something, and over the contact's own states.
   std::fill(base_.begin(), base_.end(), 0.0);
-  if (!add_contacts(x, base_)) return;
+  if (!add_contacts(t, x, base_)) return;
   std::copy(x.begin(), x.end(), x_work_.begin());
   const std::vector<Touch> now = touches(x);
   std::vector<bool> touching(members_.size(), false);
@@ -178,43 +150,28 @@ void ContactIsland::jacobian(double t, std::span<const double> x, std::span<doub
     if (touch.other_robot) touching[*touch.other_robot] = true;
   }
   const double root_eps = std::sqrt(std::numeric_limits<double>::epsilon());
+  auto column = [&](std::size_t k) {
+    const double h = root_eps * std::max(std::abs(x[k]), 1e-3);
+    x_work_[k] = x[k] + h;
+    const double step = x_work_[k] - x[k];  // the increment as represented
+    std::fill(perturbed_.begin(), perturbed_.end(), 0.0);
+    add_contacts(t, x_work_, perturbed_);
+    for (std::size_t r = 0; r < n_; ++r) jac[k * n_ + r] += (perturbed_[r] - base_[r]) / step;
+    x_work_[k] = x[k];
+  };
   for (std::size_t i = 0; i < members_.size(); ++i) {
     if (!touching[i]) continue;
-    const Member& m = members_[i];
-    for (std::size_t k = m.offset; k < m.offset + m.size; ++k) {
-      const double h = root_eps * std::max(std::abs(x[k]), 1e-3);
-      x_work_[k] = x[k] + h;
-      const double step = x_work_[k] - x[k];  // the increment as represented
-      std::fill(perturbed_.begin(), perturbed_.end(), 0.0);
-      add_contacts(x_work_, perturbed_);
-      for (std::size_t r = 0; r < n_; ++r) jac[k * n_ + r] += (perturbed_[r] - base_[r]) / step;
-      x_work_[k] = x[k];
-    }
+    for (std::size_t k = members_[i].offset; k < members_[i].offset + members_[i].size; ++k) column(k);
   }
+  for (std::size_t k : contact_->active_states(x.subspan(contact_offset_))) column(contact_offset_ + k);
 }
 
-double ContactIsland::stored_energy_J(std::span<const double> x) const {
-  double total = 0;
-  for (const Touch& touch : touches(x)) total += contact_stored_energy_J(world_.contact, touch.overlap_m);
-  return total;
+EnergyState ContactIsland::contact_energy(std::span<const double> x) const {
+  return contact_->energy(ports(x), x.subspan(contact_offset_));
 }
 
 std::vector<Touch> ContactIsland::touches(std::span<const double> x) const {
-  std::vector<Touch> out;
-  for (std::size_t i = 0; i < members_.size(); ++i) {
-    const BodyMotion a = members_[i].model->body_motion(x.subspan(members_[i].offset, members_[i].size));
-    for (std::size_t j = i + 1; j < members_.size(); ++j) {
-      const BodyMotion b = members_[j].model->body_motion(x.subspan(members_[j].offset, members_[j].size));
-      const double overlap = members_[i].radius_m + members_[j].radius_m -
-                             std::hypot(b.pose[0] - a.pose[0], b.pose[1] - a.pose[1]);
-      if (overlap > 0) out.push_back({i, j, 0, overlap});
-    }
-    for (std::size_t e = 0; e < elements_; ++e) {
-      const double overlap = members_[i].radius_m - world_proximity(world_, e, {a.pose[0], a.pose[1]}).distance_m;
-      if (overlap > 0) out.push_back({i, std::nullopt, e, overlap});
-    }
-  }
-  return out;
+  return contact_->touches(ports(x), x.subspan(contact_offset_));
 }
 
 }  // namespace twomr::sim

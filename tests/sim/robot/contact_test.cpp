@@ -12,7 +12,11 @@
 //   sign), so the tangential impulse is mu times the normal one and the yaw impulse is the lever arm
 //   (the radius, within the overlap) times it: Iz d(omega) = r m d(v_t).
 // - Energy: sum over the robots of (stored - supplied + dissipated), plus the contacts' stored and
-//   dissipated energy, stays at zero to the solver tolerance at every sample.
+//   dissipated energy, stays at zero to the solver tolerance at every sample. For bond-graph robots
+//   the contact's energies are the engine's audit of the contact graph (the C's stored energy, the
+//   energy states): its own balance (stored - supplied + dissipated) closes too, and what the
+//   bodies supplied it is what the robots' balances miss (the work through the body ports). For
+//   Newton-Euler robots they come from the overlaps and the contact's own accumulator.
 // - Bond graph and Newton-Euler agree through a collision (commanded robots, friction on), with the
 //   bound of twomr_agreement_test (kAgreementFactor (rtol scale + atol)), and the difference
 //   shrinks when the tolerance is tightened.
@@ -26,6 +30,7 @@
 #include <gtest/gtest.h>
 
 #include "test_util.hpp"
+#include "twomr/bondgraph/bond_graph.hpp"
 #include "twomr/robot/contact.hpp"
 
 namespace twomr::sim {
@@ -206,14 +211,19 @@ struct Collision {
   }
 
   // sum (stored - supplied + dissipated) of the robots, plus the contact's stored and dissipated.
-  double EnergyResidual() {
+  double EnergyResidual() { return RobotsResidual() + ContactStoredAndDissipated(); }
+  double RobotsResidual() {
     const auto x = integrator->x();
-    double residual = island->stored_energy_J(x) + x[island->dissipated_index()];
+    double residual = 0;
     for (std::size_t i = 0; i < 2; ++i) {
       const EnergyState e = island->member(i).observe(integrator->t(), island->member_state(x, i)).energy;
       residual += e.stored_J - e.supplied_J + e.dissipated_J;
     }
     return residual;
+  }
+  double ContactStoredAndDissipated() {
+    const EnergyState c = island->contact_energy(integrator->x());
+    return c.stored_J + c.dissipated_J;
   }
 };
 
@@ -221,7 +231,14 @@ class ContactEnergy : public testing::TestWithParam<ModelKind> {};
 
 TEST_P(ContactEnergy, BalanceClosesWithTheContactsDissipation) {
   Collision run(GetParam(), TightSolver());
-  double scale = 0, worst = 0, contact_dissipated = 0;
+  const bool bond_graph = GetParam() == ModelKind::bond_graph;
+  // Bond-graph robots' contact is a graph the engine compiled; Newton-Euler robots' is their own code.
+  const CompiledBondGraph* graph = run.island->contact_bond_graph();
+  ASSERT_EQ(graph != nullptr, bond_graph);
+  if (bond_graph) {
+    EXPECT_EQ(run.island->state_names()[run.island->dissipated_index()], "contact.energy.dissipated");
+  }
+  double scale = 0, worst = 0, worst_contact = 0, worst_ports = 0, contact_dissipated = 0;
   int touching_samples = 0;
   for (int k = 1; k <= 300; ++k) {
     run.integrator->advance_to(k * kSampleDt);
@@ -230,14 +247,24 @@ TEST_P(ContactEnergy, BalanceClosesWithTheContactsDissipation) {
     for (std::size_t i = 0; i < 2; ++i) {
       scale = std::max(scale, run.island->member(i).observe(0, run.island->member_state(x, i)).energy.supplied_J);
     }
-    contact_dissipated = x[run.island->dissipated_index()];
+    const EnergyState contact = run.island->contact_energy(x);
+    contact_dissipated = contact.dissipated_J;
     worst = std::max(worst, std::abs(run.EnergyResidual()));
+    if (bond_graph) {
+      // The engine's audit of the contact graph, and the work through the ports.
+      EXPECT_EQ(contact.stored_J, graph->stored_energy(x.subspan(run.island->contact_offset())));
+      worst_contact = std::max(worst_contact, std::abs(contact.stored_J - contact.supplied_J + contact.dissipated_J));
+      worst_ports = std::max(worst_ports, std::abs(run.RobotsResidual() + contact.supplied_J));
+    }
   }
   ASSERT_GT(touching_samples, 10);
   EXPECT_GT(contact_dissipated, 1e-3) << "the contact dissipated nothing: the test would not see the term";
   const SolverOptions solver = TightSolver();
   // As twomr_energy_test: a multiple of the accumulators' tolerance over the run.
-  EXPECT_LT(worst, 200 * (solver.rtol * scale + 1e3 * solver.atol)) << "scale " << scale;
+  const double bound = 200 * (solver.rtol * scale + 1e3 * solver.atol);
+  EXPECT_LT(worst, bound) << "scale " << scale;
+  EXPECT_LT(worst_contact, bound);
+  EXPECT_LT(worst_ports, bound);
 }
 
 INSTANTIATE_TEST_SUITE_P(Models, ContactEnergy, testing::Values(ModelKind::bond_graph, ModelKind::newton_euler),
