@@ -8,8 +8,13 @@
 //   dense       20 robots packed in a 5 x 4 grid, 1 cm apart, in an arena that holds them tight,
 //               each driving its own torques for 2 s: one island of 20 that touches all along
 //
+//   formation   what forming a contact island costs: a ContactIsland of 2, 5, 10 and 20 bond-graph
+//               robots in an arena (4 sides), which compiles its contact bond graph (every pair of
+//               members and every member with every side), built 20 times each
+//
 // Prints CPU seconds per robot-second for the case and, for sparse-on, whether its trajectories are
-// bit-identical to sparse-off's. Instructions:
+// bit-identical to sparse-off's; for formation the CPU time per island and the graph's size.
+// Instructions:
 //   valgrind --tool=callgrind --toggle-collect='*run_case*' bench_contact sparse-off   (and sparse-on, dense)
 #include <time.h>
 
@@ -18,7 +23,10 @@
 #include <cstring>
 #include <memory>
 #include <string>
+#include <vector>
 
+#include "twomr/bondgraph/bond_graph.hpp"
+#include "twomr/robot/contact.hpp"
 #include "twomr/scenario/simulation.hpp"
 
 namespace {
@@ -81,10 +89,38 @@ __attribute__((noinline)) std::unique_ptr<ts::Simulation> run_case(const ts::Sim
 
 }  // namespace
 
+void formation() {
+  ts::World world;
+  world.arena = std::array<double, 4>{-5, -5, 5, 5};
+  for (std::size_t members : {2, 5, 10, 20}) {
+    std::vector<std::unique_ptr<ts::RobotModel>> robots;
+    std::vector<ts::RobotModel*> pointers;
+    for (std::size_t i = 0; i < members; ++i) {
+      robots.push_back(ts::make_robot_model(ts::ModelKind::bond_graph, ts::Drive::torque, ts::RobotParams{}));
+      pointers.push_back(robots.back().get());
+    }
+    constexpr int kRepeats = 20;
+    std::size_t elements = 0, states = 0;
+    const double t0 = cpu_s();
+    for (int k = 0; k < kRepeats; ++k) {
+      const ts::ContactIsland island(world, pointers);
+      elements = island.contact_bond_graph()->graph().elements().size();
+      states = island.state_size();
+    }
+    const double per_island = (cpu_s() - t0) / kRepeats;
+    std::printf("formation: %zu members, contact graph of %zu elements, island of %zu states: %.3g CPU ms\n", members,
+                elements, states, 1e3 * per_island);
+  }
+}
+
 int main(int argc, char** argv) {
   const std::string which = argc > 1 ? argv[1] : "";
+  if (which == "formation") {
+    formation();
+    return 0;
+  }
   if (which != "sparse-off" && which != "sparse-on" && which != "dense") {
-    std::fprintf(stderr, "usage: bench_contact sparse-off | sparse-on | dense\n");
+    std::fprintf(stderr, "usage: bench_contact sparse-off | sparse-on | dense | formation\n");
     return 2;
   }
   const ts::SimulationConfig config = which == "dense" ? dense() : sparse(which == "sparse-on");
