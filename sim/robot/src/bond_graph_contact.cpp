@@ -5,8 +5,8 @@
 // The graph's boundary is the bodies' ports: per member i, flow sources MSf:vX.i, MSf:vY.i, MSf:w.i
 // (inputs: the centre's world velocity and the yaw rate) on 1-junctions 1_vX.i, 1_vY.i, 1_w.i. The
 // effort on a source's bond is the force (torque) the contact takes from that body, so the body
-// gets minus it through add_body_wrench. Per pair p of bodies a, b (or a body and a world element,
-// which has no velocity):
+// gets minus it through add_body_wrench. Per pair p the island watches, of bodies a, b (or a body
+// and a world element, which has no velocity):
 //
 //   normal      MTF n_x, n_y from 1_vX.a, 1_vY.a (and -n_x, -n_y from b) into 0_n.p, whose summed
 //               flow is the approach rate delta_dot = (v_a - v_b).n; it drives 1_n.p, which carries
@@ -27,6 +27,7 @@
 #include <cmath>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "contact_model.hpp"
@@ -35,16 +36,10 @@
 namespace twomr::sim {
 namespace {
 
-struct Pair {
-  std::size_t a = 0;
-  std::optional<std::size_t> b;  // another member, or none for world element `element`
-  std::size_t element = 0;
-};
-
 std::string body(const char* what, std::size_t i) { return std::string(what) + "." + std::to_string(i); }
 std::string pair_name(const char* what, std::size_t p) { return std::string(what) + ".p" + std::to_string(p); }
 
-BondGraph assemble(const World& world, std::span<const double> radii_m, const std::vector<Pair>& pairs) {
+BondGraph assemble(const World& world, std::span<const double> radii_m, const std::vector<ContactPair>& pairs) {
   const ContactLaw& law = world.contact;
   BondGraph g("contact");
   for (std::size_t i = 0; i < radii_m.size(); ++i) {
@@ -76,14 +71,14 @@ BondGraph assemble(const World& world, std::span<const double> radii_m, const st
       s.offset = -radii_m[i];
       return s;
     };
-    const std::size_t a = pairs[p].a;
+    const std::size_t a = pairs[p].robot;
     couple(pair_name("na_x", p), "1_" + body("vX", a), normal, Signal::input(nx, 1.0));
     couple(pair_name("na_y", p), "1_" + body("vY", a), normal, Signal::input(ny, 1.0));
     couple(pair_name("ta_x", p), "1_" + body("vX", a), tangent, Signal::input(ny, 1.0));   // -t_x = n_y
     couple(pair_name("ta_y", p), "1_" + body("vY", a), tangent, Signal::input(nx, -1.0));  // -t_y = -n_x
     couple(pair_name("ta_w", p), "1_" + body("w", a), tangent, lever(a));
-    if (pairs[p].b) {
-      const std::size_t b = *pairs[p].b;
+    if (pairs[p].other_robot) {
+      const std::size_t b = *pairs[p].other_robot;
       couple(pair_name("nb_x", p), "1_" + body("vX", b), normal, Signal::input(nx, -1.0));
       couple(pair_name("nb_y", p), "1_" + body("vY", b), normal, Signal::input(ny, -1.0));
       couple(pair_name("tb_x", p), "1_" + body("vX", b), tangent, Signal::input(ny, -1.0));  // t_x = -n_y
@@ -96,12 +91,8 @@ BondGraph assemble(const World& world, std::span<const double> radii_m, const st
 
 class BondGraphContact final : public ContactModel {
  public:
-  BondGraphContact(const World& world, std::span<const double> radii_m)
-      : world_(world), radii_(radii_m.begin(), radii_m.end()), elements_(world_element_count(world)) {
-    for (std::size_t i = 0; i < radii_.size(); ++i) {
-      for (std::size_t j = i + 1; j < radii_.size(); ++j) pairs_.push_back({i, j, 0});
-      for (std::size_t e = 0; e < elements_; ++e) pairs_.push_back({i, std::nullopt, e});
-    }
+  BondGraphContact(const World& world, std::span<const double> radii_m, std::vector<ContactPair> pairs)
+      : world_(world), radii_(radii_m.begin(), radii_m.end()), pairs_(std::move(pairs)) {
     graph_ = std::make_unique<CompiledBondGraph>(assemble(world, radii_, pairs_));
     const std::size_t n = radii_.size();
     inputs_.assign(3 * n + 2 * pairs_.size(), 0.0);
@@ -170,7 +161,7 @@ class BondGraphContact final : public ContactModel {
     std::vector<Touch> out;
     for (std::size_t p = 0; p < pairs_.size(); ++p) {
       const double overlap = own[delta_state_[p]];
-      if (overlap > 0) out.push_back({pairs_[p].a, pairs_[p].b, pairs_[p].element, overlap});
+      if (overlap > 0) out.push_back({pairs_[p].robot, pairs_[p].other_robot, pairs_[p].element, overlap});
     }
     return out;
   }
@@ -192,10 +183,10 @@ class BondGraphContact final : public ContactModel {
     double overlap = 0;     // r_a + r_b - distance (m); negative apart
   };
   Geometry geometry(std::span<const BodyPort> bodies, std::size_t p) const {
-    const BodyPort& a = bodies[pairs_[p].a];
+    const BodyPort& a = bodies[pairs_[p].robot];
     Geometry g;
-    if (pairs_[p].b) {
-      const BodyPort& b = bodies[*pairs_[p].b];
+    if (pairs_[p].other_robot) {
+      const BodyPort& b = bodies[*pairs_[p].other_robot];
       const double dx = b.X - a.X, dy = b.Y - a.Y, d = std::hypot(dx, dy);
       if (d > 0) g = {dx / d, dy / d, 0};
       g.overlap = a.radius + b.radius - d;
@@ -208,8 +199,7 @@ class BondGraphContact final : public ContactModel {
 
   const World& world_;
   std::vector<double> radii_;
-  std::size_t elements_;
-  std::vector<Pair> pairs_;
+  std::vector<ContactPair> pairs_;
   std::unique_ptr<CompiledBondGraph> graph_;
   std::vector<double> inputs_;  // vX, vY, w per member, then n_x, n_y per pair
   std::vector<std::size_t> source_bond_, delta_state_, delta_bond_;
@@ -218,8 +208,9 @@ class BondGraphContact final : public ContactModel {
 
 }  // namespace
 
-std::unique_ptr<ContactModel> make_bond_graph_contact(const World& world, std::span<const double> radii_m) {
-  return std::make_unique<BondGraphContact>(world, radii_m);
+std::unique_ptr<ContactModel> make_bond_graph_contact(const World& world, std::span<const double> radii_m,
+                                                      std::vector<ContactPair> pairs) {
+  return std::make_unique<BondGraphContact>(world, radii_m, std::move(pairs));
 }
 
 }  // namespace twomr::sim

@@ -25,7 +25,20 @@ double contact_penetration_bound_m(const ContactLaw& law, double m_kg, double v_
   return hi;
 }
 
-ContactIsland::ContactIsland(const World& world, std::vector<RobotModel*> members) {
+std::vector<ContactPair> all_contact_pairs(const World& world, std::size_t members) {
+  const std::size_t elements = world_element_count(world);
+  std::vector<ContactPair> pairs;
+  for (std::size_t i = 0; i < members; ++i) {
+    for (std::size_t j = i + 1; j < members; ++j) pairs.push_back({i, j, 0});
+    for (std::size_t e = 0; e < elements; ++e) pairs.push_back({i, std::nullopt, e});
+  }
+  return pairs;
+}
+
+ContactIsland::ContactIsland(const World& world, std::vector<RobotModel*> members)
+    : ContactIsland(world, members, all_contact_pairs(world, members.size())) {}
+
+ContactIsland::ContactIsland(const World& world, std::vector<RobotModel*> members, std::vector<ContactPair> pairs) {
   std::size_t largest = 0;
   bool all_newton_euler = true;
   std::vector<double> radii;
@@ -44,7 +57,19 @@ ContactIsland::ContactIsland(const World& world, std::vector<RobotModel*> member
   }
   // Newton-Euler robots have their own contact code; bond-graph robots (and a mixed island, whose
   // bond-graph members need the engine to see the contact) run it as a bond graph.
-  contact_ = all_newton_euler ? make_newton_euler_contact(world, radii) : make_bond_graph_contact(world, radii);
+  for (const ContactPair& p : pairs) {
+    const bool bad_robot = p.robot >= members_.size() || (p.other_robot && (*p.other_robot <= p.robot ||
+                                                                           *p.other_robot >= members_.size()));
+    if (bad_robot || (!p.other_robot && p.element >= world_element_count(world))) {
+      throw std::invalid_argument("ContactIsland: a pair names no member or element");
+    }
+  }
+  if (all_newton_euler) {
+    contact_ = make_newton_euler_contact(world, radii);
+  } else {
+    pairs_ = pairs;
+    contact_ = make_bond_graph_contact(world, radii, std::move(pairs));
+  }
   contact_offset_ = n_;
   n_ += contact_->state_size();
   member_jac_.resize(largest * largest);
@@ -61,6 +86,13 @@ ContactIsland::~ContactIsland() = default;
 std::size_t ContactIsland::dissipated_index() const { return contact_offset_ + contact_->dissipated_index(); }
 
 const CompiledBondGraph* ContactIsland::contact_bond_graph() const { return contact_->bond_graph(); }
+
+bool ContactIsland::watches(std::span<const ContactPair> pairs) const {
+  if (!contact_->bond_graph()) return true;
+  return std::all_of(pairs.begin(), pairs.end(), [&](const ContactPair& p) {
+    return std::find(pairs_.begin(), pairs_.end(), p) != pairs_.end();
+  });
+}
 
 std::vector<BodyPort> ContactIsland::ports(std::span<const double> x) const {
   std::vector<BodyPort> out(members_.size());

@@ -45,9 +45,10 @@ class ContactModel {
   virtual const CompiledBondGraph* bond_graph() const { return nullptr; }
 };
 
-// The bodies' pairs and world elements an island can touch: every pair of members, and every
-// member with every world element.
-std::unique_ptr<ContactModel> make_bond_graph_contact(const World& world, std::span<const double> radii_m);
+// The bond graph has elements and a state for each pair in `pairs`, and sees only those; the
+// Newton-Euler contact sees every pair of members and every member with every world element.
+std::unique_ptr<ContactModel> make_bond_graph_contact(const World& world, std::span<const double> radii_m,
+                                                      std::vector<ContactPair> pairs);
 std::unique_ptr<ContactModel> make_newton_euler_contact(const World& world, std::span<const double> radii_m);
 
 }  // namespace twomr::sim

@@ -35,6 +35,40 @@ struct Groups {
 // slack) covers a twentieth of the smallest radius, far less than any overlap the law allows.
 constexpr double kStepPerRadius = 0.05;
 
+// The rule's reach over span_s (contact_islands.hpp).
+double reach_m(const RobotModel& model, const BodyMotion& m, double span_s) {
+  const RobotParams& p = model.params();
+  const double speed = std::hypot(m.vX_m_s, m.vY_m_s);
+  const double accel = (p.mu_w + p.mu_r) * p.g;
+  return p.body_radius + (2 * speed + kSlackSpeed_m_s) * span_s + 0.5 * accel * span_s * span_s;
+}
+
+// The pairs of an island's members (member indices) that the rule lets touch within span_s.
+std::vector<ContactPair> reachable_pairs(const World& world, std::span<RobotModel* const> models,
+                                         std::span<const std::span<const double>> states,
+                                         const std::vector<std::size_t>& members, double span_s) {
+  std::vector<BodyMotion> motion;
+  std::vector<double> reach;
+  for (std::size_t i : members) {
+    motion.push_back(models[i]->body_motion(states[i]));
+    reach.push_back(reach_m(*models[i], motion.back(), span_s));
+  }
+  const std::size_t elements = world_element_count(world);
+  std::vector<ContactPair> pairs;
+  for (std::size_t a = 0; a < members.size(); ++a) {
+    for (std::size_t b = a + 1; b < members.size(); ++b) {
+      const double d = std::hypot(motion[b].pose[0] - motion[a].pose[0], motion[b].pose[1] - motion[a].pose[1]);
+      if (d < reach[a] + reach[b]) pairs.push_back({a, b, 0});
+    }
+    for (std::size_t e = 0; e < elements; ++e) {
+      if (world_proximity(world, e, {motion[a].pose[0], motion[a].pose[1]}).distance_m < reach[a]) {
+        pairs.push_back({a, std::nullopt, e});
+      }
+    }
+  }
+  return pairs;
+}
+
 }  // namespace
 
 void check_start_poses(const World& world, std::span<const Pose> poses, std::span<const double> radii_m,
@@ -108,11 +142,7 @@ std::vector<std::vector<std::size_t>> contact_groups(const World& world, std::sp
   std::vector<Body> bodies(n);
   for (std::size_t i = 0; i < n; ++i) {
     const BodyMotion m = models[i]->body_motion(states[i]);
-    const RobotParams& p = models[i]->params();
-    const double speed = std::hypot(m.vX_m_s, m.vY_m_s);
-    const double accel = (p.mu_w + p.mu_r) * p.g;
-    bodies[i] = {m.pose[0], m.pose[1],
-                 p.body_radius + (2 * speed + kSlackSpeed_m_s) * span_s + 0.5 * accel * span_s * span_s};
+    bodies[i] = {m.pose[0], m.pose[1], reach_m(*models[i], m, span_s)};
   }
   Groups groups(n);
   std::vector<bool> grouped(n, false);
@@ -175,7 +205,9 @@ void regroup(ContactIslands& contact, std::span<RobotModel* const> models, std::
   std::vector<bool> kept(contact.islands.size(), false);
   for (std::vector<std::size_t>& members : groups) {
     const std::ptrdiff_t before = contact.island_of[members.front()];
-    if (before >= 0 && contact.islands[static_cast<std::size_t>(before)].members == members) {
+    if (before >= 0 && contact.islands[static_cast<std::size_t>(before)].members == members &&
+        contact.islands[static_cast<std::size_t>(before)].system->watches(
+            reachable_pairs(contact.world, models, states, members, sample_dt_s))) {
       kept[static_cast<std::size_t>(before)] = true;
       next.push_back(std::move(contact.islands[static_cast<std::size_t>(before)]));
       continue;
@@ -191,8 +223,10 @@ void regroup(ContactIslands& contact, std::span<RobotModel* const> models, std::
       top_speed = std::max(top_speed, std::hypot(m.vX_m_s, m.vY_m_s));
       smallest_radius = std::min(smallest_radius, models[i]->params().body_radius);
     }
+    std::vector<ContactPair> watched =
+        reachable_pairs(contact.world, models, states, members, sample_dt_s * static_cast<double>(kWatchSamples));
     island.members = std::move(members);
-    island.system = std::make_unique<ContactIsland>(contact.world, member_models);
+    island.system = std::make_unique<ContactIsland>(contact.world, member_models, std::move(watched));
     SolverOptions options = solver;
     const double step = kStepPerRadius * smallest_radius / (2 * top_speed + kSlackSpeed_m_s);
     options.max_step_s = options.max_step_s > 0 ? std::min(options.max_step_s, step) : step;

@@ -10,7 +10,8 @@
 // their centres are closer than reach_i + reach_j (transitively); a robot is in an island (alone if
 // need be) when an element of the world is closer than reach_i. Robots in no island stay on their
 // own integrator, untouched, exactly as without a world. An island whose members are the same as
-// at the previous boundary goes on with its own integrator; any other is made anew from its
+// at the previous boundary, and which watches every pair that can touch in the next sample
+// (kWatchSamples), goes on with its own integrator; any other is made anew from its
 // members' states at t_k, and a robot that leaves an island restarts its own integrator there.
 // Islands are ordered by their lowest robot index, members by index.
 #include <cstddef>
@@ -34,6 +35,10 @@ constexpr double kSlackSpeed_m_s = 0.5;
 // their time in place of dt), the next regrouping is that many samples on: a sparse swarm then
 // advances in chunks as long as it does without a world.
 constexpr std::int64_t kQuietSamples = 32;
+// An island's contact law watches the pairs of its members (and member-element pairs) that the rule
+// lets touch within this many samples; it goes on while it watches every pair that can touch
+// within the next sample, and is made anew (watching the pairs of this horizon) when not.
+constexpr std::int64_t kWatchSamples = 4;
 
 struct Island {
   std::vector<std::size_t> members;  // robot indices, ascending

@@ -69,6 +69,18 @@ struct Touch {
   double overlap_m = 0;
 };
 
+// A pair an island's law watches: two members (other_robot set, > robot) or a member and a world
+// element.
+struct ContactPair {
+  std::size_t robot = 0;                   // member index
+  std::optional<std::size_t> other_robot;  // member index, or none for world element `element`
+  std::size_t element = 0;
+  bool operator==(const ContactPair&) const = default;
+};
+// Every pair of `members` members and every member with every element of the world, in the order
+// an island watches them (by member, its robots before its elements).
+std::vector<ContactPair> all_contact_pairs(const World& world, std::size_t members);
+
 class ContactModel;
 class CompiledBondGraph;
 
@@ -77,6 +89,11 @@ class ContactIsland final : public OdeSystem {
   // The members run in this order; their models must outlive the island. world: its elements and
   // the contact law (a world without elements still gives the law between robots).
   ContactIsland(const World& world, std::vector<RobotModel*> members);
+  // The same watching only `pairs` (member indices). The contact bond graph has elements and a
+  // state per pair watched, so an island watches what can touch (Simulation: within a few
+  // samples) rather than every pair; the Newton-Euler contact watches every pair whatever it is
+  // told, since it costs nothing apart.
+  ContactIsland(const World& world, std::vector<RobotModel*> members, std::vector<ContactPair> pairs);
   ~ContactIsland() override;
   ContactIsland(const ContactIsland&) = delete;
   ContactIsland& operator=(const ContactIsland&) = delete;
@@ -112,6 +129,8 @@ class ContactIsland final : public OdeSystem {
   std::vector<Touch> touches(std::span<const double> x) const;
   // The engine's compiled contact graph, or nullptr for an island of Newton-Euler robots.
   const CompiledBondGraph* contact_bond_graph() const;
+  // Whether the island's law sees every one of `pairs` (member indices).
+  bool watches(std::span<const ContactPair> pairs) const;
 
  private:
   struct Member {
@@ -125,6 +144,7 @@ class ContactIsland final : public OdeSystem {
   std::vector<BodyPort> ports(std::span<const double> x) const;
 
   std::vector<Member> members_;
+  std::vector<ContactPair> pairs_;  // watched, bond-graph contact only (Newton-Euler: every pair)
   std::size_t n_ = 0;
   std::size_t contact_offset_ = 0;
   std::unique_ptr<ContactModel> contact_;
