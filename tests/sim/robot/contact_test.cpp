@@ -19,11 +19,15 @@
 //   Newton-Euler robots they come from the overlaps and the contact's own accumulator.
 // - Bond graph and Newton-Euler agree through a collision (commanded robots, friction on), with the
 //   bound of twomr_agreement_test (kAgreementFactor (rtol scale + atol)), and the difference
-//   shrinks when the tolerance is tightened.
+//   shrinks when the tolerance is tightened. The two run the law in two implementations (the
+//   engine's contact graph, newton_euler_contact.cpp), so this compares them.
+// - An island watches the pairs it is given: its contact graph has one overlap state per pair.
 #include <algorithm>
 #include <cmath>
 #include <memory>
 #include <numbers>
+#include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -303,6 +307,36 @@ TEST(ContactAgreement, BondGraphAndNewtonEulerAgreeThroughCollisions) {
   loose.atol = 1e-8;
   const double loose_worst = WorstPoseDisagreement(loose);
   EXPECT_GT(loose_worst, 10 * worst) << "the difference does not shrink with the tolerance: a model differs";
+}
+
+TEST(ContactIslandPairs, TheContactGraphHasAStatePerPairWatched) {
+  World world;
+  world.walls.push_back({"south", {-1.0, -0.25}, {1.0, -0.25}});
+  std::vector<std::unique_ptr<RobotModel>> robots;
+  std::vector<RobotModel*> members;
+  for (int i = 0; i < 3; ++i) {
+    robots.push_back(make_robot_model(ModelKind::bond_graph, Drive::torque, RobotParams{}));
+    members.push_back(robots.back().get());
+  }
+  const std::vector<ContactPair> watched = {{0, 1, 0}, {0, std::nullopt, 0}};
+  const ContactIsland island(world, members, watched);
+  const CompiledBondGraph& graph = *island.contact_bond_graph();
+  EXPECT_EQ(graph.state_size(), 2 + 2);  // two overlaps, then the supplied and dissipated energies
+  EXPECT_EQ(island.state_size(), 3 * robots[0]->state_size() + 4);
+  EXPECT_TRUE(island.watches(watched));
+  const std::vector<ContactPair> other = {{1, 2, 0}};
+  EXPECT_FALSE(island.watches(other));
+  // Every pair of 3 members and every member with the wall: 3 + 3.
+  EXPECT_EQ(ContactIsland(world, members).contact_bond_graph()->state_size(), 6 + 2);
+  EXPECT_THROW(ContactIsland(world, members, {{0, 3, 0}}), std::invalid_argument);
+  EXPECT_THROW(ContactIsland(world, members, {{1, std::nullopt, 1}}), std::invalid_argument);
+  // Newton-Euler robots' contact sees every pair, whatever it is told.
+  auto a = make_robot_model(ModelKind::newton_euler, Drive::torque, RobotParams{});
+  auto b = make_robot_model(ModelKind::newton_euler, Drive::torque, RobotParams{});
+  const ContactIsland ne(world, {a.get(), b.get()}, {});
+  EXPECT_EQ(ne.contact_bond_graph(), nullptr);
+  const std::vector<ContactPair> pair_and_wall = {{0, 1, 0}, {1, std::nullopt, 0}};
+  EXPECT_TRUE(ne.watches(pair_and_wall));
 }
 
 TEST(ContactLaw, NeverPullsAndDissipates) {
