@@ -202,10 +202,11 @@ struct Collision {
   std::unique_ptr<ContactIsland> island;
   std::unique_ptr<Integrator> integrator;
 
-  Collision(ModelKind kind, const SolverOptions& solver) {
+  Collision(ModelKind kind, const SolverOptions& solver) : Collision(kind, kind, solver) {}
+  Collision(ModelKind kind_a, ModelKind kind_b, const SolverOptions& solver) {
     world.walls.push_back({"north", {-1, 0.13}, {1, 0.13}});
-    a = make_robot_model(kind, Drive::torque, RobotParams{});
-    b = make_robot_model(kind, Drive::torque, RobotParams{});
+    a = make_robot_model(kind_a, Drive::torque, RobotParams{});
+    b = make_robot_model(kind_b, Drive::torque, RobotParams{});
     a->set_input({0.2, 1, -1});
     b->set_input({0, 1, -0.8});
     island = std::make_unique<ContactIsland>(world, std::vector<RobotModel*>{a.get(), b.get()});
@@ -276,6 +277,26 @@ INSTANTIATE_TEST_SUITE_P(Models, ContactEnergy, testing::Values(ModelKind::bond_
                            return info.param == ModelKind::bond_graph ? std::string("bond_graph")
                                                                       : std::string("newton_euler");
                          });
+
+// A bond-graph robot meeting a Newton-Euler one: the island runs the contact graph (the engine's
+// audit), and the balance over both robots closes as it does for two of a kind.
+TEST(ContactEnergyMixed, BalanceClosesWithTheContactGraphsAudit) {
+  Collision run(ModelKind::bond_graph, ModelKind::newton_euler, TightSolver());
+  ASSERT_NE(run.island->contact_bond_graph(), nullptr);
+  double scale = 0, worst = 0, dissipated = 0;
+  for (int k = 1; k <= 300; ++k) {
+    run.integrator->advance_to(k * kSampleDt);
+    const auto x = run.integrator->x();
+    for (std::size_t i = 0; i < 2; ++i) {
+      scale = std::max(scale, run.island->member(i).observe(0, run.island->member_state(x, i)).energy.supplied_J);
+    }
+    worst = std::max(worst, std::abs(run.EnergyResidual()));
+    dissipated = run.island->contact_energy(x).dissipated_J;
+  }
+  EXPECT_GT(dissipated, 1e-3);
+  const SolverOptions solver = TightSolver();
+  EXPECT_LT(worst, 200 * (solver.rtol * scale + 1e3 * solver.atol)) << "scale " << scale;
+}
 
 // Largest |BG - NE| of the poses over the run, relative to the agreement bound.
 double WorstPoseDisagreement(const SolverOptions& solver, double* scale_out = nullptr) {
