@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "twomr/core/errors.hpp"
 #include "twomr/core/format.hpp"
@@ -58,6 +59,35 @@ void update_odometry(const ControlLaw& law, ControlState& s, const Vec3& wheel_s
   s.odometry_wheel_rad_s = wheel_speed_rad_s;
 }
 
+// The speed at which the follower may pass waypoint i (docs/model.md "Path follower", corner
+// speed). It reaches waypoint i's tolerance circle at speed v on the incoming leg u_in and turns its
+// velocity to v on the outgoing leg u_out at the acceleration limit a, which takes
+// T = 2 v sin(alpha/2) / a (alpha the turn angle). Its track over that turn is the parabola with
+// control points the entry point, the corner and the exit point when v T / 2 = tolerance: it stays
+// inside the corner (no overshoot) and passes it at tolerance * sin(alpha/2) / 2. Hence
+// v = sqrt(a * tolerance / sin(alpha/2)): infinite for a straight pass, sqrt(a * tolerance) for a
+// reversal or a repeated waypoint (never 0, so the robot never waits at a corner). The first leg
+// starts where the robot was when the path came; the last waypoint is a stop (0).
+double corner_speed(const ControlLaw& law, const ControlState& s, std::int64_t i) {
+  const double a = law.config.max_accel_m_s2;
+  const auto n = static_cast<std::int64_t>(s.path.size());
+  if (i >= n - 1) return 0;
+  const Waypoint& here = s.path[static_cast<std::size_t>(i)];
+  const Waypoint& next = s.path[static_cast<std::size_t>(i + 1)];
+  const double from_x = i > 0 ? s.path[static_cast<std::size_t>(i - 1)].x_m : s.path_start_x_m;
+  const double from_y = i > 0 ? s.path[static_cast<std::size_t>(i - 1)].y_m : s.path_start_y_m;
+  const double in_x = here.x_m - from_x, in_y = here.y_m - from_y;
+  const double out_x = next.x_m - here.x_m, out_y = next.y_m - here.y_m;
+  const double in_norm = std::hypot(in_x, in_y), out_norm = std::hypot(out_x, out_y);
+  // sin(alpha/2) = |u_out - u_in| / 2; a leg of no length has no direction: the worst turn.
+  const double half_turn_sin =
+      in_norm == 0 || out_norm == 0
+          ? 1.0
+          : std::min(1.0, 0.5 * std::hypot(out_x / out_norm - in_x / in_norm, out_y / out_norm - in_y / in_norm));
+  if (half_turn_sin == 0) return std::numeric_limits<double>::infinity();
+  return std::sqrt(a * s.path_tolerance_m / half_turn_sin);
+}
+
 // The path follower's velocity command (world frame) at the odometry pose; records the waypoints
 // reached.
 Vec3 follow_path(const ControlLaw& law, ControlState& s, std::vector<ControlEvent>& events) {
@@ -80,6 +110,23 @@ Vec3 follow_path(const ControlLaw& law, ControlState& s, std::vector<ControlEven
   const double distance = std::hypot(dx, dy);
   double speed = s.path_speed_m_s;
   if (s.path_index == n - 1) speed = std::min(speed, law.config.approach_gain_1_s * distance);
+  // The speed profile: no faster than it can brake to the corner speed of waypoint i by its
+  // tolerance circle, nor than it can have sped up from the corner speed of the waypoint before
+  // since leaving that one's circle, so that each turn is the one corner_speed plans for.
+  const double a = law.config.max_accel_m_s2;
+  if (a > 0) {
+    // A corner is passed at its tolerance circle; the last waypoint is braked for at itself (the
+    // approach gain brings the robot in to its circle), so that it does not creep to the circle.
+    const double arrive = corner_speed(law, s, s.path_index);
+    const double to_go = s.path_index == n - 1 ? distance : std::max(distance - s.path_tolerance_m, 0.0);
+    speed = std::min(speed, std::sqrt(arrive * arrive + 2 * a * to_go));
+    if (s.path_index > 0) {
+      const Waypoint& left = s.path[static_cast<std::size_t>(s.path_index - 1)];
+      const double depart = corner_speed(law, s, s.path_index - 1);
+      const double gone = std::max(std::hypot(p[0] - left.x_m, p[1] - left.y_m) - s.path_tolerance_m, 0.0);
+      speed = std::min(speed, std::sqrt(depart * depart + 2 * a * gone));
+    }
+  }
   Vec3 v{};
   if (distance > 0) {
     v[0] = speed * dx / distance;
@@ -197,6 +244,8 @@ void command_path(ControlState& s, double t_s, std::vector<Waypoint> waypoints, 
   s.path_tolerance_m = tolerance_m;
   s.path_index = 0;
   s.hold_heading_rad = s.odometry[2];
+  s.path_start_x_m = s.odometry[0];
+  s.path_start_y_m = s.odometry[1];
   s.command_t_s = t_s;
   s.timed_out = 0;
 }

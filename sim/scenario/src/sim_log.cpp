@@ -2,6 +2,7 @@
 #include "twomr/scenario/sim_log.hpp"
 
 #include <algorithm>
+#include <array>
 #include <bit>
 #include <cmath>
 #include <cstdlib>
@@ -88,6 +89,7 @@ json control_json(const ControlState& c) {
               {"path_tolerance", c.path_tolerance_m},
               {"path_index", c.path_index},
               {"hold_heading", c.hold_heading_rad},
+              {"path_start", std::array<double, 2>{c.path_start_x_m, c.path_start_y_m}},
               {"odometry", c.odometry},
               {"odometry_wheel", c.odometry_wheel_rad_s},
               {"odometry_started", c.odometry_started}};
@@ -115,6 +117,9 @@ ControlState control_from_json(const json& j) {
   c.path_tolerance_m = j.at("path_tolerance").get<double>();
   c.path_index = j.at("path_index").get<std::int64_t>();
   c.hold_heading_rad = j.at("hold_heading").get<double>();
+  const auto path_start = j.at("path_start").get<std::array<double, 2>>();
+  c.path_start_x_m = path_start[0];
+  c.path_start_y_m = path_start[1];
   c.odometry = j.at("odometry").get<Pose>();
   c.odometry_wheel_rad_s = j.at("odometry_wheel").get<Vec3>();
   c.odometry_started = j.at("odometry_started").get<std::int32_t>();

@@ -83,6 +83,8 @@ struct ControlState {
   double path_tolerance_m = 0;
   std::int64_t path_index = 0;             // the waypoint it drives to; path.size() once arrived
   double hold_heading_rad = 0;             // heading held on legs whose waypoint gives none
+  double path_start_x_m = 0;               // the odometry position when the path came: where the
+  double path_start_y_m = 0;               //   first leg starts (its direction sets the first corner's speed)
   Pose odometry{};                         // dead-reckoned [X m, Y m, theta rad], world frame
   Vec3 odometry_wheel_rad_s{};             // wheel speeds at the last tick (trapezoidal integration)
   std::int32_t odometry_started = 0;       // 1 after the first tick
