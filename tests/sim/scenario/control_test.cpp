@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
 #include <numbers>
 
 #include "twomr/robot/kinematics.hpp"
@@ -167,42 +168,169 @@ TEST(VelocityCommand, PureRotationTranslatesOnlyByTheSlip) {
   EXPECT_LT(std::hypot(s.obs.pose[0], s.obs.pose[1]), 0.01);
 }
 
-// The square: every corner passed within the tolerance, "arrived" at the last, events in order.
-TEST(PathFollower, SquareCornersEventsAndArrival) {
-  const double side = 0.5, tolerance = 0.02, speed = 0.3;
-  const std::vector<Waypoint> corners = {{side, 0, 0, 0}, {side, side, 0, 0}, {0, side, 0, 0}, {0, 0, 0, 0}};
-  RobotSpec r = robot("r", Drive::voltage, {path(corners, speed, tolerance)});
-  r.params = {{"mu_w", 50.0}};  // no slip, so the odometry the follower steers by is the true pose
-  Simulation sim(config({r}, 0.005));
-  sim.advance_to(12.0);
-  const Trajectory tr = sim.trajectory("r");
-  for (const Waypoint& w : corners) {
-    double nearest = 1e9;
-    for (std::size_t i = 0; i < tr.size(); ++i) nearest = std::min(nearest, std::hypot(tr.x_m[i] - w.x_m, tr.y_m[i] - w.y_m));
-    EXPECT_LE(nearest, tolerance);
+Scenario load_scenario(const std::string& name) {
+  const std::string file = std::string(TWOMR_SOURCE_DIR) + "/scenarios/" + name + ".json";
+  std::ifstream in(file);
+  if (!in) throw std::runtime_error("cannot open " + file);
+  return parse_scenario(nlohmann::json::parse(in));
+}
+
+// One robot's run sampled at every controller tick, with the slip-driven bound on its odometry
+// error. The body velocity is K^-1 (r_w phi_dot + s) and the odometry integrates R(theta_odo)
+// K^-1 r_w phi_dot, so the error e = pose - odometry (position) grows as
+//   de/dt = R(theta) K^-1 s + (R(theta) - R(theta_odo)) K^-1 r_w phi_dot,
+// |de/dt| <= |(K^-1 s)_xy| + |theta - theta_odo| |(K^-1 r_w phi_dot)_xy|: the bound is its
+// trapezoidal integral, zero without slip.
+struct TickSample {
+  double t_s;
+  RobotState state;
+  double drift_bound_m;  // the integral above up to t_s
+};
+std::vector<TickSample> run_by_ticks(Simulation& sim, const std::string& id, const RobotParams& p, double duration_s) {
+  const double T = ControllerConfig{}.control_period_s;
+  auto rate = [&](const RobotState& s) {
+    Vec3 slip_wheel{};
+    for (std::size_t i = 0; i < 3; ++i) slip_wheel[i] = s.obs.slip_m_s[i] / p.rw;
+    const Vec3 from_slip = forward_kinematics(p, slip_wheel);
+    const Vec3 from_wheels = forward_kinematics(p, s.obs.wheel_speed_rad_s);
+    return std::hypot(from_slip[0], from_slip[1]) +
+           std::abs(s.obs.pose[2] - s.control.odometry[2]) * std::hypot(from_wheels[0], from_wheels[1]);
+  };
+  std::vector<TickSample> out{{0, sim.state(id), 0}};
+  const auto ticks = static_cast<int>(std::lround(duration_s / T));
+  for (int k = 1; k <= ticks; ++k) {
+    sim.advance_to(k * T);
+    RobotState now = sim.state(id);
+    const double bound = out.back().drift_bound_m + 0.5 * T * (rate(out.back().state) + rate(now));
+    out.push_back({k * T, std::move(now), bound});
   }
+  return out;
+}
+
+double position_error(const RobotState& s) {
+  return std::hypot(s.obs.pose[0] - s.control.odometry[0], s.obs.pose[1] - s.control.odometry[1]);
+}
+
+// Distance from (x, y) to the polyline through `points`.
+double to_polyline(double x, double y, const std::vector<std::array<double, 2>>& points) {
+  double nearest = std::numeric_limits<double>::infinity();
+  for (std::size_t j = 0; j + 1 < points.size(); ++j) {
+    const auto [ax, ay] = points[j];
+    const auto [bx, by] = points[j + 1];
+    const double dx = bx - ax, dy = by - ay, length2 = dx * dx + dy * dy;
+    const double u = length2 == 0 ? 0 : std::clamp(((x - ax) * dx + (y - ay) * dy) / length2, 0.0, 1.0);
+    nearest = std::min(nearest, std::hypot(x - ax - u * dx, y - ay - u * dy));
+  }
+  return nearest;
+}
+
+// scenarios/square-path.json (a 1 m square at 0.3 m/s, tolerance 0.02 m, the default 0.5 m/s^2):
+// events in order with their times, "arrived" at the last corner, and the corners turned inside
+// the tolerance (docs/model.md "Path follower": the corner speed sqrt(a tolerance / sin(alpha/2))
+// puts the odometry's turn within tolerance * sin(alpha/2) / 2 of the corner, plus the loops'
+// lag; before the speed profile the track overshot every corner by 0.11 m). The follower steers
+// by the odometry, so the true pose is where the odometry is plus what the slip moved it: with
+// the paper preset's mu_w the true pose at each event is within the tolerance plus the slip's
+// bound, and with no slip (mu_w = 50) within the tolerance itself.
+void check_square_path(double mu_w, bool paper_preset) {
+  Scenario scenario = load_scenario("square-path");
+  ASSERT_EQ(scenario.config.robots.size(), 1u);
+  RobotSpec& r = scenario.config.robots[0];
+  if (!paper_preset) r.params["mu_w"] = mu_w;
+  const RobotParams p = resolve_params(r);
+  EXPECT_EQ(p.mu_w, mu_w);
+  ASSERT_EQ(r.commands.size(), 1u);
+  const std::vector<Waypoint> corners = r.commands[0].waypoints;
+  const double tolerance = r.commands[0].tolerance_m, speed = r.commands[0].speed_m_s;
+  const double a = r.controller.max_accel_m_s2;
+  ASSERT_EQ(corners.size(), 4u);
+  scenario.config.sample_dt_s = r.controller.control_period_s;  // a sample at every tick, so at every event
+  Simulation sim(scenario.config);
+  const std::vector<TickSample> run = run_by_ticks(sim, r.id, p, scenario.duration_s);
+
   const std::vector<SimEvent>& events = sim.events();
   ASSERT_EQ(events.size(), 5u);
+  const double corner_speed = std::sqrt(a * tolerance / std::sin(std::numbers::pi / 4));
+  double worst_event_excess = 0;
   for (std::size_t i = 0; i < 4; ++i) {
+    SCOPED_TRACE(i);
     EXPECT_EQ(events[i].event, "waypoint");
-    EXPECT_EQ(events[i].robot, "r");
+    EXPECT_EQ(events[i].robot, r.id);
     EXPECT_EQ(events[i].index, static_cast<std::int64_t>(i));
-    if (i > 0) {
-      // Each leg takes at least its length at full speed, and not much more.
-      const double leg = events[i].t_s - events[i - 1].t_s;
-      EXPECT_GT(leg, (side - 2 * tolerance) / speed);
-      EXPECT_LT(leg, side / speed + 1.5);
+    const auto k = static_cast<std::size_t>(std::lround(events[i].t_s / r.controller.control_period_s));
+    ASSERT_LT(k, run.size());
+    ASSERT_EQ(run[k].t_s, events[i].t_s);
+    const RobotState& s = run[k].state;
+    const Waypoint& w = corners[i];
+    const double odometry_to_corner = std::hypot(s.control.odometry[0] - w.x_m, s.control.odometry[1] - w.y_m);
+    const double true_to_corner = std::hypot(s.obs.pose[0] - w.x_m, s.obs.pose[1] - w.y_m);
+    EXPECT_LE(odometry_to_corner, tolerance);
+    // The tick before did not count it: it is reached when it first comes within the tolerance.
+    EXPECT_GT(std::hypot(run[k - 1].state.control.odometry[0] - w.x_m, run[k - 1].state.control.odometry[1] - w.y_m),
+              tolerance);
+    EXPECT_LE(position_error(s), 1.05 * run[k].drift_bound_m + 1e-6);
+    EXPECT_LE(true_to_corner, tolerance + 1.05 * run[k].drift_bound_m + 1e-6);
+    worst_event_excess = std::max(worst_event_excess, true_to_corner - tolerance);
+    // Each leg's time is the profile's (docs/model.md "Path follower"): its length outside the
+    // tolerance circles at full speed V, what a ramp between V and the corner speed v_c loses,
+    // (V - v_c)^2 / (2 a V) (from rest V / (2 a)), the turn inside the circle behind at v_c
+    // (2 tolerance / v_c at most), and on the last leg the approach gain k's final creep
+    // (ln(V / (k tolerance)) / k from V / k on). It never beats that without the turn by more
+    // than a control period (the firmware's ramp steps at the start of its period), and the
+    // loops' lag adds less than 0.25 s.
+    const double k_gain = r.controller.approach_gain_1_s;
+    const double ramp_loss = (speed - corner_speed) * (speed - corner_speed) / (2 * a * speed);
+    double fastest = 0, turn = 0;
+    if (i == 0) {
+      const double side = std::hypot(w.x_m - r.pose[0], w.y_m - r.pose[1]);
+      fastest = (side - tolerance) / speed + speed / (2 * a) + ramp_loss;
+    } else {
+      const double side = std::hypot(w.x_m - corners[i - 1].x_m, w.y_m - corners[i - 1].y_m);
+      turn = 2 * tolerance / corner_speed;
+      fastest = i < 3 ? (side - 2 * tolerance) / speed + 2 * ramp_loss
+                      : (side - tolerance - speed / k_gain) / speed + std::log(speed / (k_gain * tolerance)) / k_gain + ramp_loss;
     }
+    const double leg = events[i].t_s - (i == 0 ? 0.0 : events[i - 1].t_s);
+    EXPECT_GT(leg, fastest - r.controller.control_period_s);
+    EXPECT_LT(leg, fastest + turn + 0.25);
   }
   EXPECT_EQ(events[4].event, "arrived");
   EXPECT_EQ(events[4].index, 3);
   EXPECT_EQ(events[4].t_s, events[3].t_s);
-  EXPECT_EQ(sim.waypoints("r").size(), 4u);
-  // At rest at the last corner.
-  const RobotState s = sim.state("r");
-  EXPECT_LT(std::hypot(s.obs.pose[0], s.obs.pose[1]), tolerance);
-  EXPECT_LT(std::hypot(s.obs.velocity[0], s.obs.velocity[1]), 1e-3);
+  EXPECT_EQ(sim.waypoints(r.id).size(), 4u);
+  if (!paper_preset) {
+    EXPECT_LE(worst_event_excess, 0.0);  // no slip: the true pose is the odometry
+  }
+
+  // The track turns every corner inside the tolerance: no sample further from the square's legs
+  // (from the start through the corners) than tolerance / 2 for the odometry the follower
+  // steers by, and that plus the slip's bound for the true pose.
+  std::vector<std::array<double, 2>> legs = {{r.pose[0], r.pose[1]}};
+  for (const Waypoint& w : corners) legs.push_back({w.x_m, w.y_m});
+  double worst_odometry = 0, worst_true = 0, worst_bound = 0;
+  for (const TickSample& sample : run) {
+    const RobotState& s = sample.state;
+    worst_odometry = std::max(worst_odometry, to_polyline(s.control.odometry[0], s.control.odometry[1], legs));
+    worst_true = std::max(worst_true, to_polyline(s.obs.pose[0], s.obs.pose[1], legs));
+    worst_bound = std::max(worst_bound, sample.drift_bound_m);
+  }
+  EXPECT_LE(worst_odometry, tolerance / 2);
+  EXPECT_LE(worst_true, tolerance / 2 + 1.05 * worst_bound + 1e-6);
+  EXPECT_LE(worst_true, tolerance);
+  // At rest at the last corner, where it arrived.
+  const RobotState end = run.back().state;
+  EXPECT_LT(std::hypot(end.control.odometry[0] - corners[3].x_m, end.control.odometry[1] - corners[3].y_m), tolerance);
+  EXPECT_LT(std::hypot(end.obs.velocity[0], end.obs.velocity[1]), 1e-3);
+  ::testing::Test::RecordProperty("worst_true_cross_track_m", std::to_string(worst_true));
+  ::testing::Test::RecordProperty("worst_event_excess_m", std::to_string(worst_event_excess));
+  ::testing::Test::RecordProperty("worst_drift_bound_m", std::to_string(worst_bound));
 }
+
+TEST(PathFollower, SquarePathTurnsEveryCornerWithinTheToleranceWithThePaperSlip) {
+  check_square_path(RobotParams{}.mu_w, true);
+}
+
+TEST(PathFollower, SquarePathWithoutSlipPassesEveryCornerWithinTheTolerance) { check_square_path(50.0, false); }
 
 // Without slip the odometry is the true pose; with slip it drifts by the integrated slip.
 TEST(Odometry, EqualsThePoseWithoutSlip) {
@@ -221,27 +349,57 @@ TEST(Odometry, EqualsThePoseWithoutSlip) {
   EXPECT_GT(std::hypot(tr.x_m.back(), tr.y_m.back()), 0.05);  // it went somewhere
 }
 
-TEST(Odometry, DriftsByTheIntegratedSlip) {
-  // The robot's body velocity is K^-1 (r_w phi_dot + s); the odometry integrates K^-1 r_w phi_dot,
-  // so the heading error grows as the integral of the slips' yaw term (s1 + s2 + s3) / (3 L).
-  RobotSpec r = robot("r", Drive::voltage, {velocity({0.6, 0, 0})});
-  r.controller.max_accel_m_s2 = 0;  // a step the wheels cannot follow without slipping
-  Simulation sim(config({r}));
-  const RobotParams p;
-  double predicted = 0;
-  auto yaw_of_slip = [&](const RobotState& s) { return (s.obs.slip_m_s[0] + s.obs.slip_m_s[1] + s.obs.slip_m_s[2]) / (3 * p.L); };
-  RobotState before = sim.state("r");
-  for (int k = 1; k <= 400; ++k) {
-    sim.step(0.005);
-    const RobotState now = sim.state("r");
-    predicted += 0.5 * 0.005 * (yaw_of_slip(before) + yaw_of_slip(now));
-    before = now;
+// The "odometry within 1e-3 m on gentle commands" does not hold with the paper preset's
+// mu_w: moving across their rollers the wheels must drive against the rollers' Coulomb friction
+// mu_r N, and the smoothed drive friction gives that force only at a steady drive slip (about
+// 1/k_slip times tan(pi/2 * force / (mu_w N))); the odometry, which sees only the wheels, misses it. The drift is what that slip
+// gives (within the bound of run_by_ticks at every tick, the heading error the integral of the
+// slips' yaw term), and it exceeds 1e-3 m within the 3 s (docs/model.md gives the figures).
+TEST(Odometry, GentleCommandsDriftByTheRollerFrictionSlipWithThePaperPreset) {
+  for (Drive drive : {Drive::voltage, Drive::torque}) {
+    SCOPED_TRACE(to_string(drive));
+    const RobotParams p;
+    Simulation sim(config({robot("r", drive, {velocity({0.1, 0, 0})})}));
+    const std::vector<TickSample> run = run_by_ticks(sim, "r", p, 3.0);
+    double yaw_predicted = 0;
+    auto yaw_of_slip = [&](const RobotState& s) { return (s.obs.slip_m_s[0] + s.obs.slip_m_s[1] + s.obs.slip_m_s[2]) / (3 * p.L); };
+    for (std::size_t k = 1; k < run.size(); ++k) {
+      const RobotState& s = run[k].state;
+      yaw_predicted += 0.5 * (run[k].t_s - run[k - 1].t_s) * (yaw_of_slip(run[k - 1].state) + yaw_of_slip(s));
+      EXPECT_LE(position_error(s), 1.05 * run[k].drift_bound_m + 1e-7) << "t = " << run[k].t_s;
+      EXPECT_NEAR(s.obs.pose[2] - s.control.odometry[2], yaw_predicted, 0.05 * std::abs(yaw_predicted) + 1e-6)
+          << "t = " << run[k].t_s;
+    }
+    const RobotState& end = run.back().state;
+    EXPECT_NEAR(end.obs.pose[0], 0.3, 0.02);  // 3 s at 0.1 m/s after the 0.2 s ramp
+    EXPECT_GT(position_error(end), 1e-3);
+    ::testing::Test::RecordProperty(std::string("drift_after_3s_m_") + to_string(drive), std::to_string(position_error(end)));
   }
-  const RobotState s = sim.state("r");
-  const double drift = s.obs.pose[2] - s.control.odometry[2];
-  EXPECT_GT(std::abs(drift), 1e-2);
-  EXPECT_NEAR(drift, predicted, 0.05 * std::abs(predicted));
-  EXPECT_GT(std::hypot(s.obs.pose[0] - s.control.odometry[0], s.obs.pose[1] - s.control.odometry[1]), 1e-2);
+}
+
+// scenarios/slip-drift.json: velocity steps beyond traction. The odometry runs visibly away from
+// the true pose, by what the model's slips give: the heading error is their integrated yaw term,
+// the position error within their bound at every tick.
+TEST(Odometry, SlipDriftScenarioDriftsByTheIntegratedSlip) {
+  Scenario scenario = load_scenario("slip-drift");
+  ASSERT_EQ(scenario.config.robots.size(), 1u);
+  const RobotSpec& r = scenario.config.robots[0];
+  const RobotParams p = resolve_params(r);
+  Simulation sim(scenario.config);
+  const std::vector<TickSample> run = run_by_ticks(sim, r.id, p, scenario.duration_s);
+  double yaw_predicted = 0, worst_heading = 0, worst_position = 0;
+  auto yaw_of_slip = [&](const RobotState& s) { return (s.obs.slip_m_s[0] + s.obs.slip_m_s[1] + s.obs.slip_m_s[2]) / (3 * p.L); };
+  for (std::size_t k = 1; k < run.size(); ++k) {
+    const RobotState& s = run[k].state;
+    yaw_predicted += 0.5 * (run[k].t_s - run[k - 1].t_s) * (yaw_of_slip(run[k - 1].state) + yaw_of_slip(s));
+    const double heading_error = s.obs.pose[2] - s.control.odometry[2];
+    EXPECT_NEAR(heading_error, yaw_predicted, 0.05 * std::abs(yaw_predicted) + 1e-4) << "t = " << run[k].t_s;
+    EXPECT_LE(position_error(s), 1.05 * run[k].drift_bound_m + 1e-6) << "t = " << run[k].t_s;
+    worst_heading = std::max(worst_heading, std::abs(heading_error));
+    worst_position = std::max(worst_position, position_error(s));
+  }
+  EXPECT_GT(worst_heading, 0.3);   // visibly wrong: tens of degrees
+  EXPECT_GT(worst_position, 0.1);  // and a tenth of a metre
 }
 
 // Bond graph and Newton-Euler under the same firmware agree within a bound set by the tolerance,
