@@ -52,18 +52,20 @@ SimulationConfig config(std::vector<RobotSpec> robots, double sample_dt = 0.005)
 }
 
 // Rise time (10 % to 90 % of the final value) and overshoot of a step response y(t) from 0.
+// Settling: the last time it was outside 2 % of the target.
 struct StepFigures {
-  double rise_s, overshoot, final_error;
+  double rise_s, overshoot, settling_s, final_error;
 };
 StepFigures step_figures(const std::vector<double>& t, const std::vector<double>& y, double target) {
-  double t10 = -1, t90 = -1, peak = 0;
+  double t10 = -1, t90 = -1, peak = 0, settling = 0;
   for (std::size_t i = 0; i < t.size(); ++i) {
     const double r = y[i] / target;
     if (t10 < 0 && r >= 0.1) t10 = t[i];
     if (t90 < 0 && r >= 0.9) t90 = t[i];
+    if (std::abs(r - 1) > 0.02) settling = t[i];
     peak = std::max(peak, r);
   }
-  return {t90 - t10, peak - 1, std::abs(y.back() / target - 1)};
+  return {t90 - t10, peak - 1, settling, std::abs(y.back() / target - 1)};
 }
 
 // docs/model.md "Control", step response: a small step of the wheel-speed targets (small enough
@@ -82,6 +84,7 @@ TEST(WheelLoop, StepResponseMeetsTheDesignInBothDrives) {
     EXPECT_LT(wheel1.rise_s, 0.2);
     EXPECT_GT(wheel1.rise_s, 0.02);
     EXPECT_LT(wheel1.overshoot, 0.05);
+    EXPECT_LT(wheel1.settling_s, 0.3);
     EXPECT_LT(wheel1.final_error, 0.005);
     for (std::size_t i = 0; i < 3; ++i) {
       EXPECT_NEAR(tr.wheel_speed_rad_s[i].back(), target[i], 0.005 * std::abs(target[0]));
@@ -114,7 +117,12 @@ TEST(WheelLoop, SaturationHoldsTheLimitWithoutWindUp) {
   for (std::size_t i = 0; i < 3; ++i) EXPECT_NEAR(sim.state("r").obs.wheel_speed_rad_s[i], target[i], 0.02 * target[i]);
   EXPECT_FALSE(sim.state("r").control.saturated);
 
-  RobotSpec t = robot("t", Drive::torque, {velocity({0, 0, 40.0})});
+  // Torque drive: the limit holds while the wheels slip and spin up towards 50 rad/s; released at
+  // 0.3 s (down to 1 rad/s of yaw) the output leaves the limit as soon as the limit torque has
+  // braked the drive train, J dphi / tau_limit with J = J_w + N^2 J_m (the ground's friction on
+  // the spinning wheel only helps), within two ticks: the integrator held nothing to unwind.
+  const double release_s = 0.3;
+  RobotSpec t = robot("t", Drive::torque, {velocity({0, 0, 40.0}), velocity({0, 0, 1.0}, VelocityFrame::body, release_s)});
   t.controller.max_angular_accel_rad_s2 = 0;
   Simulation torque(config({t}));
   torque.advance_to(0.02);  // the wheels slip and spin up within some 0.05 s
@@ -124,20 +132,48 @@ TEST(WheelLoop, SaturationHoldsTheLimitWithoutWindUp) {
     EXPECT_EQ(torque.control_state("t").input[i], torque_law.limit);
     EXPECT_LE(std::abs(torque.control_state("t").integral[i]), torque_law.limit);
   }
+  torque.advance_to(release_s);
+  const RobotParams p;
+  const Vec3 slow = inverse_kinematics(p, {0, 0, 1.0});
+  double brake_s = 0;
+  for (std::size_t i = 0; i < 3; ++i) {
+    const double dphi = std::abs(torque.state("t").obs.wheel_speed_rad_s[i] - slow[i]);
+    brake_s = std::max(brake_s, (p.Jw + p.N * p.N * p.Jm) * dphi / torque_law.limit);
+  }
+  EXPECT_GT(brake_s, 0.02);  // the wheels were far from the new target
+  const double T = torque_law.config.control_period_s;
+  double last_saturated_s = release_s;
+  for (int k = 1; k <= 40; ++k) {
+    torque.advance_to(release_s + k * T);
+    if (torque.state("t").control.saturated) last_saturated_s = release_s + k * T;
+    for (std::size_t i = 0; i < 3; ++i) EXPECT_LE(std::abs(torque.control_state("t").integral[i]), torque_law.limit);
+  }
+  EXPECT_GT(last_saturated_s, release_s);  // it braked at the limit
+  EXPECT_LE(last_saturated_s - release_s, brake_s + 2 * T);
 }
 
-// A world-frame command holds its world velocity within 1 % after settling, whatever the heading.
+// A world-frame command holds its world velocity within 1 % after settling (the 0.45 s ramp at
+// 0.5 m/s^2 and the loops' settling), whatever the heading, at every sample from 1 s to 2.5 s,
+// in both drives. The firmware turns it into the body frame with the odometry's heading, so this
+// also says that heading stays within ~0.01 rad of the true one.
 TEST(VelocityCommand, WorldFrameHoldsItsVelocityAtAnyHeading) {
   const Vec3 world{0.2, -0.1, 0};
-  for (double heading : {0.0, 1.0, 2.5, -2.0}) {
-    SCOPED_TRACE(heading);
-    RobotSpec r = robot("r", Drive::voltage, {velocity(world, VelocityFrame::world)});
-    r.pose = {0, 0, heading};
-    Simulation sim(config({r}));
-    sim.advance_to(2.0);
-    const RobotState s = sim.state("r");
-    const Vec3 v = body_to_world(s.obs.velocity, s.obs.pose[2]);
-    EXPECT_LT(std::hypot(v[0] - world[0], v[1] - world[1]), 0.01 * std::hypot(world[0], world[1]));
+  for (Drive drive : {Drive::voltage, Drive::torque}) {
+    for (double heading : {0.0, 1.0, 2.5, -2.0}) {
+      SCOPED_TRACE(std::string(to_string(drive)) + " heading " + std::to_string(heading));
+      RobotSpec r = robot("r", drive, {velocity(world, VelocityFrame::world)});
+      r.pose = {0, 0, heading};
+      Simulation sim(config({r}, 0.01));
+      sim.advance_to(2.5);
+      const Trajectory tr = sim.trajectory("r", 1.0);
+      ASSERT_GT(tr.size(), 100u);
+      double worst = 0;
+      for (std::size_t i = 0; i < tr.size(); ++i) {
+        const Vec3 v = body_to_world({tr.vx_m_s[i], tr.vy_m_s[i], tr.omega_rad_s[i]}, tr.theta_rad[i]);
+        worst = std::max(worst, std::hypot(v[0] - world[0], v[1] - world[1]));
+      }
+      EXPECT_LT(worst, 0.01 * std::hypot(world[0], world[1]));
+    }
   }
 }
 
@@ -402,30 +438,70 @@ TEST(Odometry, SlipDriftScenarioDriftsByTheIntegratedSlip) {
   EXPECT_GT(worst_position, 0.1);  // and a tenth of a metre
 }
 
-// Bond graph and Newton-Euler under the same firmware agree within a bound set by the tolerance,
-// and the difference shrinks with it.
-TEST(Agreement, BondGraphAndNewtonEulerWithTheSameController) {
-  auto difference = [](double rtol) {
-    std::vector<RobotSpec> robots;
-    for (ModelKind kind : {ModelKind::bond_graph, ModelKind::newton_euler}) {
-      RobotSpec r = robot(kind == ModelKind::bond_graph ? "bg" : "ne", Drive::voltage,
-                          {path({{0.3, 0.1, 0, 0}, {0.2, 0.3, 1.0, 1}}, 0.3, 0.01)});
-      r.model = kind;
-      robots.push_back(r);
+// Bond graph and Newton-Euler under the same firmware agree within property 1's bound
+// (docs/model.md "Properties", tests/sim/robot/twomr_agreement_test.cpp):
+//   |BG - NE| <= 200 (rtol * scale + atol) per quantity, scale its largest |value| in the run,
+// in both drives, on a path (with a heading) and velocity commands in both frames; the firmware's
+// decisions (the ticks its waypoints are reached at) are the same, and the difference is solver
+// error: it shrinks with the tolerance. (Measured: at most 3 % of the bound, 4e-5 rad/s on a wheel
+// at rtol 1e-6.)
+struct ClosedLoopComparison {
+  std::array<double, 12> worst_ratio{};  // max |BG - NE| / bound per quantity
+  std::array<double, 12> worst{};        // max |BG - NE| per quantity
+};
+ClosedLoopComparison compare_models(Drive drive, double rtol) {
+  std::vector<RobotSpec> robots;
+  for (ModelKind kind : {ModelKind::bond_graph, ModelKind::newton_euler}) {
+    RobotSpec r = robot(kind == ModelKind::bond_graph ? "bg" : "ne", drive,
+                        {path({{0.3, 0.1, 0, 0}, {0.2, 0.3, 1.0, 1}}, 0.3, 0.01),
+                         velocity({0.1, -0.2, 0.5}, VelocityFrame::world, 3.5), velocity({0.2, 0, -1.0}, VelocityFrame::body, 4.2)});
+    r.model = kind;
+    robots.push_back(r);
+  }
+  SimulationConfig c = config(robots);
+  c.solver.rtol = rtol;
+  c.solver.atol = rtol * 1e-3;
+  Simulation sim(c);
+  sim.advance_to(5.0);
+  const Trajectory a = sim.trajectory("bg"), b = sim.trajectory("ne");
+  const std::array<const std::vector<double>*, 12> qa = {&a.x_m, &a.y_m, &a.theta_rad, &a.vx_m_s, &a.vy_m_s, &a.omega_rad_s,
+                                                         &a.wheel_speed_rad_s[0], &a.wheel_speed_rad_s[1], &a.wheel_speed_rad_s[2],
+                                                         &a.odometry_x_m, &a.odometry_y_m, &a.odometry_theta_rad};
+  const std::array<const std::vector<double>*, 12> qb = {&b.x_m, &b.y_m, &b.theta_rad, &b.vx_m_s, &b.vy_m_s, &b.omega_rad_s,
+                                                         &b.wheel_speed_rad_s[0], &b.wheel_speed_rad_s[1], &b.wheel_speed_rad_s[2],
+                                                         &b.odometry_x_m, &b.odometry_y_m, &b.odometry_theta_rad};
+  ClosedLoopComparison out;
+  for (std::size_t q = 0; q < 12; ++q) {
+    double scale = 0;
+    for (std::size_t i = 0; i < a.size(); ++i) scale = std::max({scale, std::abs((*qa[q])[i]), std::abs((*qb[q])[i])});
+    const double bound = 200 * (c.solver.rtol * scale + c.solver.atol);
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      const double diff = std::abs((*qa[q])[i] - (*qb[q])[i]);
+      out.worst[q] = std::max(out.worst[q], diff);
+      out.worst_ratio[q] = std::max(out.worst_ratio[q], diff / bound);
     }
-    SimulationConfig c = config(robots);
-    c.solver.rtol = rtol;
-    c.solver.atol = rtol * 1e-3;
-    Simulation sim(c);
-    sim.advance_to(3.0);
-    const Trajectory a = sim.trajectory("bg"), b = sim.trajectory("ne");
-    double worst = 0;
-    for (std::size_t i = 0; i < a.size(); ++i) worst = std::max(worst, std::hypot(a.x_m[i] - b.x_m[i], a.y_m[i] - b.y_m[i]));
-    return worst;
-  };
-  const double loose = difference(1e-6), tight = difference(1e-8);
-  EXPECT_LT(loose, 1e3 * 1e-6);
-  EXPECT_LT(tight, loose);
+  }
+  // The same decisions: the path events at the same ticks for both robots.
+  std::vector<std::pair<double, std::string>> bg, ne;
+  for (const SimEvent& e : sim.events()) (e.robot == "bg" ? bg : ne).push_back({e.t_s, e.event + std::to_string(e.index.value_or(-1))});
+  EXPECT_EQ(bg.size(), 3u);
+  EXPECT_EQ(bg, ne);
+  return out;
+}
+
+TEST(Agreement, BondGraphAndNewtonEulerWithTheSameController) {
+  for (Drive drive : {Drive::voltage, Drive::torque}) {
+    SCOPED_TRACE(to_string(drive));
+    const ClosedLoopComparison loose = compare_models(drive, 1e-6), tight = compare_models(drive, 1e-8);
+    for (std::size_t q = 0; q < 12; ++q) {
+      SCOPED_TRACE(q);
+      EXPECT_LE(loose.worst_ratio[q], 1.0);
+      EXPECT_LE(tight.worst_ratio[q], 1.0);
+      // A 100-fold tighter tolerance shrinks solver error some 100-fold (at least 20-fold here);
+      // a difference between the models would not shrink at all.
+      EXPECT_GT(loose.worst[q], 10 * tight.worst[q]);
+    }
+  }
 }
 
 std::string bytes_of(const Simulation& sim) {
