@@ -11,9 +11,25 @@ line (NDJSON). Every protocol method has a wrapper; `call` reaches any method by
         png_bytes = client.render(sim, width=400, height=400)
         client.sim_destroy(sim)  # simulations outlive the connection until destroyed
 
+Driving it like a robot (docs/protocol.md "sim.command"): a body velocity through the wheel-speed
+controller, or a path of waypoints; states show `odometry` and `target`, and the path's events
+(`waypoint`, `arrived`) are in `sim_trajectory(...)["events"]` and arrive as `sim.event`
+notifications on a connection subscribed to the simulation:
+
+    with Client("127.0.0.1", 7878) as client:
+        sim = client.sim_create(robots=[{"id": "r1", "drive": "voltage"}])["sim"]
+        client.sim_command(sim, "r1", velocity=[0.2, 0.0, 0.5])               # m/s, m/s, rad/s
+        client.sim_command(sim, "r1", velocity=[0.1, 0.1, 0.0], frame="world")
+        client.sim_step(sim, 1.0)
+        client.sim_command(sim, "r1", waypoints=[[1, 0], [1, 1]], speed=0.3, tolerance=0.02)
+        state = client.sim_step(sim, 8.0)["robots"][0]
+        print(state["pose"], state["odometry"], client.sim_trajectory(sim)["events"])
+        client.sim_destroy(sim)
+
 Responses are matched to requests by id, so requests may be pipelined (`submit` then `result`),
 batched (`batch`) and issued from several threads; whichever caller is waiting reads the socket and
-files every line it sees: responses under their id, notifications (`sim.state`, `sim.finished`) in a
+files every line it sees: responses under their id, notifications (`sim.state`, `sim.event`,
+`sim.finished`) in a
 bounded queue read with `notifications()` / `wait_notification()`.
 
 Errors: `RpcError` (the server answered with a JSON-RPC error: `code`, `message`, `data`),

@@ -84,6 +84,15 @@ options:
   --width PX, --height PX   picture size for --png (default 800 x 800)
   -h, --help        this text
 
+examples (docs/protocol.md "sim.command"; SIM is what sim.create answered):
+  twomr-client call sim.create '{"robots": [{"id": "r1", "drive": "voltage"}]}'
+  twomr-client call sim.command '{"sim": "SIM", "robot": "r1", "velocity": [0.2, 0, 0.5], "frame": "body"}'
+  twomr-client call sim.command '{"sim": "SIM", "robot": "r1", "waypoints": [[1, 0], [1, 1]],
+                                  "speed": 0.3, "tolerance": 0.02}'
+  twomr-client call sim.step '{"sim": "SIM", "dt": 8.0}'          # states show odometry, target
+  twomr-client call sim.trajectory '{"sim": "SIM"}'               # events: waypoint, arrived
+  twomr-client scenario scenarios/square-path.json --png square.png
+
 exit status: 0 success, 1 the server answered with a JSON-RPC error (printed on stderr with
 code, message and data), 2 bad command line or input file, 3 connection or I/O failure.
 )";
