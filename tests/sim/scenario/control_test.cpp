@@ -368,6 +368,69 @@ TEST(PathFollower, SquarePathTurnsEveryCornerWithinTheToleranceWithThePaperSlip)
 
 TEST(PathFollower, SquarePathWithoutSlipPassesEveryCornerWithinTheTolerance) { check_square_path(50.0, false); }
 
+// The corner speed at other turns: a reversal (sqrt(a tolerance): it brakes to a stop at the
+// corner and comes back, no overshoot along the line), an acute turn (150 degrees) and a repeated
+// waypoint (no direction: treated as a reversal, both events at one tick, and never a stall).
+// The odometry the follower steers by stays within tolerance / 2 of the legs, and every path
+// arrives. (Before the speed profile the reversal overshot its corner by 0.078 m, the acute turn
+// by 0.14 m.)
+TEST(PathFollower, ReversalsAcuteTurnsAndRepeatedWaypointsStayInsideTheirCorners) {
+  struct Case {
+    const char* id;
+    Pose start;
+    std::vector<Waypoint> points;
+    double speed, tolerance;
+  };
+  const std::vector<Case> cases = {
+      {"reversal", {0, 0, 0}, {{0.4, 0, 0, 0}, {0, 0, 0, 0}}, 0.3, 0.02},
+      {"acute", {0, -1, 0}, {{0.4, -1, 0, 0}, {0.0, -0.8, 0, 0}, {0.4, -0.6, 0, 0}}, 0.4, 0.03},
+      {"repeated", {0, 1, 0}, {{0.3, 1, 0, 0}, {0.3, 1, 0, 0}, {0.3, 1.3, 0, 0}}, 0.3, 0.02},
+  };
+  std::vector<RobotSpec> robots;
+  for (const Case& c : cases) {
+    RobotSpec r = robot(c.id, Drive::voltage, {path(c.points, c.speed, c.tolerance)});
+    r.pose = c.start;
+    robots.push_back(r);
+  }
+  Simulation sim(config(robots));
+  sim.advance_to(7.0);
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.id);
+    std::vector<std::array<double, 2>> legs = {{c.start[0], c.start[1]}};
+    for (const Waypoint& w : c.points) legs.push_back({w.x_m, w.y_m});
+    const Trajectory tr = sim.trajectory(c.id);
+    double worst = 0, furthest_x = 0;
+    for (std::size_t i = 0; i < tr.size(); ++i) {
+      worst = std::max(worst, to_polyline(tr.odometry_x_m[i], tr.odometry_y_m[i], legs));
+      furthest_x = std::max(furthest_x, tr.odometry_x_m[i]);
+    }
+    EXPECT_LE(worst, c.tolerance / 2);
+    EXPECT_LE(furthest_x, c.points[0].x_m + c.tolerance / 2);  // not past the first corner
+    std::vector<std::int64_t> reached;
+    double arrived_t = -1, last_waypoint_t = -1;
+    for (const SimEvent& e : sim.events()) {
+      if (e.robot != c.id) continue;
+      if (e.event == "waypoint") {
+        reached.push_back(*e.index);
+        last_waypoint_t = e.t_s;
+      }
+      if (e.event == "arrived") arrived_t = e.t_s;
+    }
+    std::vector<std::int64_t> all(c.points.size());
+    for (std::size_t i = 0; i < all.size(); ++i) all[i] = static_cast<std::int64_t>(i);
+    EXPECT_EQ(reached, all);
+    EXPECT_EQ(arrived_t, last_waypoint_t);
+    EXPECT_LT(std::hypot(sim.state(c.id).obs.velocity[0], sim.state(c.id).obs.velocity[1]), 1e-3);
+  }
+  // The repeated waypoint is reached twice at one tick.
+  std::vector<double> repeated;
+  for (const SimEvent& e : sim.events()) {
+    if (e.robot == "repeated" && e.event == "waypoint" && *e.index < 2) repeated.push_back(e.t_s);
+  }
+  ASSERT_EQ(repeated.size(), 2u);
+  EXPECT_EQ(repeated[0], repeated[1]);
+}
+
 // Without slip the odometry is the true pose; with slip it drifts by the integrated slip.
 TEST(Odometry, EqualsThePoseWithoutSlip) {
   RobotSpec r = robot("r", Drive::torque, {velocity({0.1, 0.05, 0.3}), velocity({-0.1, 0.0, -0.2}, VelocityFrame::body, 1.5)});
