@@ -49,3 +49,6 @@ endforeach()
 # python.sweep starts Dask processes (a scheduler, workers, a LocalCluster), slow to import on a
 # loaded machine and slower under the sanitizer.
 set_tests_properties(python.sweep PROPERTIES TIMEOUT 400)
+# python.module runs every scenario of scenarios/ three ways; under the sanitizer the arena swarm
+# alone is about 40 CPU s of it, beyond 120 s of wall time on a loaded machine.
+set_tests_properties(python.module PROPERTIES TIMEOUT 400)
