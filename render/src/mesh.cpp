@@ -4,6 +4,8 @@
 #include <cmath>
 #include <numbers>
 
+#include "clip.hpp"
+
 namespace twomr::render::detail {
 namespace {
 
@@ -17,30 +19,6 @@ Point Normalised(Point a) {
   return length > 0 ? a * (1.0 / length) : Point{1, 0};
 }
 Point LeftNormal(Point direction) { return {-direction.y, direction.x}; }
-
-// Liang-Barsky: the part [t0, t1] of a->b inside the rectangle, or false if none.
-bool ClipSegment(Point a, Point b, const std::array<double, 4>& clip, double* t0, double* t1) {
-  const double dx = b.x - a.x, dy = b.y - a.y;
-  const double p[4] = {-dx, dx, -dy, dy};
-  const double q[4] = {a.x - clip[0], clip[2] - a.x, a.y - clip[1], clip[3] - a.y};
-  double lo = 0, hi = 1;
-  for (int k = 0; k < 4; ++k) {
-    if (p[k] == 0) {
-      if (q[k] < 0) return false;
-      continue;
-    }
-    const double t = q[k] / p[k];
-    if (p[k] < 0) {
-      lo = std::max(lo, t);
-    } else {
-      hi = std::min(hi, t);
-    }
-    if (lo > hi) return false;
-  }
-  *t0 = lo;
-  *t1 = hi;
-  return true;
-}
 
 // Points closer than this (supersampled px) to the previous kept one add nothing visible.
 constexpr double kMinStep_px = 0.5;
@@ -183,7 +161,7 @@ void Mesh::clipped_runs(std::span<const Point> points, const std::array<double, 
   for (std::size_t i = 0; i + 1 < points.size(); ++i) {
     const Point a = points[i], b = points[i + 1];
     double t0 = 0, t1 = 1;
-    if (!ClipSegment(a, b, clip, &t0, &t1)) {
+    if (!ClipSegment(a, b, clip[0], clip[1], clip[2], clip[3], &t0, &t1)) {
       flush();
       continue;
     }

@@ -3,28 +3,16 @@
 #include <algorithm>
 #include <cmath>
 
+#include "clip.hpp"
+
 namespace twomr::render::detail {
 namespace {
 
-// Liang-Barsky on [x0, x1] x [y0, y1]: the part of a->b inside, or false if none.
+// The part of a->b inside [x0, x1] x [y0, y1], or false if none.
 bool Clip(PointPx& a, PointPx& b, double x0, double y0, double x1, double y1) {
-  const double dx = b.x - a.x, dy = b.y - a.y;
-  const double p[4] = {-dx, dx, -dy, dy};
-  const double q[4] = {a.x - x0, x1 - a.x, a.y - y0, y1 - a.y};
   double lo = 0, hi = 1;
-  for (int k = 0; k < 4; ++k) {
-    if (p[k] == 0) {
-      if (q[k] < 0) return false;
-      continue;
-    }
-    const double t = q[k] / p[k];
-    if (p[k] < 0) {
-      lo = std::max(lo, t);
-    } else {
-      hi = std::min(hi, t);
-    }
-    if (lo > hi) return false;
-  }
+  if (!ClipSegment(a, b, x0, y0, x1, y1, &lo, &hi)) return false;
+  const double dx = b.x - a.x, dy = b.y - a.y;
   const PointPx start = a;
   a = {start.x + lo * dx, start.y + lo * dy};
   b = {start.x + hi * dx, start.y + hi * dy};

@@ -1,6 +1,6 @@
 # twomr-sim: runs scenario files without the server. A program on top of the layers: the scenario
 # library, protocol's result shapes, and for --png the renderer through twomr_scene.
-add_executable(twomr-sim twomr_sim_main.cpp hdf5_loader.cpp bondgraph_command.cpp replay.cpp)
+add_executable(twomr-sim twomr_sim_main.cpp hdf5_loader.cpp bondgraph_command.cpp replay.cpp result_output.cpp)
 target_link_libraries(twomr-sim PRIVATE twomr_scenario twomr_protocol twomr_scene ${CMAKE_DL_LIBS})
 target_compile_definitions(twomr-sim PRIVATE TWOMR_VERSION="${PROJECT_VERSION}")
 

@@ -19,6 +19,7 @@
 #include <nlohmann/json.hpp>
 
 #include "twomr/core/format.hpp"
+#include "result_output.hpp"
 #include "twomr/scenario/bond_graph_run.hpp"
 
 namespace twomr::cli {
@@ -149,20 +150,7 @@ int run(const std::vector<std::string>& args) {
     std::cerr << "twomr-sim: solver failure: " << e.what() << "\n";
     return kExitFailed;
   }
-  const std::string text = sim::to_json(result).dump() + "\n";
-  if (out_path) {
-    std::ofstream out(*out_path, std::ios::binary | std::ios::trunc);
-    out << text;
-    out.close();
-    if (!out) {
-      std::cerr << "twomr-sim: cannot write " << *out_path << "\n";
-      return kExitFailed;
-    }
-  } else {
-    std::cout << text;
-    std::cout.flush();
-    if (!std::cout) return kExitFailed;
-  }
+  if (!write_result_text(out_path, sim::to_json(result).dump() + "\n")) return kExitFailed;
   return 0;
 }
 

@@ -17,6 +17,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "result_output.hpp"
 #include "twomr/protocol/shapes.hpp"
 #include "twomr/scenario/sim_log.hpp"
 
@@ -130,20 +131,7 @@ int replay_command(const std::vector<std::string>& args) {
   result.t_s = simulation.t();
   result.final_states = simulation.states();
   result.trajectories = simulation.trajectories();
-  const std::string text = protocol::to_json(result).dump() + "\n";
-  if (out_path) {
-    std::ofstream out(*out_path, std::ios::binary | std::ios::trunc);
-    out << text;
-    out.close();
-    if (!out) {
-      std::cerr << "twomr-sim: cannot write " << *out_path << "\n";
-      return kExitFailed;
-    }
-  } else {
-    std::cout << text;
-    std::cout.flush();
-    if (!std::cout) return kExitFailed;
-  }
+  if (!write_result_text(out_path, protocol::to_json(result).dump() + "\n")) return kExitFailed;
   return 0;
 }
 

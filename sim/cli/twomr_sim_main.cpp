@@ -46,6 +46,7 @@
 #include "twomr/scenario/simulation.hpp"
 #include "twomr/scenario/thread_pool.hpp"
 #include "replay.hpp"
+#include "result_output.hpp"
 
 #ifndef TWOMR_VERSION
 #define TWOMR_VERSION "0.0.0"
@@ -411,19 +412,7 @@ int run(const Options& options) {
   }
 
   const std::string text = twomr::protocol::to_json(result).dump() + "\n";
-  if (options.out_path) {
-    std::ofstream out(*options.out_path, std::ios::binary | std::ios::trunc);
-    out << text;
-    out.close();
-    if (!out) {
-      std::cerr << "twomr-sim: cannot write " << *options.out_path << "\n";
-      return kExitFailed;
-    }
-  } else {
-    std::cout << text;
-    std::cout.flush();
-    if (!std::cout) return kExitFailed;
-  }
+  if (!twomr::cli::write_result_text(options.out_path, text)) return kExitFailed;
   return 0;
 }
 

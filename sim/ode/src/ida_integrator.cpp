@@ -26,6 +26,7 @@
 #include <stdexcept>
 #include <string>
 #include <type_traits>
+#include <utility>
 #include <vector>
 
 namespace twomr::sim {
@@ -148,6 +149,27 @@ struct IdaIntegrator::Impl {
     std::copy_n(N_VGetArrayPointer(yyp.get()), n, yp.begin());
   }
 
+  // A failed step towards t_out_s: what went wrong (the model's exception and IDA's last message
+  // added to it), after going back to the last good state so that the integrator can be used again.
+  [[noreturn]] void fail(std::string message, double t_reached, int flag, double t_out_s) {
+    if (callback_error) message += ": model evaluation failed: " + describe(callback_error);
+    if (!last_error_message.empty()) message += ": " + last_error_message;
+    const double first = t + std::max(1e-9, std::abs(t_out_s - t));
+    try {
+      start(/*restart=*/true, first);
+    } catch (const SolverError&) {
+      // The last good state was consistent; a failure to restart there leaves it in y() and yp().
+    }
+    throw SolverError(message, t_reached, flag);
+  }
+
+  // IDA's vectors hold the state at t_out_s: it becomes the last good one.
+  void accept(double t_out_s) {
+    t = t_out_s;
+    std::copy_n(N_VGetArrayPointer(yy.get()), n, y.begin());
+    std::copy_n(N_VGetArrayPointer(yyp.get()), n, yp.begin());
+  }
+
   IntegratorStats current_stats() const {
     long steps = 0, res = 0, jacs = 0, nli = 0, etf = 0, res_dq = 0;
     IntegratorStats s = base_stats;
@@ -226,21 +248,9 @@ void IdaIntegrator::advance_to(double t_out_s) {
   double t_reached = w.t;
   const int flag = IDASolve(w.ida.get(), t_out_s, &t_reached, w.yy.get(), w.yyp.get(), IDA_NORMAL);
   if (flag < 0 || w.callback_error) {
-    std::string message = "IDASolve failed at t = " + format_time(t_reached) + " s: " + flag_name(flag);
-    if (w.callback_error) message += ": model evaluation failed: " + describe(w.callback_error);
-    if (!w.last_error_message.empty()) message += ": " + w.last_error_message;
-    // Back to the last good state, so that the integrator can be used again.
-    const double first = w.t + std::max(1e-9, std::abs(t_out_s - w.t));
-    try {
-      w.start(/*restart=*/true, first);
-    } catch (const SolverError&) {
-      // The last good state was consistent; a failure to restart there leaves it in y() and yp().
-    }
-    throw SolverError(message, t_reached, flag);
+    w.fail("IDASolve failed at t = " + format_time(t_reached) + " s: " + flag_name(flag), t_reached, flag, t_out_s);
   }
-  w.t = t_out_s;
-  std::copy_n(N_VGetArrayPointer(w.yy.get()), w.n, w.y.begin());
-  std::copy_n(N_VGetArrayPointer(w.yyp.get()), w.n, w.yp.begin());
+  w.accept(t_out_s);
 }
 
 void IdaIntegrator::interpolate_to(double t_out_s, double stop_s, double first_output_s) {
@@ -259,19 +269,7 @@ void IdaIntegrator::interpolate_to(double t_out_s, double stop_s, double first_o
   w.check(IDAGetCurrentTime(mem, &t_internal), "IDAGetCurrentTime");
   w.callback_error = nullptr;
   w.last_error_message.clear();
-  auto fail = [&](const std::string& what, double t_reached, int flag) {
-    std::string message = what;
-    if (w.callback_error) message += ": model evaluation failed: " + describe(w.callback_error);
-    if (!w.last_error_message.empty()) message += ": " + w.last_error_message;
-    // Back to the last good state, so that the integrator can be used again.
-    const double first = w.t + std::max(1e-9, std::abs(t_out_s - w.t));
-    try {
-      w.start(/*restart=*/true, first);
-    } catch (const SolverError&) {
-      // The last good state was consistent; a failure to restart there leaves it in y() and yp().
-    }
-    throw SolverError(message, t_reached, flag);
-  };
+  auto fail = [&](std::string message, double t_reached, int flag) { w.fail(std::move(message), t_reached, flag, t_out_s); };
   if (t_internal < t_out_s) w.check(IDASetStopTime(mem, stop_s), "IDASetStopTime");
   // IDA sizes its first step by the distance to the tout of its first call.
   if (!(first_output_s > w.t)) first_output_s = t_out_s;
@@ -303,9 +301,7 @@ void IdaIntegrator::interpolate_to(double t_out_s, double stop_s, double first_o
     fail("IDASolve reported success at t = " + format_time(t_out_s) + " s but the state is not finite", t_out_s,
          IDA_ILL_INPUT);
   }
-  w.t = t_out_s;
-  std::copy_n(y_out, w.n, w.y.begin());
-  std::copy_n(N_VGetArrayPointer(w.yyp.get()), w.n, w.yp.begin());
+  w.accept(t_out_s);
 }
 
 void IdaIntegrator::reinit(double first_output_s) { impl_->start(/*restart=*/true, first_output_s); }
