@@ -45,6 +45,7 @@ def bits(values):
 class TwomrSimHdf5(unittest.TestCase):
     def setUp(self):
         self.dir = tempfile.TemporaryDirectory()
+        self.json_results = {}
 
     def tearDown(self):
         self.dir.cleanup()
@@ -52,18 +53,25 @@ class TwomrSimHdf5(unittest.TestCase):
     def path(self, name):
         return os.path.join(self.dir.name, name)
 
-    def run_both(self, scenario, *h5_options):
-        out_json, out_h5 = self.path("r.json"), self.path("r.h5")
-        for out, extra in ((out_json, []), (out_h5, list(h5_options))):
-            p = run("run", scenario, "--out", out, *extra)
-            self.assertEqual(p.returncode, 0, p.stderr.decode())
-            self.assertEqual(p.stdout, b"")
-        with open(out_json) as f:
-            return json.load(f), out_h5
+    def run_to(self, scenario, out, *options):
+        p = run("run", scenario, "--out", out, *options)
+        self.assertEqual(p.returncode, 0, p.stderr.decode())
+        self.assertEqual(p.stdout, b"")
+
+    def json_result(self, scenario):
+        """The JSON result of a scenario, run once for all the layouts compared with it."""
+        if scenario not in self.json_results:
+            out_json = self.path("r.json")
+            self.run_to(scenario, out_json)
+            with open(out_json) as f:
+                self.json_results[scenario] = json.load(f)
+        return self.json_results[scenario]
 
     def check_against_json(self, scenario, layout):
         extra = [] if layout is None else ["--h5-layout", layout]
-        expected, out_h5 = self.run_both(scenario, *extra)
+        expected = self.json_result(scenario)
+        out_h5 = self.path("r.h5")
+        self.run_to(scenario, out_h5, *extra)
         with open(scenario) as f:
             spec = json.load(f)
         with h5py.File(out_h5, "r") as f:
@@ -152,7 +160,8 @@ class TwomrSimHdf5(unittest.TestCase):
                 self.check_units(layout, per_trajectory)
 
     def check_units(self, layout, trajectory_sets):
-        _, out_h5 = self.run_both(os.path.join(SCENARIOS, "multi-robot.json"), "--h5-layout", layout)
+        out_h5 = self.path("r.h5")
+        self.run_to(os.path.join(SCENARIOS, "multi-robot.json"), out_h5, "--h5-layout", layout)
         with h5py.File(out_h5, "r") as f:
             numeric = []
             f.visititems(lambda name, obj: numeric.append(name)
