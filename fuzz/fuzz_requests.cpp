@@ -92,9 +92,16 @@ void validate(Method method, const nlohmann::json& params, const tp::RequestLimi
     case Method::model_presets:
     case Method::sim_list: tp::parse_no_params(params); break;
     case Method::model_describe: (void)tp::parse_model_describe(params); break;
-    case Method::sim_create: build_simulation(tp::parse_sim_create(params, limits).config); break;
+    case Method::sim_create: {
+      tp::SimCreateParams created = tp::parse_sim_create(params, limits);
+      // From a snapshot, the server builds the simulation from its log's config, then replays.
+      build_simulation(created.snapshot ? created.snapshot->log.config() : std::move(created.config));
+      break;
+    }
     case Method::sim_destroy:
-    case Method::sim_pause: (void)tp::parse_sim_ref(params); break;
+    case Method::sim_pause:
+    case Method::sim_snapshot: (void)tp::parse_sim_ref(params); break;
+    case Method::sim_fork: (void)tp::parse_sim_fork(params); break;
     case Method::sim_command: (void)tp::parse_sim_command(params); break;
     case Method::sim_step: (void)tp::parse_sim_step(params, limits); break;
     case Method::sim_run: (void)tp::parse_sim_run(params); break;

@@ -7,6 +7,7 @@
 #include <variant>
 #include <vector>
 
+#include "twomr/protocol/bondgraph_requests.hpp"
 #include "twomr/protocol/framing.hpp"
 #include "twomr/protocol/jsonrpc.hpp"
 #include "twomr/protocol/requests.hpp"
@@ -55,6 +56,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     try_parse([&] { parse_sim_subscribe(params); });
     try_parse([&] { parse_sim_unsubscribe(params); });
     try_parse([&] { parse_scenario_run(params, limits); });
+    try_parse([&] { parse_sim_fork(params); });
+    try_parse([&] { parse_bondgraph_simulate(params, limits); });
     (void)serialize_result(std::get<Request>(entry).id.value_or(nullptr), params);
   }
   return 0;
