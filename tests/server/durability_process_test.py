@@ -81,11 +81,14 @@ class SigkillTest(unittest.TestCase):
                     for _ in range(2):
                         sim = client.sim_create(robots=ROBOTS, sample_dt=0.01, checkpoint_interval=0.5)["sim"]
                         last_t[sim], states[sim] = 0.0, []
+                # The kill comes at a random moment after the fourth acknowledged request, so that
+                # every cycle is killed in the middle of work however loaded the machine is.
                 killer = threading.Timer(rng.uniform(0.15, 0.9), server.proc.send_signal, [signal.SIGKILL])
-                killer.start()
                 try:
-                    acknowledged = self.drive_until_killed(client, rng, last_t, states)
+                    acknowledged = self.drive_until_killed(client, rng, last_t, states, killer)
                 finally:
+                    if not killer.is_alive() and not killer.finished.is_set():
+                        killer.start()
                     killer.join()
                     client.close()
                     report = server.kill()
@@ -95,11 +98,13 @@ class SigkillTest(unittest.TestCase):
         finally:
             shutil.rmtree(state_dir, ignore_errors=True)
 
-    def drive_until_killed(self, client, rng, last_t, states):
+    def drive_until_killed(self, client, rng, last_t, states, killer):
         sims = sorted(last_t)
         acknowledged = 0
         try:
             while True:
+                if acknowledged == 4:
+                    killer.start()
                 acknowledged += 1
                 sim = rng.choice(sims)
                 t = client.sim_command(sim, "bg", torque=[rng.uniform(-1, 1) for _ in range(3)])["t"]
