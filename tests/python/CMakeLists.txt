@@ -42,8 +42,10 @@ foreach(suite module threads errors install example sweep state_columns bondgrap
     COMMAND ${TWOMR_PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider
             ${CMAKE_CURRENT_SOURCE_DIR}/test_${suite}.py)
   set_tests_properties(python.${suite} PROPERTIES
-    ENVIRONMENT "${twomr_python_test_env}" TIMEOUT 120 LABELS python)
+    ENVIRONMENT "${twomr_python_test_env}" TIMEOUT 300 LABELS python)
 endforeach()
+# The timeouts only catch a hang: python.module takes about 60 s alone and twice that at a load
+# of 20 (it timed out at 120 s there).
 # python.sweep starts Dask processes (a scheduler, workers, a LocalCluster), slow to import on a
 # loaded machine and slower under the sanitizer.
 set_tests_properties(python.sweep PROPERTIES TIMEOUT 400)
