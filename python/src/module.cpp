@@ -238,11 +238,11 @@ render::RenderRequest render_request(int width, int height, py::handle robots, p
   return request;
 }
 
-py::bytes render_tracks(const render::RenderRequest& request, const std::vector<render::RobotTrack>& tracks) {
+py::bytes render_scene(const render::RenderRequest& request, const render::Scene& scene) {
   std::vector<std::uint8_t> png;
   {
     py::gil_scoped_release nogil;
-    png = renderer().render_png(request, tracks);
+    png = renderer().render_png(request, scene);
   }
   return py::bytes(reinterpret_cast<const char*>(png.data()), png.size());
 }
@@ -255,7 +255,7 @@ struct PyResult {
   py::dict trajectories;
   py::dict final;
   py::list events;  // [{t, robot, event, index?, with?}]
-  std::vector<render::RobotTrack> tracks;  // for render(), in the scenario's robot order
+  render::Scene scene;  // for render(): tracks in the scenario's robot order, and its world
   std::vector<std::string> ids;
 };
 
@@ -264,12 +264,12 @@ PyResult run_scenario_py(py::handle scenario_value, py::handle threads_value) {
   const sim::Scenario scenario = sim::parse_scenario(document);
   const std::size_t threads = read_threads(threads_value);
   ObservedRun run;
-  std::vector<render::RobotTrack> tracks;
+  render::Scene scene;
   {
     py::gil_scoped_release nogil;
     const std::unique_ptr<sim::ThreadPool> pool = make_pool(threads);
     run = run_observed(scenario, pool.get());
-    tracks = render::tracks_from(run.result.trajectories, scenario.config.robots);
+    scene = render::scene_from(run.result, scenario);
   }
   const sim::ScenarioResult& result = run.result;
   PyResult out;
@@ -280,7 +280,7 @@ PyResult run_scenario_py(py::handle scenario_value, py::handle threads_value) {
   }
   out.final = states_dict(result.final_states);
   out.events = events_list(result.events);
-  out.tracks = std::move(tracks);
+  out.scene = std::move(scene);
   for (const sim::RobotSpec& spec : scenario.config.robots) out.ids.push_back(spec.id);
   return out;
 }
@@ -434,9 +434,8 @@ class PySimulation {
     const render::RenderRequest request =
         render_request(width, height, robots, window, caption(title, name()), robot_ids());
     // The samples are copied under the mutex; the drawing happens off the simulation.
-    const std::vector<render::RobotTrack> tracks =
-        locked([](sim::Simulation& s) { return render::tracks_from(s); });
-    return render_tracks(request, tracks);
+    const render::Scene scene = locked([](sim::Simulation& s) { return render::scene_from(s); });
+    return render_scene(request, scene);
   }
 
   py::list events(double since) const {
@@ -616,8 +615,8 @@ final: {robot id: state dict}, with the members of the protocol's robot state: "
       .def(
           "render",
           [](const PyResult& r, int width, int height, py::handle robots, py::handle window, py::handle title) {
-            return render_tracks(render_request(width, height, robots, window, caption(title, r.name), r.ids),
-                                 r.tracks);
+            return render_scene(render_request(width, height, robots, window, caption(title, r.name), r.ids),
+                                r.scene);
           },
           "width"_a = 800, "height"_a = 800, py::kw_only(), "robots"_a = py::none(), "window"_a = py::none(),
           "title"_a = py::none(),

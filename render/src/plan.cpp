@@ -287,14 +287,18 @@ struct Box {
 };
 
 // The world rectangle that fits every selected sample and footprint, the odometry and the
-// waypoints of the selected robots and the whole world, with a margin.
+// waypoints of the selected robots and the whole world, with a margin. With a world, the odometry
+// is drawn (clipped at the plot's edge) but does not widen the view: wheels spinning against a
+// wall or another robot dead-reckon metres through it, which would shrink the arena the robots
+// really stay in to a corner of the picture.
 std::array<double, 4> FitWindow(std::span<const RobotTrack> tracks,
                                 const std::vector<std::size_t>& drawn, const World& world) {
   Box box;
   double extent_max = 0;
+  const bool fit_odometry = world.empty();
   for (std::size_t index : drawn) {
     const RobotTrack& t = tracks[index];
-    for (std::size_t k = 0; k < t.odometry_x_m.size(); ++k) box.add(t.odometry_x_m[k], t.odometry_y_m[k]);
+    for (std::size_t k = 0; fit_odometry && k < t.odometry_x_m.size(); ++k) box.add(t.odometry_x_m[k], t.odometry_y_m[k]);
     for (const Waypoint& w : t.waypoints) box.add(w.x_m, w.y_m);
     if (t.x_m.empty()) continue;
     for (std::size_t k = 0; k < t.x_m.size(); ++k) box.add(t.x_m[k], t.y_m[k]);

@@ -113,7 +113,7 @@ void run_scenario(ServerCore& core, protocol::ScenarioRunParams params, const Re
             std::vector<sim::Trajectory> trajectories;
             if (trajectory) trajectories = simulation.trajectories();
             std::string png;
-            if (picture) png = core.pictures.png(*picture, Pictures::tracks(simulation));
+            if (picture) png = core.pictures.png(*picture, Pictures::scene(simulation));
             std::optional<std::string> kept_id;
             if (kept_slot) kept_id = kept_slot->id();
             result = protocol::scenario_result(kept_id, simulation.name(), simulation.t(), simulation.states(),

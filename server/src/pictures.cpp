@@ -20,15 +20,13 @@ render::RenderOptions options_for(int max_image_px) {
 
 Pictures::Pictures(int max_image_px) : renderer_(options_for(max_image_px)) {}
 
-std::vector<render::RobotTrack> Pictures::tracks(const sim::Simulation& simulation) {
-  return render::tracks_from(simulation);
+render::Scene Pictures::scene(const sim::Simulation& simulation) { return render::scene_from(simulation); }
+
+std::string Pictures::png(const PictureRequest& request, const render::Scene& scene) const {
+  return draw(request, scene).png;
 }
 
-std::string Pictures::png(const PictureRequest& request, const std::vector<render::RobotTrack>& tracks) const {
-  return draw(request, tracks).png;
-}
-
-Picture Pictures::draw(const PictureRequest& request, const std::vector<render::RobotTrack>& tracks) const {
+Picture Pictures::draw(const PictureRequest& request, const render::Scene& scene) const {
   render::RenderRequest r;
   r.width_px = request.size.width_px;
   r.height_px = request.size.height_px;
@@ -41,7 +39,7 @@ Picture Pictures::draw(const PictureRequest& request, const std::vector<render::
   r.window_m = request.window_m;
   r.robots = request.robots;
   r.title = request.title;
-  const render::Image image = renderer_.render_image(r, tracks);
+  const render::Image image = renderer_.render_image(r, scene);
   std::vector<std::uint8_t> bytes;
   try {
     bytes = render::encode_png(image, renderer_.options().png);

@@ -1,5 +1,5 @@
 #pragma once
-// The bridge to twomr_render: a simulation's trajectories become RobotTracks (taken on the
+// The bridge to twomr_render: a simulation's trajectories and world become a Scene (taken on the
 // simulation's strand, so the picture shows one consistent moment), and the picture is drawn
 // wherever the caller likes (a worker, off the strand).
 #include <array>
@@ -31,12 +31,12 @@ struct Picture {
 class Pictures {
  public:
   explicit Pictures(int max_image_px);
-  // Every robot's samples so far, with its wheel geometry.
-  static std::vector<render::RobotTrack> tracks(const sim::Simulation& simulation);
+  // Every robot's samples so far, with its wheel geometry, and the world's walls and obstacles.
+  static render::Scene scene(const sim::Simulation& simulation);
   // PNG bytes; throws render::RenderError, which to_rpc_error (rpc_errors.hpp) answers (-32602, -32002,
   // -32006 or -32603).
-  std::string png(const PictureRequest& request, const std::vector<render::RobotTrack>& tracks) const;
-  Picture draw(const PictureRequest& request, const std::vector<render::RobotTrack>& tracks) const;
+  std::string png(const PictureRequest& request, const render::Scene& scene) const;
+  Picture draw(const PictureRequest& request, const render::Scene& scene) const;
 
  private:
   render::Renderer renderer_;

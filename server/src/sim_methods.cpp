@@ -222,10 +222,10 @@ void render(SimActor& actor, protocol::SimRenderParams params, Reply reply) {
     // to be done off the strand, so the simulation can go on meanwhile.
     ServerCore& core = actor.core();
     PictureRequest picture{params.size, params.robots, params.window_m, params.title.value_or(actor.name())};
-    asio::post(core.workers, [&core, picture = std::move(picture), tracks = Pictures::tracks(actor.simulation()),
+    asio::post(core.workers, [&core, picture = std::move(picture), scene = Pictures::scene(actor.simulation()),
                               reply]() {
       try {
-        const Picture drawn = core.pictures.draw(picture, tracks);
+        const Picture drawn = core.pictures.draw(picture, scene);
         reply.result(protocol::png_result(drawn.width_px, drawn.height_px, drawn.png));
       } catch (...) {
         reply.error(current_rpc_error());

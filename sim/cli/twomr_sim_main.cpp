@@ -325,7 +325,7 @@ int run(const Options& options) {
   }
 
   // With --png, the picture is checked before the run: its size and layout (with each robot at
-  // its start pose), the font, and the off-screen context, which loads libOSMesa. The context
+  // its start pose, in the scenario's world), the font, and the off-screen context, which loads libOSMesa. The context
   // is this thread's, so the picture after the run reuses it.
   std::optional<twomr::render::Renderer> renderer;
   twomr::render::RenderRequest request;
@@ -353,7 +353,7 @@ int run(const Options& options) {
         track.wheel_radius_m = params[i].rw;
         start_poses.push_back(std::move(track));
       }
-      renderer->layout(request, start_poses);
+      renderer->layout(request, twomr::render::Scene{std::move(start_poses), twomr::render::world_from(scenario.config.world)});
       renderer->prepare_thread();
     } catch (const twomr::render::RenderError& e) {
       return report_picture_error(e);
@@ -384,7 +384,7 @@ int run(const Options& options) {
   if (renderer) {
     try {
       const std::vector<std::uint8_t> png = renderer->render_png(
-          request, twomr::render::tracks_from(result.trajectories, scenario.config.robots));
+          request, twomr::render::scene_from(result, scenario));
       std::ofstream out(*options.png_path, std::ios::binary | std::ios::trunc);
       out.write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
       out.close();

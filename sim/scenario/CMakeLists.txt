@@ -4,6 +4,7 @@
 add_library(twomr_scenario
   src/bond_graph_run.cpp
   src/contact_islands.cpp
+  src/contact_times.cpp
   src/json.cpp
   src/sample_window.cpp
   src/sha256.cpp

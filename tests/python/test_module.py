@@ -3,6 +3,7 @@ Simulation API (commands, steps, states, trajectories, pictures) against run_sce
 
 import json
 import subprocess
+import sys
 import struct
 import zlib
 
@@ -10,8 +11,11 @@ import numpy as np
 import pytest
 
 import twomr
-from conftest import (SCENARIOS, assert_same_bits, assert_same_state, assert_same_trajectory,
+from conftest import (SCENARIOS, SOURCE_DIR, assert_same_bits, assert_same_state, assert_same_trajectory,
                       load_scenario)
+
+sys.path.insert(0, str(SOURCE_DIR / "tests" / "render"))
+from world_pixels import check_world_picture  # noqa: E402  (the render tests' pixel reader)
 
 STATE_VECTORS = ("pose", "velocity", "wheel_speed", "current", "slip", "odometry", "target")
 
@@ -193,6 +197,25 @@ def test_render_draws_pngs_like_twomr_sim(twomr_sim, tmp_path):
     simulation.step(2.0)
     assert simulation.render(320, 240) == picture
     assert png_size(simulation.render(64, 48, robots=["newton-euler"], window=[-1, -1, 1, 1], title="")) == (64, 48)
+
+
+@pytest.mark.parametrize("name", ["arena-swarm", "head-on"])
+def test_pictures_draw_the_world(name, twomr_sim, tmp_path):
+    """Simulation.render and Result.render show the arena's sides, the walls and the obstacles
+    where they are (tests/render/world_pixels.py), the same picture as twomr-sim's."""
+    scenario = load_scenario(next(p for p in SCENARIOS if p.stem == name))
+    scenario["duration"] = 1.0
+    result_picture = twomr.run_scenario(scenario).render(400, 400)
+    check_world_picture(result_picture, scenario["world"])
+    simulation = simulation_of(scenario)
+    simulation.step(1.0)
+    assert simulation.render(400, 400) == result_picture
+    path = tmp_path / "scenario.json"
+    path.write_text(json.dumps(scenario))
+    out = tmp_path / "picture.png"
+    subprocess.run([twomr_sim, "run", str(path), "--out", str(tmp_path / "r.json"), "--png", str(out),
+                    "--width", "400", "--height", "400"], check=True)
+    assert out.read_bytes() == result_picture
 
 
 def test_help_shows_the_docstrings():

@@ -2,6 +2,7 @@
 // Helpers shared by the renderer tests: scenes with known geometry and pixel comparisons.
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdlib>
 #include <string>
@@ -57,6 +58,98 @@ inline RobotTrack StraightTrack(std::string id, double x0, double y0, double x1,
 inline bool IsEmptyPixel(const Image& image, int x, int y) {
   return ColourDistance(image, x, y, style::background) <= 2 ||
          ColourDistance(image, x, y, style::grid) <= 2;
+}
+
+// The elements of `world` the picture does not show where the layout puts them: an arena side or a
+// wall with the wall colour (within a pixel) at fewer than `min_fraction` of its points every
+// 2 px, a disc or polygon whose rim does not, or whose inside (a ring at half the radius, the
+// points halfway from the centroid to the corners) does not show the obstacle fill there. A
+// fraction, because paths and footprints are drawn over the world. Names, "arena (left)" etc.
+inline std::vector<std::string> MissingWorld(const Image& image, const Layout& layout, const World& world,
+                                             double min_fraction = 0.9) {
+  std::vector<std::string> missing;
+  auto in_image = [&](std::array<double, 2> p) {
+    return p[0] >= 0 && p[1] >= 0 && p[0] < image.width_px && p[1] < image.height_px;
+  };
+  auto wall_at = [&](double x_m, double y_m) {
+    const auto p = layout.to_pixel(x_m, y_m);
+    return in_image(p) && NearestColourDistance(image, static_cast<int>(p[0]), static_cast<int>(p[1]), style::wall) <= 30;
+  };
+  auto fill_at = [&](double x_m, double y_m) {
+    const auto p = layout.to_pixel(x_m, y_m);
+    return in_image(p) && ColourDistance(image, static_cast<int>(p[0]), static_cast<int>(p[1]), style::obstacle) <= 3;
+  };
+  auto segment_shown = [&](std::array<double, 2> a, std::array<double, 2> b) {
+    const double length_px = std::hypot(b[0] - a[0], b[1] - a[1]) * layout.to_pixel.scale_px_per_m;
+    const int points = std::max(2, static_cast<int>(length_px / 2));
+    int shown = 0;
+    for (int k = 0; k < points; ++k) {
+      const double f = (k + 0.5) / points;
+      shown += wall_at(a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])) ? 1 : 0;
+    }
+    return shown >= min_fraction * points;
+  };
+  auto fraction_ok = [&](int shown, int points) { return shown >= min_fraction * points; };
+  if (world.arena_m) {
+    const auto [x0, y0, x1, y1] = *world.arena_m;
+    if (!segment_shown({x0, y0}, {x0, y1})) missing.push_back("arena (left)");
+    if (!segment_shown({x1, y0}, {x1, y1})) missing.push_back("arena (right)");
+    if (!segment_shown({x0, y0}, {x1, y0})) missing.push_back("arena (bottom)");
+    if (!segment_shown({x0, y1}, {x1, y1})) missing.push_back("arena (top)");
+  }
+  for (const WorldSegment& wall : world.walls) {
+    if (!segment_shown(wall.from_m, wall.to_m)) missing.push_back(wall.name);
+  }
+  constexpr double kTwoPi = 6.283185307179586;
+  for (const WorldDisc& disc : world.discs) {
+    int rim = 0, inside = 0;
+    constexpr int kPoints = 64;
+    for (int k = 0; k < kPoints; ++k) {
+      const double a = kTwoPi * k / kPoints;
+      rim += wall_at(disc.centre_m[0] + disc.radius_m * std::cos(a), disc.centre_m[1] + disc.radius_m * std::sin(a)) ? 1 : 0;
+      inside += fill_at(disc.centre_m[0] + 0.5 * disc.radius_m * std::cos(a),
+                        disc.centre_m[1] + 0.5 * disc.radius_m * std::sin(a)) ? 1 : 0;
+    }
+    if (!fraction_ok(rim, kPoints) || !fraction_ok(inside, kPoints)) missing.push_back(disc.name);
+  }
+  for (const WorldPolygon& polygon : world.polygons) {
+    std::array<double, 2> centroid{0, 0};
+    for (const auto& c : polygon.corners_m) {
+      centroid[0] += c[0] / static_cast<double>(polygon.corners_m.size());
+      centroid[1] += c[1] / static_cast<double>(polygon.corners_m.size());
+    }
+    bool shown = true;
+    int inside = 0;
+    for (std::size_t k = 0; k < polygon.corners_m.size(); ++k) {
+      const auto& a = polygon.corners_m[k];
+      const auto& b = polygon.corners_m[(k + 1) % polygon.corners_m.size()];
+      shown = shown && segment_shown(a, b);
+      inside += fill_at(0.5 * (centroid[0] + a[0]), 0.5 * (centroid[1] + a[1])) ? 1 : 0;
+    }
+    // The halfway points are inside for a convex polygon (the simulation's obstacles are).
+    if (!shown || !fraction_ok(inside, static_cast<int>(polygon.corners_m.size()))) missing.push_back(polygon.name);
+  }
+  return missing;
+}
+
+// Whether the layout's window holds every element of the world.
+inline bool WindowHoldsWorld(const Layout& layout, const World& world) {
+  const auto& w = layout.window_m;
+  auto holds = [&](double x, double y) { return x >= w[0] && x <= w[2] && y >= w[1] && y <= w[3]; };
+  bool all = true;
+  if (world.arena_m) {
+    const auto [x0, y0, x1, y1] = *world.arena_m;
+    all = all && holds(x0, y0) && holds(x1, y1);
+  }
+  for (const WorldSegment& wall : world.walls) all = all && holds(wall.from_m[0], wall.from_m[1]) && holds(wall.to_m[0], wall.to_m[1]);
+  for (const WorldDisc& d : world.discs) {
+    all = all && holds(d.centre_m[0] - d.radius_m, d.centre_m[1] - d.radius_m) &&
+          holds(d.centre_m[0] + d.radius_m, d.centre_m[1] + d.radius_m);
+  }
+  for (const WorldPolygon& p : world.polygons) {
+    for (const auto& c : p.corners_m) all = all && holds(c[0], c[1]);
+  }
+  return all;
 }
 
 }  // namespace twomr::render::testing

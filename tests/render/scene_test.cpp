@@ -159,6 +159,38 @@ TEST(Scene, WorldIsDrawnUnderThePathsAndTheFittedViewHoldsIt) {
   EXPECT_LE(ColourDistance(image2, p[0], p[1], robot_colour(0)), 40);
 }
 
+// Wheels spinning against a wall dead-reckon far through it: with a world the view stays on the
+// world and the paths, the odometry drawn up to the plot's edge; without one it is fitted too.
+TEST(Scene, WithAWorldTheOdometryDoesNotWidenTheView) {
+  const Renderer renderer;
+  Scene scene;
+  RobotTrack t = StraightTrack("r1", 1.0, 0.0, 1.5, 0.5);
+  // The robot believes it drove 30 m along y = 0.
+  for (std::size_t k = 0; k < t.x_m.size(); ++k) {
+    t.odometry_x_m.push_back(1.0 + 30.0 * static_cast<double>(k) / static_cast<double>(t.x_m.size() - 1));
+    t.odometry_y_m.push_back(0.0);
+  }
+  scene.tracks.push_back(t);
+  scene.world = SampleWorld();
+  const RenderRequest request;
+  const Layout layout = renderer.layout(request, scene);
+  EXPECT_LT(layout.window_m[2], 3.5) << "the arena ends at x = 3 m";
+  EXPECT_TRUE(testing::WindowHoldsWorld(layout, scene.world));
+  const Image image = decode_png(renderer.render_png(request, scene));
+  // Beyond the arena's side the odometry runs dashed to the plot's edge.
+  int on = 0, total = 0;
+  for (double x = 3.1; x < layout.window_m[2] - 0.02; x += 0.002) {
+    const auto p = PixelOf(layout, x, 0.0);
+    ++total;
+    on += ColourDistance(image, p[0], p[1], robot_colour(0)) <= 40 ? 1 : 0;
+  }
+  ASSERT_GT(total, 50);
+  EXPECT_GT(on, total / 3);
+  Scene bare = scene;
+  bare.world = World{};
+  EXPECT_GE(renderer.layout(request, bare).window_m[2], 31.0);
+}
+
 // Robots whose paths cut across every corner of the view and across it, so no corner is free;
 // the paths have few samples, so that their segments, not their samples, cross the corners
 // (the octagon's corners are 0.7 m from the view's).

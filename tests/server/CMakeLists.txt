@@ -12,8 +12,9 @@ add_executable(twomr_server_tests
   robustness_test.cpp
   timing_test.cpp
   window_test.cpp)
-target_link_libraries(twomr_server_tests PRIVATE twomr_server twomr_scenario twomr_render GTest::gtest_main)
-target_include_directories(twomr_server_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(twomr_server_tests PRIVATE twomr_server twomr_scenario twomr_render twomr_scene GTest::gtest_main)
+# render_test.cpp checks pictures with the render tests' pixel helpers (tests/render).
+target_include_directories(twomr_server_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/tests/render)
 target_compile_definitions(twomr_server_tests PRIVATE
   TWOMR_SERVER_EXE="$<TARGET_FILE:twomr-server>" TWOMR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(twomr_server_tests twomr-server)

@@ -1,10 +1,15 @@
-// sim.render and scenario.run's picture: real PNGs of the real trajectories.
+// sim.render and scenario.run's picture: real PNGs of the real trajectories, and of the world
+// they ran in (the walls and obstacles where the same scene's layout puts them).
 #include "server_test_util.hpp"
 
 #include <cstdint>
+#include <fstream>
 
+#include "render_test_util.hpp"
 #include "twomr/render/png.hpp"
 #include "twomr/render/renderer.hpp"
+#include "twomr/scenario/json.hpp"
+#include "twomr/scene/tracks.hpp"
 
 namespace twomr::server::testing {
 namespace {
@@ -154,6 +159,50 @@ TEST_F(Render, TitleAndOneGivenSide) {
   const render::Image one_side = render::decode_png(base64_decode(sized.at("png")));
   EXPECT_EQ(one_side.height_px, 300);
   EXPECT_NE(one_side.width_px, 300);
+}
+
+json load_scenario(const std::string& name) {
+  std::ifstream in(std::string(TWOMR_SOURCE_DIR) + "/scenarios/" + name + ".json");
+  if (!in) throw std::runtime_error("cannot open scenario " + name);
+  return json::parse(in);
+}
+
+// The server's picture against the layout of the same scene drawn here: the world's elements are
+// where that layout puts them, and the fitted view holds them all.
+void ExpectWorldDrawn(const render::Image& image, const render::Scene& scene, const std::string& title, int size_px) {
+  render::RenderRequest request;
+  request.width_px = request.height_px = size_px;
+  request.title = title;
+  const render::Layout layout = render::Renderer().layout(request, scene);
+  ASSERT_EQ(image.width_px, layout.width_px);
+  EXPECT_TRUE(render::testing::WindowHoldsWorld(layout, scene.world));
+  EXPECT_EQ(render::testing::MissingWorld(image, layout, scene.world), std::vector<std::string>{});
+}
+
+TEST_F(Render, SimRenderAndScenarioRunDrawTheWorld) {
+  auto c = connect();
+  // sim.create with the arena swarm's robots and world, a few samples on.
+  json arena = load_scenario("arena-swarm");
+  arena.erase("duration");
+  arena.erase("description");
+  const std::string sim = sim_of(c->result("sim.create", arena));
+  c->result("sim.step", {{"sim", sim}, {"dt", 0.1}});
+  const json picture = c->result("sim.render", {{"sim", sim}, {"width", 600}, {"height", 600}});
+  sim::Simulation here(sim::parse_simulation_config(arena));
+  here.advance_to(0.1);
+  const render::Scene arena_scene = render::scene_from(here);
+  ASSERT_FALSE(arena_scene.world.empty());
+  ExpectWorldDrawn(render::decode_png(base64_decode(picture.at("png"))), arena_scene, here.name(), 600);
+
+  // scenario.run of the head-on corridor with a picture.
+  json head_on = load_scenario("head-on");
+  head_on["duration"] = 0.5;
+  const json run = c->result("scenario.run", {{"scenario", head_on}, {"render", {{"width", 500}, {"height", 500}}},
+                                              {"trajectory", false}});
+  const sim::Scenario scenario = sim::parse_scenario(head_on);
+  const render::Scene corridor = render::scene_from(sim::run_scenario(scenario), scenario);
+  ASSERT_EQ(corridor.world.walls.size(), 2u);
+  ExpectWorldDrawn(render::decode_png(base64_decode(run.at("png"))), corridor, scenario.config.name, 500);
 }
 
 }  // namespace

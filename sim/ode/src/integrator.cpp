@@ -77,6 +77,9 @@ struct Integrator::Impl {
 
   kernels::DenseLuState lu_state;  // linear_solver's pivots (fixed-size kernels): declared first, so it outlives it
   long budget_steps = 0;  // steps counted against options.max_num_steps since the last reset
+  StepObserver* observer = nullptr;  // not owned
+  const Integrator* owner = nullptr;  // the Integrator this is the state of, for the observer
+  const kernels::FixedSizeKernels* fixed = nullptr;  // the vector kernels of y, if any
 
   // Creation order; members are destroyed in reverse, so CVODE memory goes first, the context last.
   ContextPtr context;
@@ -85,6 +88,7 @@ struct Integrator::Impl {
   MatrixPtr matrix;
   LinearSolverPtr linear_solver;
   CvodePtr cvode;
+  VectorPtr dense;  // dense_state's output, made with the first observer
 
   std::span<double> view(N_Vector v) const { return {N_VGetArrayPointer(v), n}; }
 
@@ -177,6 +181,7 @@ struct Integrator::Impl {
     last_error_message.clear();
     check(CVodeReInit(cvode.get(), t, y.get()), "CVodeReInit");
     ++base_stats.reinits;
+    if (observer != nullptr) observer->on_restart(t, x);
   }
 };
 
@@ -225,6 +230,8 @@ Integrator::Integrator(OdeSystem& system, double t0_s, std::span<const double> x
   s.context.reset(context);
 
   const kernels::FixedSizeKernels* fixed = kernels.for_size(s.n);
+  s.owner = this;
+  s.fixed = fixed;
   s.y.reset(N_VNew_Serial(length, context));
   s.check_pointer(s.y.get(), "N_VNew_Serial");
   if (fixed != nullptr) fixed->use_vector_ops(s.y.get());
@@ -271,6 +278,29 @@ Integrator::Integrator(OdeSystem& system, double t0_s, std::span<const double> x
 }
 
 Integrator::~Integrator() = default;
+
+void Integrator::set_step_observer(StepObserver* observer) {
+  Impl& s = *impl_;
+  if (observer != nullptr && !s.dense) {
+    s.dense.reset(N_VNew_Serial(static_cast<sunindextype>(s.n), s.context.get()));
+    s.check_pointer(s.dense.get(), "N_VNew_Serial");
+    if (s.fixed != nullptr) s.fixed->use_vector_ops(s.dense.get());
+  }
+  s.observer = observer;
+  if (observer != nullptr) observer->on_restart(s.t, s.x);
+}
+
+void Integrator::dense_state(double t_s, std::span<double> out) const {
+  const Impl& s = *impl_;
+  if (out.size() != s.n) throw std::invalid_argument("Integrator::dense_state: wrong state size");
+  if (!s.dense) throw std::logic_error("Integrator::dense_state: no step observer");
+  const int flag = CVodeGetDky(s.cvode.get(), t_s, 0, s.dense.get());
+  if (flag < 0) {
+    throw SolverError("CVodeGetDky failed at t = " + format_time(t_s) + " s: " + flag_name(flag), t_s, flag);
+  }
+  const std::span<const double> values = s.view(s.dense.get());
+  std::copy(values.begin(), values.end(), out.begin());
+}
 
 void Integrator::advance_to(double t_out_s) {
   impl_->budget_steps = 0;
@@ -347,6 +377,7 @@ void Integrator::Impl::integrate(const char* caller, double t_out_s, double stop
       restart();
       throw SolverError(message, std::min<double>(t_reached, t_out_s), CV_UNRECOGNIZED_ERR);
     }
+    if (observer != nullptr) observer->on_step(*owner, t_reached - h_last, t_reached);
     if (flag == CV_TSTOP_RETURN) break;
   }
   // At a stop CVODE's own time may differ from it by round-off; the output is the stop itself.

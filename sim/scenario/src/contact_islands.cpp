@@ -198,6 +198,8 @@ void regroup(ContactIslands& contact, std::span<RobotModel* const> models, std::
     options.max_step_s = options.max_step_s > 0 ? std::min(options.max_step_s, step) : step;
     island.integrator = std::make_unique<Integrator>(*island.system, t_s, island.system->join(member_states, 0.0),
                                                      ValidSolverOptions::check(options));
+    island.crossings = std::make_unique<ContactCrossings>(contact.world, *island.system, solver.get());
+    island.integrator->set_step_observer(island.crossings.get());
     next.push_back(std::move(island));
   }
   // Islands not kept are gone: their members' own integrators hold their states at t_s already,
@@ -215,7 +217,7 @@ void regroup(ContactIslands& contact, std::span<RobotModel* const> models, std::
 }
 
 std::vector<ContactChange> contact_changes(ContactIslands& contact, const Island& island, std::span<const double> x,
-                                           const std::vector<std::string>& ids) {
+                                           const std::vector<std::string>& ids, double t_before_s, double t_s) {
   const std::size_t members = island.members.size();
   std::vector<std::vector<std::size_t>> robots(members);
   std::vector<std::vector<std::string>> elements(members);
@@ -228,15 +230,18 @@ std::vector<ContactChange> contact_changes(ContactIslands& contact, const Island
     }
   }
   std::vector<ContactChange> changes;
-  auto compare = [&](std::size_t robot, auto& before, auto& now, auto&& name) {
+  // `when(key, touching)`: the time of the change, from the overlap function of the member and key.
+  auto compare = [&](std::size_t robot, auto& before, auto& now, auto&& name, auto&& when) {
     std::sort(now.begin(), now.end());
     now.erase(std::unique(now.begin(), now.end()), now.end());
     std::size_t a = 0, b = 0;
     while (a < before.size() || b < now.size()) {
       if (b == now.size() || (a < before.size() && before[a] < now[b])) {
-        changes.push_back({robot, "separated", name(before[a++])});
+        changes.push_back({robot, "separated", name(before[a]), when(before[a], false)});
+        ++a;
       } else if (a == before.size() || now[b] < before[a]) {
-        changes.push_back({robot, "contact", name(now[b++])});
+        changes.push_back({robot, "contact", name(now[b]), when(now[b], true)});
+        ++b;
       } else {
         ++a;
         ++b;
@@ -244,11 +249,26 @@ std::vector<ContactChange> contact_changes(ContactIslands& contact, const Island
     }
     before = std::move(now);
   };
+  const ContactCrossings& crossings = *island.crossings;
   for (std::size_t m = 0; m < members; ++m) {
     const std::size_t robot = island.members[m];
-    compare(robot, contact.touching_robots[robot], robots[m], [&](std::size_t other) { return ids[other]; });
-    compare(robot, contact.touching_elements[robot], elements[m], [](const std::string& name) { return name; });
+    // A robot it touched at the last sample may have been in another island then, but not now:
+    // they were apart by the grouping rule's reach, so never touched since. Members only here.
+    auto robot_time = [&](std::size_t other, bool touching) {
+      const auto it = std::lower_bound(island.members.begin(), island.members.end(), other);
+      if (it == island.members.end() || *it != other) return t_s;
+      const auto other_member = static_cast<std::size_t>(it - island.members.begin());
+      return crossings.crossing_time(crossings.pair_function(m, other_member), touching, t_before_s, t_s);
+    };
+    auto element_time = [&](const std::string& name, bool touching) {
+      const std::optional<std::size_t> f = crossings.element_function(m, name);
+      return f ? crossings.crossing_time(*f, touching, t_before_s, t_s) : t_s;
+    };
+    compare(robot, contact.touching_robots[robot], robots[m], [&](std::size_t other) { return ids[other]; }, robot_time);
+    compare(robot, contact.touching_elements[robot], elements[m], [](const std::string& name) { return name; },
+            element_time);
   }
+  island.crossings->forget_until(t_s);
   return changes;
 }
 

@@ -20,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "contact_times.hpp"
 #include "twomr/ode/integrator.hpp"
 #include "twomr/robot/contact.hpp"
 #include "twomr/robot/world.hpp"
@@ -38,12 +39,14 @@ constexpr std::int64_t kQuietSamples = 32;
 struct Island {
   std::vector<std::size_t> members;  // robot indices, ascending
   std::unique_ptr<ContactIsland> system;
-  std::unique_ptr<Integrator> integrator;  // destroyed before the system it integrates
+  std::unique_ptr<ContactCrossings> crossings;  // watches the integrator's steps for contact times
+  std::unique_ptr<Integrator> integrator;  // destroyed before what it integrates and what watches it
   Island() = default;
   Island(Island&&) = default;
   Island& operator=(Island&&) = default;
   ~Island() {
     integrator.reset();
+    crossings.reset();
     system.reset();
   }
 };
@@ -64,17 +67,20 @@ struct ContactIslands {
 };
 
 // A contact begun or ended: "contact" or "separated", for `robot`, with the other robot's id or the
-// element's name.
+// element's name, at the time the overlap crossed zero (contact_times.hpp).
 struct ContactChange {
   std::size_t robot = 0;
   std::string event;
   std::string with;
+  double t_s = 0;
 };
 
-// What changed in the island's members' contacts at the state x of a sample, against their last
-// sample; updates the members' touching sets. In member order, robots before elements, each sorted.
+// What changed in the island's members' contacts at the state x of the sample t_s, against their
+// last sample (t_before_s); updates the members' touching sets and forgets the island's crossings
+// up to t_s. In member order, robots before elements, each sorted; each change at the time its
+// overlap crossed zero in (t_before_s, t_s].
 std::vector<ContactChange> contact_changes(ContactIslands& contact, const Island& island, std::span<const double> x,
-                                           const std::vector<std::string>& ids);
+                                           const std::vector<std::string>& ids, double t_before_s, double t_s);
 
 // With a world, robots start apart: no two footprints overlap and none overlaps a wall, an obstacle
 // or an arena side. Throws InputError("robots[i].pose") naming the other robot or the element.

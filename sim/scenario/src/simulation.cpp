@@ -277,6 +277,7 @@ const std::string& Simulation::name() const { return config_.name; }
 double Simulation::t() const { return t_s_; }
 double Simulation::sample_dt() const { return config_.sample_dt_s; }
 const SolverOptions& Simulation::solver() const { return config_.solver; }
+const std::optional<World>& Simulation::world() const { return config_.world; }
 const std::vector<std::string>& Simulation::robot_ids() const { return ids_; }
 bool Simulation::has_robot(const std::string& id) const { return index_.count(id) != 0; }
 
@@ -515,8 +516,10 @@ void Simulation::advance_island(Island& island, std::int64_t k_first, std::int64
         if (config_.record_trajectory) r.record(t_k, r.model->observe_motion(t_k, state), true);
         ++r.chunk_samples;
       }
-      for (ContactChange& change : contact_changes(*contact_, island, x, ids_)) {
-        robots_[change.robot]->chunk_events.push_back(SimEvent{t_k, ids_[change.robot], change.event, {}, change.with});
+      const double t_before = static_cast<double>(k - 1) * config_.sample_dt_s;
+      for (ContactChange& change : contact_changes(*contact_, island, x, ids_, t_before, t_k)) {
+        robots_[change.robot]->chunk_events.push_back(
+            SimEvent{change.t_s, ids_[change.robot], change.event, {}, change.with});
       }
     }
     integrate_island_to(island, t_end_s);
@@ -599,18 +602,27 @@ void Simulation::advance_chunk(std::int64_t k_first, std::int64_t k_last, double
     if (robots_[i]->error && (!failed || robots_[i]->chunk_samples < robots_[*failed]->chunk_samples)) failed = i;
   }
   // Robot by robot in index order, then stably by time: the order never depends on the threads.
-  auto collect_events = [this](double up_to_s) {
-    std::vector<SimEvent> found;
+  // With a world, the events after the last sample wait for the next one (held_events_), which
+  // may find a contact that began before them.
+  auto collect_events = [this](double up_to_s, double held_after_s) {
+    std::vector<SimEvent> found = std::move(held_events_);
+    held_events_.clear();
     for (auto& robot : robots_) {
-      for (SimEvent& event : robot->chunk_events) {
-        if (event.t_s <= up_to_s) found.push_back(std::move(event));
-      }
+      for (SimEvent& event : robot->chunk_events) found.push_back(std::move(event));
       robot->chunk_events.clear();
     }
-    merge_events(std::move(found));
+    std::vector<SimEvent> now;
+    for (SimEvent& event : found) {
+      if (event.t_s > up_to_s) continue;
+      (event.t_s > held_after_s ? held_events_ : now).push_back(std::move(event));
+    }
+    merge_events(std::move(now));
   };
   if (!failed) {
-    collect_events(std::numeric_limits<double>::infinity());
+    const std::int64_t sample_now = k_last >= k_first ? k_last : last_sample_;
+    collect_events(std::numeric_limits<double>::infinity(),
+                   contact_ ? static_cast<double>(sample_now) * config_.sample_dt_s
+                            : std::numeric_limits<double>::infinity());
     if (k_last >= k_first) {
       last_sample_ = k_last;
       const double t_sample = static_cast<double>(last_sample_) * config_.sample_dt_s;
@@ -637,7 +649,7 @@ void Simulation::advance_chunk(std::int64_t k_first, std::int64_t k_last, double
   const std::int64_t reached = robots_[*failed]->chunk_samples;  // samples of this chunk all reached
   last_sample_ = k_first - 1 + reached;
   const double t_sample = static_cast<double>(last_sample_) * config_.sample_dt_s;
-  collect_events(t_sample);
+  collect_events(t_sample, t_sample);
   for (auto& robot : robots_) {
     const std::size_t size = robot->sample_state.size();
     if (reached > 0) {
@@ -818,6 +830,7 @@ void Simulation::restore(const SimulationCheckpoint& checkpoint) {
   t_s_ = checkpoint.t_s;
   last_sample_ = checkpoint.sample;
   events_.clear();
+  held_events_.clear();
 }
 
 void Simulation::on_checkpoint(std::function<void(const Simulation&)> listener) {

@@ -6,11 +6,14 @@ import json
 import os
 import struct
 import subprocess
+import sys
 import tempfile
 import unittest
 
 SIM = os.environ["TWOMR_SIM"]
 SCENARIOS = os.path.join(os.environ["TWOMR_SOURCE_DIR"], "scenarios")
+sys.path.insert(0, os.path.join(os.environ["TWOMR_SOURCE_DIR"], "tests", "render"))
+from world_pixels import check_world_picture  # noqa: E402  (the render tests' pixel reader)
 
 
 def run(*args):
@@ -55,6 +58,21 @@ class TwomrSimCli(unittest.TestCase):
         for trajectory in result["trajectories"]:
             self.assertEqual(len(trajectory["t"]), 201)  # 0, 0.01, ..., 2.0
         self.assertEqual(png_size(open(png, "rb").read()), (640, 480))
+
+    def test_pictures_draw_the_world(self):
+        # The arena's sides, the walls and the obstacles where they are, the whole world in view.
+        for name in ("arena-swarm", "head-on"):
+            with open(os.path.join(SCENARIOS, name + ".json"), encoding="utf-8") as handle:
+                scenario = json.load(handle)
+            scenario["duration"] = 1.0
+            path, png = self.path(name + ".json"), self.path(name + ".png")
+            with open(path, "w", encoding="utf-8") as handle:
+                json.dump(scenario, handle)
+            p = run("run", path, "--out", self.path(name + "-result.json"), "--png", png,
+                    "--width", "400", "--height", "400")
+            self.assertEqual(p.returncode, 0, p.stderr.decode())
+            with open(png, "rb") as handle:
+                check_world_picture(handle.read(), scenario["world"])
 
     def test_one_given_side_follows_the_scene_and_title_changes_the_picture(self):
         # paper-straight drives along -y: a tall scene, so a given width gives a taller picture

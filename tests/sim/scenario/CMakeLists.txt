@@ -1,4 +1,5 @@
 add_executable(twomr_scenario_tests
+  contact_events_test.cpp
   contact_simulation_test.cpp
   control_test.cpp
   json_test.cpp

@@ -84,6 +84,22 @@ struct IntegratorStats {
   std::int64_t reinits = 0;
 };
 
+class Integrator;
+
+// Sees every internal step CVODE takes, for whoever wants to know what happened between outputs
+// (the contact islands' event times). Observing reads CVODE's interpolating polynomial and
+// changes no number of the integration.
+class StepObserver {
+ public:
+  virtual ~StepObserver() = default;
+  // After a successful step from t_begin_s to t_end_s: inside it, integrator.dense_state gives
+  // the state anywhere in [t_begin_s, t_end_s]. Steps follow each other without gaps from a restart.
+  virtual void on_step(const Integrator& integrator, double t_begin_s, double t_end_s) = 0;
+  // The integration starts again at (t_s, x) (a reinit, a reset, the return to the last good
+  // state after a failure, or the observer being attached): steps go on from t_s.
+  virtual void on_restart(double t_s, std::span<const double> x) = 0;
+};
+
 class Integrator {
  public:
   // kernels: the fixed-size CVODE kernels to use if the system's state size is among them.
@@ -118,6 +134,13 @@ class Integrator {
   void reinit();
   // Replace the state (e.g. a restored snapshot) and restart at it.
   void reset(double t_s, std::span<const double> x);
+
+  // Calls the observer after every step and restart from now on (null: none); the observer must
+  // outlive the integrator or be detached first. Its on_restart hears the current (t, x) at once.
+  void set_step_observer(StepObserver* observer);
+  // The state at t_s from CVODE's interpolating polynomial of its last step (what interpolate_to
+  // gives there), t_s within that step: for a StepObserver's on_step. Throws SolverError outside it.
+  void dense_state(double t_s, std::span<double> out) const;
 
   double t() const;
   std::span<const double> x() const;

@@ -157,6 +157,7 @@ class Simulation {
   double t() const;               // current sim time (s)
   double sample_dt() const;
   const SolverOptions& solver() const;
+  const std::optional<World>& world() const;  // walls, obstacles and contact law, if any (checked)
   const std::vector<std::string>& robot_ids() const;
   bool has_robot(const std::string& id) const;
   // The spec the robot was created with (commands sorted); later command() calls are not in it.
@@ -258,6 +259,9 @@ class Simulation {
   std::int64_t checkpoint_every_ = 0;  // samples between checkpoints; 0: none
   std::function<void(const Simulation&)> checkpoint_listener_;
   std::vector<SimEvent> events_;  // in time order
+  // With a world, the events found after the last sample, until the next sample is reached: a
+  // contact found there may have begun before them, and events_ only ever grows at its end.
+  std::vector<SimEvent> held_events_;
 };
 
 // A scenario file (docs/protocol.md "Scenario"): a simulation config plus a duration.

@@ -1,6 +1,7 @@
 #pragma once
-// The one bridge from simulations to render's tracks, on the callers' side (twomr-server, twomr-sim,
-// the Python module), so that the render library stays free of simulation code.
+// The one bridge from simulations to render's scenes (tracks and world), on the callers' side
+// (twomr-server, twomr-sim, the Python module), so that the render library stays free of
+// simulation code. Callers draw scene_from(...), so a picture always shows the world it ran in.
 #include <optional>
 #include <stdexcept>
 #include <vector>
@@ -70,6 +71,38 @@ inline std::vector<RobotTrack> tracks_from(const sim::Simulation& simulation) {
     tracks.push_back(track_from(trajectory, simulation.robot_spec(trajectory.id), simulation.waypoints(trajectory.id)));
   }
   return tracks;
+}
+
+// The simulation's world as the renderer draws it: the arena's bounds, the walls, and each
+// obstacle as a disc or a polygon (sim::World has already checked every element).
+inline World world_from(const sim::World& world) {
+  World out;
+  out.arena_m = world.arena;
+  for (const sim::Wall& wall : world.walls) out.walls.push_back({wall.name, wall.from, wall.to});
+  for (const sim::Obstacle& obstacle : world.obstacles) {
+    if (obstacle.is_disc()) {
+      out.discs.push_back({obstacle.name, obstacle.center, obstacle.radius_m});
+    } else {
+      out.polygons.push_back({obstacle.name, obstacle.polygon});
+    }
+  }
+  return out;
+}
+
+inline World world_from(const std::optional<sim::World>& world) { return world ? world_from(*world) : World{}; }
+
+// A scenario's result: its tracks (trajectories and specs in the same order) and its world.
+inline Scene scene_from(const std::vector<sim::Trajectory>& trajectories, const sim::SimulationConfig& config) {
+  return Scene{tracks_from(trajectories, config.robots), world_from(config.world)};
+}
+
+inline Scene scene_from(const sim::ScenarioResult& result, const sim::Scenario& scenario) {
+  return scene_from(result.trajectories, scenario.config);
+}
+
+// A live simulation: its tracks so far and its world.
+inline Scene scene_from(const sim::Simulation& simulation) {
+  return Scene{tracks_from(simulation), world_from(simulation.world())};
 }
 
 }  // namespace twomr::render
