@@ -61,7 +61,7 @@ inline bool IsEmptyPixel(const Image& image, int x, int y) {
 }
 
 // The elements of `world` the picture does not show where the layout puts them: an arena side or a
-// wall with the wall colour (within a pixel) at fewer than `min_fraction` of its points every
+// wall with (at least half) the wall colour (within a pixel) at fewer than `min_fraction` of its points every
 // 2 px, a disc or polygon whose rim does not, or whose inside (a ring at half the radius, the
 // points halfway from the centroid to the corners) does not show the obstacle fill there. A
 // fraction, because paths and footprints are drawn over the world. Names, "arena (left)" etc.
@@ -73,7 +73,9 @@ inline std::vector<std::string> MissingWorld(const Image& image, const Layout& l
   };
   auto wall_at = [&](double x_m, double y_m) {
     const auto p = layout.to_pixel(x_m, y_m);
-    return in_image(p) && NearestColourDistance(image, static_cast<int>(p[0]), static_cast<int>(p[1]), style::wall) <= 30;
+    // 60: at least half covered by the wall colour, over the fill or the background (an outline
+    // 1.1 px wide at 600 px, anti-aliased, may cover no pixel fully).
+    return in_image(p) && NearestColourDistance(image, static_cast<int>(p[0]), static_cast<int>(p[1]), style::wall) <= 60;
   };
   auto fill_at = [&](double x_m, double y_m) {
     const auto p = layout.to_pixel(x_m, y_m);

@@ -134,6 +134,8 @@ def map_from_arena(image, arena):
     assert len(rows) == 2 and len(cols) == 2, f"arena sides: rows {rows}, columns {cols}"
     (top, _, _), (bottom, _, _) = rows
     (left, _, _), (right, _, _) = cols
+    # The view is fitted to the arena: its box fills much of the picture.
+    assert right - left >= 0.25 * image.width and bottom - top >= 0.25 * image.height, (rows, cols)
     x0, y0, x1, y1 = arena
     return WorldToPixel(x0, left, y0, bottom, (right - left) / (x1 - x0), (bottom - top) / (y1 - y0))
 
@@ -143,7 +145,9 @@ def map_from_walls(image, walls):
     with nothing drawn over them (their longest runs are the walls)."""
     rows = _lines(_runs(_wall_mask(image), True))
     assert len(rows) == 2, f"two walls: rows {rows}"
-    (top, start, length), (bottom, _, _) = rows
+    (top, start, length), (bottom, _, other_length) = rows
+    # The walls are equal and the view is fitted to them: long lines of one length.
+    assert length >= 0.25 * image.width and abs(length - other_length) <= 2, rows
     upper, lower = sorted(walls, key=lambda w: -w["from"][1])
     x_from, x_to = sorted([upper["from"][0], upper["to"][0]])
     scale_x = length / (x_to - x_from)
@@ -153,13 +157,14 @@ def map_from_walls(image, walls):
 
 def missing_world(image, to_pixel, world, min_fraction=0.9):
     """The names of the elements of `world` (a scenario's "world" JSON) the picture does not show
-    where to_pixel puts them: the wall colour along 90 % of each outline (within a pixel), the
+    where to_pixel puts them: the wall colour (at least half) along 90 % of each outline (within a pixel), the
     obstacle fill inside each obstacle."""
     missing = []
     scale = min(to_pixel.scale_x, to_pixel.scale_y)
 
     def wall_at(x, y):
-        return image.near(*to_pixel(x, y), WALL, 30, reach=1)
+        # 60: at least half covered by the wall colour (a thin anti-aliased outline), as MissingWorld.
+        return image.near(*to_pixel(x, y), WALL, 60, reach=1)
 
     def fill_at(x, y):
         return image.near(*to_pixel(x, y), OBSTACLE, 3)
