@@ -377,7 +377,8 @@ void Integrator::Impl::integrate(const char* caller, double t_out_s, double stop
       restart();
       throw SolverError(message, std::min<double>(t_reached, t_out_s), CV_UNRECOGNIZED_ERR);
     }
-    if (observer != nullptr) observer->on_step(*owner, t_reached - h_last, t_reached);
+    // In one-step mode CVODE leaves the step's end state in y.
+    if (observer != nullptr) observer->on_step(*owner, t_reached - h_last, t_reached, view(y.get()));
     if (flag == CV_TSTOP_RETURN) break;
   }
   // At a stop CVODE's own time may differ from it by round-off; the output is the stop itself.

@@ -67,6 +67,19 @@ double ContactCrossings::overlap(const Function& f) const {
   return deepest;
 }
 
+bool ContactCrossings::touches(const Function& f) const {
+  if (!f.other) return overlap(f) > 0;
+  // Every step asks this of every pair: without the square root, unless so near the boundary that
+  // round-off could make the two forms disagree (then as ContactIsland::touches computes it).
+  const Point2& a = centres_[f.member];
+  const Point2& b = centres_[*f.other];
+  const double reach = radii_m_[f.member] + radii_m_[*f.other];
+  const double dx = b[0] - a[0], dy = b[1] - a[1];
+  const double d2 = dx * dx + dy * dy, r2 = reach * reach;
+  if (std::abs(d2 - r2) > 1e-9 * r2) return d2 < r2;
+  return overlap(f) > 0;
+}
+
 double ContactCrossings::overlap_tolerance(const Function& f) const {
   auto centre_error = [&](std::size_t member) {
     const Point2& c = centres_[member];
@@ -106,13 +119,12 @@ double ContactCrossings::zero_in_step(const Integrator& integrator, const Functi
   return b;
 }
 
-void ContactCrossings::on_step(const Integrator& integrator, double t_begin_s, double t_end_s) {
-  integrator.dense_state(t_end_s, x_);
-  centres(x_);
+void ContactCrossings::on_step(const Integrator& integrator, double t_begin_s, double t_end_s,
+                               std::span<const double> x_end) {
+  centres(x_end);
   changed_.clear();
   for (std::size_t i = 0; i < functions_.size(); ++i) {
-    const char now = overlap(functions_[i]) > 0 ? 1 : 0;
-    if (now != touching_[i]) changed_.push_back(i);
+    if (touches(functions_[i]) != (touching_[i] != 0)) changed_.push_back(i);
   }
   // zero_in_step reuses the workspaces, so the changes are listed first.
   for (std::size_t i : changed_) {
@@ -124,7 +136,7 @@ void ContactCrossings::on_step(const Integrator& integrator, double t_begin_s, d
 void ContactCrossings::on_restart(double t_s, std::span<const double> x) {
   std::erase_if(crossings_, [&](const Crossing& c) { return c.t_s > t_s; });
   centres(x);
-  for (std::size_t i = 0; i < functions_.size(); ++i) touching_[i] = overlap(functions_[i]) > 0 ? 1 : 0;
+  for (std::size_t i = 0; i < functions_.size(); ++i) touching_[i] = touches(functions_[i]) ? 1 : 0;
 }
 
 double ContactCrossings::crossing_time(std::size_t f, bool touching, double t_from_s, double t_to_s) const {

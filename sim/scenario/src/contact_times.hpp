@@ -45,7 +45,7 @@ class ContactCrossings final : public StepObserver {
   // Drops the crossings at or before t_s (the sample just taken).
   void forget_until(double t_s);
 
-  void on_step(const Integrator& integrator, double t_begin_s, double t_end_s) override;
+  void on_step(const Integrator& integrator, double t_begin_s, double t_end_s, std::span<const double> x_end) override;
   void on_restart(double t_s, std::span<const double> x) override;
 
  private:
@@ -66,6 +66,7 @@ class ContactCrossings final : public StepObserver {
   // Every member's centre at the island state x, into centres_; overlap and its tolerance read them.
   void centres(std::span<const double> x);
   double overlap(const Function& f) const;
+  bool touches(const Function& f) const;  // overlap(f) > 0
   double overlap_tolerance(const Function& f) const;
   // The zero of f inside the step [t_begin_s, t_end_s] whose end has sign `touching`.
   double zero_in_step(const Integrator& integrator, const Function& f, bool touching, double t_begin_s,

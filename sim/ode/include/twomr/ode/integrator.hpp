@@ -92,9 +92,11 @@ class Integrator;
 class StepObserver {
  public:
   virtual ~StepObserver() = default;
-  // After a successful step from t_begin_s to t_end_s: inside it, integrator.dense_state gives
-  // the state anywhere in [t_begin_s, t_end_s]. Steps follow each other without gaps from a restart.
-  virtual void on_step(const Integrator& integrator, double t_begin_s, double t_end_s) = 0;
+  // After a successful step from t_begin_s to t_end_s, whose end state is x_end: inside the step,
+  // integrator.dense_state gives the state anywhere in [t_begin_s, t_end_s]. Steps follow each
+  // other without gaps from a restart.
+  virtual void on_step(const Integrator& integrator, double t_begin_s, double t_end_s,
+                       std::span<const double> x_end) = 0;
   // The integration starts again at (t_s, x) (a reinit, a reset, the return to the last good
   // state after a failure, or the observer being attached): steps go on from t_s.
   virtual void on_restart(double t_s, std::span<const double> x) = 0;
