@@ -1,10 +1,12 @@
 // The CVODE integrator against closed-form solutions, and its behaviour on failure.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <limits>
 #include <stdexcept>
+#include <vector>
 
 #include "twomr/core/errors.hpp"
 #include "twomr/ode/integrator.hpp"
@@ -238,6 +240,75 @@ TEST(Integrator, DenseOutputIsAccurateAndNeverCutsAStep) {
   Integrator stopped(stopped_system, 0.0, x0, options);
   for (int k = 1; k <= 500; ++k) stopped.advance_to(k * 0.01);
   EXPECT_GT(stopped.stats().steps, whole.stats().steps);
+}
+
+// Records what a StepObserver is told, and the state inside each step from dense_state.
+class StepLog : public StepObserver {
+ public:
+  void on_step(const Integrator& integrator, double t_begin_s, double t_end_s, std::span<const double> x_end) override {
+    steps.push_back({t_begin_s, t_end_s});
+    std::vector<double> at_end(x_end.size()), middle(x_end.size());
+    integrator.dense_state(t_end_s, at_end);
+    end_matches = end_matches && at_end[0] == x_end[0] && at_end[1] == x_end[1];
+    integrator.dense_state(0.5 * (t_begin_s + t_end_s), middle);
+    middles.push_back({0.5 * (t_begin_s + t_end_s), middle[0]});
+  }
+  void on_restart(double t_s, std::span<const double> x) override { restarts.push_back({t_s, x[0]}); }
+  std::vector<std::array<double, 2>> steps, middles, restarts;
+  bool end_matches = true;
+};
+
+TEST(Integrator, StepObserverSeesEveryStepAndChangesNoBit) {
+  // Every CVODE step, without gaps from a restart, its end state as dense output gives it, the
+  // polynomial inside it as accurate as any output; and the same bits as without an observer.
+  const SolverOptions options;
+  const double x0[] = {1.0, 0.0};
+  Oscillator watched_system(2.0), plain_system(2.0);
+  Integrator watched(watched_system, 0.0, x0, options), plain(plain_system, 0.0, x0, options);
+  StepLog log;
+  double x_at_restart = 0;
+  watched.set_step_observer(&log);
+  ASSERT_EQ(log.restarts.size(), 1u) << "told the state it starts from";
+  for (int k = 1; k <= 300; ++k) {
+    watched.interpolate_to(k * 0.01);
+    plain.interpolate_to(k * 0.01);
+    ASSERT_EQ(watched.x()[0], plain.x()[0]);
+    ASSERT_EQ(watched.x()[1], plain.x()[1]);
+    if (k == 150) {  // a restart: steps go on from its time
+      x_at_restart = watched.x()[0];
+      watched.reinit();
+      plain.reinit();
+    }
+  }
+  EXPECT_EQ(static_cast<std::int64_t>(log.steps.size()), watched.stats().steps);
+  EXPECT_EQ(watched.stats().steps, plain.stats().steps);
+  EXPECT_TRUE(log.end_matches);
+  ASSERT_EQ(log.restarts.size(), 2u);
+  EXPECT_EQ(log.restarts[1][0], 1.5);
+  EXPECT_EQ(log.restarts[1][1], x_at_restart);
+  // Each step begins where the last ended (to the round-off of end - h), but for the first after
+  // the restart, at its time.
+  double t = 0;
+  int jumps = 0;
+  for (const auto& [begin, end] : log.steps) {
+    if (std::abs(begin - t) > 1e-12) {
+      ++jumps;
+      EXPECT_NEAR(begin, 1.5, 1e-12);
+    }
+    EXPECT_GT(end, begin);
+    t = end;
+  }
+  EXPECT_EQ(jumps, 1);
+  EXPECT_GE(t, 3.0);
+  for (const auto& [when, x] : log.middles) {
+    EXPECT_NEAR(x, std::cos(2.0 * when), accumulated_bound(options, 1.0, watched.stats().steps + 1)) << "t = " << when;
+  }
+  // Outside the last step there is no polynomial to read.
+  std::vector<double> out(2);
+  EXPECT_THROW(watched.dense_state(0.0, out), SolverError);
+  watched.set_step_observer(nullptr);
+  watched.interpolate_to(3.1);
+  EXPECT_LT(static_cast<std::int64_t>(log.steps.size()), watched.stats().steps) << "detached";
 }
 
 TEST(Integrator, DenseOutputLandsOnItsStopAndNeverPassesIt) {
