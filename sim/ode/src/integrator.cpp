@@ -8,7 +8,8 @@
 //   CVODE's internal difference quotients.
 //   Tolerances: scalar rtol, per-state atol_i = atol * system.atol_scale(i) (CVodeSVtolerances).
 //   Output: one step per CVode call (CV_ONE_STEP) until CVODE's time reaches the output time, then
-//   CVODE's interpolating polynomial (CVodeGetDky) there. advance_to sets the output time as the
+//   CVODE's interpolating polynomial there (CVodeGetDky's sum, evaluated here once CVodeGetDky has
+//   shown where the Nordsieck vectors are, or CVodeGetDky itself: DenseOutput). advance_to sets the output time as the
 //   stop time, so the state is at exactly that time; interpolate_to stops only where its caller
 //   asks (Simulation never does), so outputs never cut a step.
 //
@@ -25,6 +26,7 @@
 #include <sunmatrix/sunmatrix_dense.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdlib>
 #include <exception>
@@ -49,6 +51,63 @@ using sundials::MatrixPtr;
 using sundials::VectorPtr;
 using CvodePtr = std::unique_ptr<void, CvodeDeleter>;
 
+constexpr int kMaxBdfOrder = 5;  // CVODE's largest BDF order (and its default)
+
+// CVodeGetDky's sum at derivative 0, as every N_VLinearCombination of SUNDIALS and twomr does it
+// (z = c0 X0, then z = ci Xi + z, vector after vector): the same products and sums in the same
+// order for each entry, so any subset of entries, or all, gives the bits CVodeGetDky gives.
+// Entry by entry with the number of vectors fixed, so that the sum stays in a register and the
+// loop over entries vectorises; z is none of the X (CVodeGetDky's output is never one of zn).
+template <int Nvec>
+void combine_fixed(const double* c, const double* const* X, double* __restrict z, std::size_t n) {
+  std::array<const double*, Nvec> x{};
+  std::array<double, Nvec> a{};
+  for (int k = 0; k < Nvec; ++k) {
+    x[static_cast<std::size_t>(k)] = X[k];
+    a[static_cast<std::size_t>(k)] = c[k];
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    double sum = a[0] * x[0][i];
+    for (std::size_t k = 1; k < static_cast<std::size_t>(Nvec); ++k) sum = a[k] * x[k][i] + sum;
+    z[i] = sum;
+  }
+}
+
+void combine(int nvec, const double* c, const double* const* X, double* z, std::size_t n) {
+  switch (nvec) {
+    case 1: return combine_fixed<1>(c, X, z, n);
+    case 2: return combine_fixed<2>(c, X, z, n);
+    case 3: return combine_fixed<3>(c, X, z, n);
+    case 4: return combine_fixed<4>(c, X, z, n);
+    case 5: return combine_fixed<5>(c, X, z, n);
+    default: return combine_fixed<kMaxBdfOrder + 1>(c, X, z, n);
+  }
+}
+
+// The content of the vector CVodeGetDky writes into under DenseOutput::nordsieck. CVodeGetDky
+// passes the Nordsieck vectors zn[q], ..., zn[0] to the N_VLinearCombination of that vector; its
+// combination (record_and_combine) notes where their data are before it sums into `out`. CVODE
+// allocates zn once, at CVodeInit, and neither steps, order changes nor CVodeReInit move them, so
+// what one call shows stays true for the life of the CVODE memory.
+struct NordsieckVectors {
+  double* out = nullptr;  // the integrator's y: the interpolated state goes there
+  std::size_t n = 0;
+  std::array<const double*, kMaxBdfOrder + 1> zn{};  // data of zn[0..known]
+  int known = -1;                                   // the highest j whose zn[j] has been seen
+};
+
+int record_and_combine(int nvec, realtype* c, N_Vector* X, N_Vector z) {
+  auto& v = *static_cast<NordsieckVectors*>(z->content);
+  std::array<const double*, kMaxBdfOrder + 1> data{};
+  if (nvec < 1 || nvec > kMaxBdfOrder + 1) return -1;  // not CVodeGetDky's call: it never has more
+  const int q = nvec - 1;
+  for (int j = 0; j < nvec; ++j) data[static_cast<std::size_t>(j)] = N_VGetArrayPointer(X[j]);
+  for (int j = 0; j <= q; ++j) v.zn[static_cast<std::size_t>(q - j)] = data[static_cast<std::size_t>(j)];
+  v.known = std::max(v.known, q);
+  combine(nvec, c, data.data(), v.out, v.n);
+  return 0;
+}
+
 // Times in messages are the exact doubles: a user compares them with the times they asked for.
 std::string format_time(double t) { return format_number(t); }
 
@@ -59,12 +118,20 @@ using sundials::describe;
 }  // namespace
 
 struct Integrator::Impl {
-  Impl(OdeSystem& system_, const SolverOptions& options_)
-      : system(system_), options(options_), n(system_.state_size()) {}
+  Impl(OdeSystem& system_, const SolverOptions& options_, DenseOutput dense_output_)
+      : system(system_), options(options_), n(system_.state_size()), dense_output(dense_output_) {}
 
   OdeSystem& system;
   SolverOptions options;
   std::size_t n;
+  DenseOutput dense_output;
+  NordsieckVectors nordsieck;  // the content of `recorder`
+  // The polynomial CVODE holds, as its getters report it after each step (read once a step rather
+  // than at every output): its time tn, and the last step's size and order (0: none since the
+  // last (re)start, when CVODE holds only the state at tn).
+  double cvode_tn = 0;
+  double step_h = 0;
+  int step_order = 0;
 
   double t = 0;               // last good time (s)
   std::vector<double> x;      // last good state
@@ -81,6 +148,7 @@ struct Integrator::Impl {
   // Creation order; members are destroyed in reverse, so CVODE memory goes first, the context last.
   ContextPtr context;
   VectorPtr y;
+  VectorPtr recorder;  // what CVodeGetDky writes into under DenseOutput::nordsieck (into y's data)
   VectorPtr abstol;
   MatrixPtr matrix;
   LinearSolverPtr linear_solver;
@@ -167,11 +235,39 @@ struct Integrator::Impl {
   }
 
   void integrate(const char* caller, double t_out_s, double stop_s, double first_output_s);
+
+  // y = CVODE's interpolating polynomial at t_out_s, as CVodeGetDky computes it: s = (t - tn) / h,
+  // c_j = s^j (j multiplications by s), the sum over j = q, ..., 0 of c_j zn[j]. After a step
+  // (and only after one: never at a restart) the polynomial's order and step are the last step's,
+  // which CVodeGetLastOrder and CVodeGetLastStep report (step_order, step_h). False (nothing written) when zn[q] has not
+  // been seen yet or t_out_s is outside the last step: CVodeGetDky's turn, with its own checks.
+  bool evaluate_nordsieck(double t_out_s) const {
+    const int q = step_order;
+    if (q < 1 || q > nordsieck.known) return false;
+    const double tn = cvode_tn, h = step_h;
+    // Inside CVodeGetDky's window (the last step, which it widens by round-off) or not at all.
+    if (!(h > 0 && t_out_s >= tn - h && t_out_s <= tn)) return false;
+    const double s = (t_out_s - tn) / h;
+    std::array<double, kMaxBdfOrder + 1> c{};
+    std::array<const double*, kMaxBdfOrder + 1> X{};
+    int nvec = 0;
+    for (int j = q; j >= 0; --j) {
+      double cj = 1.0;
+      for (int i = 0; i < j; ++i) cj *= s;
+      c[static_cast<std::size_t>(nvec)] = cj;
+      X[static_cast<std::size_t>(nvec)] = nordsieck.zn[static_cast<std::size_t>(j)];
+      ++nvec;
+    }
+    combine(nvec, c.data(), X.data(), N_VGetArrayPointer(y.get()), n);
+    return true;
+  }
   [[noreturn]] void fail(int flag, double t_reached);
 
   // Restarts CVODE at the last good (t, x).
   void restart() {
     budget_steps = 0;
+    cvode_tn = t;
+    step_order = 0;
     base_stats = current_stats();
     std::copy(x.begin(), x.end(), view(y.get()).begin());
     last_error_message.clear();
@@ -200,12 +296,12 @@ ValidSolverOptions ValidSolverOptions::check(const SolverOptions& options) {
 }
 
 Integrator::Integrator(OdeSystem& system, double t0_s, std::span<const double> x0, const SolverOptions& options,
-                       const CvodeKernels& kernels)
-    : Integrator(system, t0_s, x0, ValidSolverOptions::check(options), kernels) {}
+                       const CvodeKernels& kernels, DenseOutput dense_output)
+    : Integrator(system, t0_s, x0, ValidSolverOptions::check(options), kernels, dense_output) {}
 
 Integrator::Integrator(OdeSystem& system, double t0_s, std::span<const double> x0,
-                       const ValidSolverOptions& valid_options, const CvodeKernels& kernels)
-    : impl_(std::make_unique<Impl>(system, valid_options)) {
+                       const ValidSolverOptions& valid_options, const CvodeKernels& kernels, DenseOutput dense_output)
+    : impl_(std::make_unique<Impl>(system, valid_options, dense_output)) {
   Impl& s = *impl_;
   const SolverOptions& options = valid_options;
   if (s.n == 0) throw std::invalid_argument("Integrator: the system has no states");
@@ -215,6 +311,7 @@ Integrator::Integrator(OdeSystem& system, double t0_s, std::span<const double> x
   }
   if (!std::isfinite(t0_s)) throw std::invalid_argument("Integrator: initial time is not finite");
   s.t = t0_s;
+  s.cvode_tn = t0_s;
   s.x.assign(x0.begin(), x0.end());
   const auto length = static_cast<sunindextype>(s.n);
 
@@ -229,6 +326,18 @@ Integrator::Integrator(OdeSystem& system, double t0_s, std::span<const double> x
   s.check_pointer(s.y.get(), "N_VNew_Serial");
   if (fixed != nullptr) fixed->use_vector_ops(s.y.get());
   std::copy(x0.begin(), x0.end(), s.view(s.y.get()).begin());
+
+  if (dense_output == DenseOutput::nordsieck) {
+    // An empty vector with only the one operation CVodeGetDky calls at derivative 0; destroying
+    // it frees the vector and its operations, not the content (a member of Impl).
+    s.recorder.reset(N_VNewEmpty(context));
+    s.check_pointer(s.recorder.get(), "N_VNewEmpty");
+    s.nordsieck.out = N_VGetArrayPointer(s.y.get());
+    s.nordsieck.n = s.n;
+    s.recorder->content = &s.nordsieck;
+    s.recorder->ops->nvlinearcombination = &record_and_combine;
+    s.recorder->ops->nvdestroy = &N_VFreeEmpty;
+  }
 
   s.abstol.reset(N_VNew_Serial(length, context));
   s.check_pointer(s.abstol.get(), "N_VNew_Serial");
@@ -300,8 +409,7 @@ void Integrator::Impl::integrate(const char* caller, double t_out_s, double stop
   }
   if (t_out_s == t) return;
   void* mem = cvode.get();
-  realtype t_internal = t;
-  check(CVodeGetCurrentTime(mem, &t_internal), "CVodeGetCurrentTime");
+  const realtype t_internal = cvode_tn;
   // An interval at round-off level right after a restart is below what CVODE can resolve (it
   // reports CV_TOO_CLOSE); the state cannot change measurably over it.
   const double too_close = 4 * std::numeric_limits<double>::epsilon() * std::max(std::abs(t), std::abs(t_out_s));
@@ -347,6 +455,12 @@ void Integrator::Impl::integrate(const char* caller, double t_out_s, double stop
       restart();
       throw SolverError(message, std::min<double>(t_reached, t_out_s), CV_UNRECOGNIZED_ERR);
     }
+    // One step returns CVODE's own time, except at a stop, which it returns instead (the two may
+    // differ by round-off).
+    cvode_tn = t_reached;
+    if (flag == CV_TSTOP_RETURN) check(CVodeGetCurrentTime(mem, &cvode_tn), "CVodeGetCurrentTime");
+    check(CVodeGetLastOrder(mem, &step_order), "CVodeGetLastOrder");
+    step_h = h_last;
     if (flag == CV_TSTOP_RETURN) break;
   }
   // At a stop CVODE's own time may differ from it by round-off; the output is the stop itself.
@@ -356,7 +470,12 @@ void Integrator::Impl::integrate(const char* caller, double t_out_s, double stop
     restart();
     throw SolverError(message, t_reached, CV_UNRECOGNIZED_ERR);
   }
-  const int dky = CVodeGetDky(mem, t_out_s, 0, y.get());
+  int dky = CV_SUCCESS;
+  if (dense_output == DenseOutput::cvode) {
+    dky = CVodeGetDky(mem, t_out_s, 0, y.get());
+  } else if (!evaluate_nordsieck(t_out_s)) {
+    dky = CVodeGetDky(mem, t_out_s, 0, recorder.get());
+  }
   if (dky < 0) {
     std::string message = "CVodeGetDky failed at t = " + format_time(t_out_s) + " s: " + flag_name(dky);
     if (!last_error_message.empty()) message += ": " + last_error_message;

@@ -336,5 +336,47 @@ TEST(CvodeKernels, AnIntegratorWithFixedSizeKernelsFollowsTheStockOne) {
   }
 }
 
+// The integrator's own evaluation of CVODE's interpolating polynomial (DenseOutput::nordsieck) is
+// CVodeGetDky's, bit for bit, with the stock kernels and the fixed-size ones: at outputs dense
+// enough that several fall in one step and steps fall between outputs, across restarts (after
+// which the polynomial starts again at order 1), stops and order changes.
+TEST(CvodeKernels, DenseOutputFromTheNordsieckArrayIsCVodeGetDkys) {
+  const std::vector<double> x0 = {0.4, -0.1, 0.25, 0.0, 1.5, -0.7};
+  SolverOptions options;
+  options.rtol = 1e-8;
+  options.atol = 1e-10;
+  for (const bool fixed : {false, true}) {
+    const CvodeKernels kernels = fixed ? fixed_size_cvode_kernels<6>() : CvodeKernels();
+    SpringChain reference_system, system;
+    Integrator reference(reference_system, 0.0, x0, options, kernels, DenseOutput::cvode);
+    Integrator integrator(system, 0.0, x0, options, kernels, DenseOutput::nordsieck);
+    int outputs = 0;
+    for (int k = 1; k <= 4000; ++k) {
+      const double t = 0.0007 * k;
+      if (k % 900 == 0) {
+        reference.advance_to(t);  // a stop
+        integrator.advance_to(t);
+      } else {
+        reference.interpolate_to(t);
+        integrator.interpolate_to(t);
+      }
+      ASSERT_EQ(integrator.t(), reference.t());
+      for (std::size_t i = 0; i < x0.size(); ++i) {
+        ASSERT_EQ(std::bit_cast<std::uint64_t>(integrator.x()[i]), std::bit_cast<std::uint64_t>(reference.x()[i]))
+            << "state " << i << " at t = " << t << (fixed ? " (fixed-size kernels)" : " (stock kernels)");
+      }
+      ++outputs;
+      if (k % 500 == 0) {
+        reference.reinit();
+        integrator.reinit();
+      }
+    }
+    EXPECT_EQ(outputs, 4000);
+    EXPECT_GT(reference.stats().steps, 300);  // outputs both within steps and across them
+    EXPECT_LT(reference.stats().steps, 2000);
+    EXPECT_EQ(integrator.stats().steps, reference.stats().steps);
+  }
+}
+
 }  // namespace
 }  // namespace twomr::sim::kernels

@@ -84,14 +84,24 @@ struct IntegratorStats {
   std::int64_t reinits = 0;
 };
 
+// How an Integrator evaluates CVODE's interpolating polynomial at an output time. Both give the
+// same bits (the same products and sums in the same order); `cvode` is the stock path, kept as the
+// reference the other is checked against (tests/sim/ode/integrator_test.cpp).
+enum class DenseOutput {
+  cvode,      // CVodeGetDky at every output
+  nordsieck,  // the polynomial evaluated here from CVODE's Nordsieck array, once CVodeGetDky has
+              // shown where its vectors are (SUNDIALS' packaged library is built without
+              // optimisation, and CVodeGetDky's checks and set-up cost five times the sum itself)
+};
+
 class Integrator {
  public:
   // kernels: the fixed-size CVODE kernels to use if the system's state size is among them.
   Integrator(OdeSystem& system, double t0_s, std::span<const double> x0, const ValidSolverOptions& options,
-             const CvodeKernels& kernels = CvodeKernels());
+             const CvodeKernels& kernels = CvodeKernels(), DenseOutput dense_output = DenseOutput::nordsieck);
   // Checks the options first (ValidSolverOptions::check: InputError naming the option).
   Integrator(OdeSystem& system, double t0_s, std::span<const double> x0, const SolverOptions& options,
-             const CvodeKernels& kernels = CvodeKernels());
+             const CvodeKernels& kernels = CvodeKernels(), DenseOutput dense_output = DenseOutput::nordsieck);
   ~Integrator();
   Integrator(const Integrator&) = delete;
   Integrator& operator=(const Integrator&) = delete;
