@@ -60,15 +60,9 @@ constexpr int kMaxBdfOrder = 5;  // CVODE's largest BDF order (and its default)
 // loop over entries vectorises; z is none of the X (CVodeGetDky's output is never one of zn).
 template <int Nvec>
 void combine_fixed(const double* c, const double* const* X, double* __restrict z, std::size_t n) {
-  std::array<const double*, Nvec> x{};
-  std::array<double, Nvec> a{};
-  for (int k = 0; k < Nvec; ++k) {
-    x[static_cast<std::size_t>(k)] = X[k];
-    a[static_cast<std::size_t>(k)] = c[k];
-  }
   for (std::size_t i = 0; i < n; ++i) {
-    double sum = a[0] * x[0][i];
-    for (std::size_t k = 1; k < static_cast<std::size_t>(Nvec); ++k) sum = a[k] * x[k][i] + sum;
+    double sum = c[0] * X[0][i];
+    for (std::size_t k = 1; k < static_cast<std::size_t>(Nvec); ++k) sum = c[k] * X[k][i] + sum;
     z[i] = sum;
   }
 }
@@ -81,6 +75,27 @@ void combine(int nvec, const double* c, const double* const* X, double* z, std::
     case 4: return combine_fixed<4>(c, X, z, n);
     case 5: return combine_fixed<5>(c, X, z, n);
     default: return combine_fixed<kMaxBdfOrder + 1>(c, X, z, n);
+  }
+}
+
+// The same sum with the vectors given by their index j in zn and c_j by power: z = c_q zn[q], then
+// z = c_j zn[j] + z for j = q - 1, ..., 0 (CVodeGetDky's X_k is zn[q - k]).
+template <int Q>
+void nordsieck_sum_fixed(const double* c, const double* const* zn, double* __restrict z, std::size_t n) {
+  for (std::size_t i = 0; i < n; ++i) {
+    double sum = c[Q] * zn[Q][i];
+    for (int j = Q - 1; j >= 0; --j) sum = c[j] * zn[j][i] + sum;
+    z[i] = sum;
+  }
+}
+
+void nordsieck_sum(int q, const double* c, const double* const* zn, double* z, std::size_t n) {
+  switch (q) {
+    case 1: return nordsieck_sum_fixed<1>(c, zn, z, n);
+    case 2: return nordsieck_sum_fixed<2>(c, zn, z, n);
+    case 3: return nordsieck_sum_fixed<3>(c, zn, z, n);
+    case 4: return nordsieck_sum_fixed<4>(c, zn, z, n);
+    default: return nordsieck_sum_fixed<kMaxBdfOrder>(c, zn, z, n);
   }
 }
 
@@ -247,18 +262,12 @@ struct Integrator::Impl {
     const double tn = cvode_tn, h = step_h;
     // Inside CVodeGetDky's window (the last step, which it widens by round-off) or not at all.
     if (!(h > 0 && t_out_s >= tn - h && t_out_s <= tn)) return false;
+    // CVodeGetDky's c_j: 1 times s, j times, which is c_{j-1} s.
     const double s = (t_out_s - tn) / h;
-    std::array<double, kMaxBdfOrder + 1> c{};
-    std::array<const double*, kMaxBdfOrder + 1> X{};
-    int nvec = 0;
-    for (int j = q; j >= 0; --j) {
-      double cj = 1.0;
-      for (int i = 0; i < j; ++i) cj *= s;
-      c[static_cast<std::size_t>(nvec)] = cj;
-      X[static_cast<std::size_t>(nvec)] = nordsieck.zn[static_cast<std::size_t>(j)];
-      ++nvec;
-    }
-    combine(nvec, c.data(), X.data(), N_VGetArrayPointer(y.get()), n);
+    std::array<double, kMaxBdfOrder + 1> c;
+    c[0] = 1.0;
+    for (std::size_t j = 1; j <= static_cast<std::size_t>(q); ++j) c[j] = c[j - 1] * s;
+    nordsieck_sum(q, c.data(), nordsieck.zn.data(), N_VGetArrayPointer(y.get()), n);
     return true;
   }
   [[noreturn]] void fail(int flag, double t_reached);
