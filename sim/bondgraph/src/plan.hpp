@@ -209,6 +209,7 @@ struct CompiledBondGraph::Impl {
 struct CompiledBondGraph::FlowProbe {
   const Plan* plan = nullptr;
   plan::Program program;
+  std::vector<std::size_t> slots;  // the flow slots of the bonds it was made for, in their order
   std::size_t operation_count = 0;
 };
 

@@ -133,6 +133,7 @@ std::shared_ptr<const CompiledBondGraph::FlowProbe> CompiledBondGraph::flow_prob
   auto probe = std::make_shared<FlowProbe>();
   probe->plan = &p;
   probe->operation_count = slice.size();
+  for (std::size_t bond : bonds) probe->slots.push_back(p.flow_slot.at(bond));
   probe->program = p.lower(slice, p.terms);
   return probe;
 }

@@ -284,6 +284,17 @@ void CompiledBondGraph::evaluate_flows(const FlowProbe& probe, double t, std::sp
   p.run_batches<double>(probe.program, t, x.data(), impl_->values.data());
 }
 
+void CompiledBondGraph::evaluate_flows(const FlowProbe& probe, double t, std::span<const double> x,
+                                       std::span<double> flows) {
+  if (flows.size() != probe.slots.size()) {
+    throw std::invalid_argument("evaluate_flows: " + std::to_string(flows.size()) + " flows asked of a probe of " +
+                                std::to_string(probe.slots.size()) + " bonds");
+  }
+  evaluate_flows(probe, t, x);
+  const double* values = impl_->values.data();
+  for (std::size_t k = 0; k < flows.size(); ++k) flows[k] = values[probe.slots[k]];
+}
+
 // The elimination's check (plan_eliminate.cpp) and the DAE path (plan_dae.cpp) run plans too.
 template void CompiledBondGraph::Plan::run<double>(const plan::Program&, double, const double*, double*, double*,
                                                    double&, double&) const;

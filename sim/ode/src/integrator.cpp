@@ -538,6 +538,7 @@ void Integrator::reset(double t_s, std::span<const double> x) {
   s.restart();
 }
 
+bool Integrator::at_restart() const { return impl_->step_order == 0; }
 double Integrator::t() const { return impl_->t; }
 std::span<const double> Integrator::x() const { return impl_->x; }
 IntegratorStats Integrator::stats() const { return impl_->current_stats(); }

@@ -208,11 +208,12 @@ class BondGraphRobot final : public RobotModel {
   }
 
   RobotMotion observe_motion(double t, std::span<const double> x) override {
-    plan_.evaluate_flows(*s_.motion, t, x);
+    double flows[6];  // the motion probe's bonds: vx, vy, omega, then the three wheels
+    plan_.evaluate_flows(*s_.motion, t, x, flows);
     RobotMotion m;
     m.pose = {x[s_.x], x[s_.y], x[s_.theta]};
-    m.velocity = {plan_.flow(s_.vx_bond), plan_.flow(s_.vy_bond), plan_.flow(s_.w_bond)};
-    for (int w = 0; w < 3; ++w) m.wheel_speed_rad_s[w] = plan_.flow(s_.wheel_bond[w]);
+    m.velocity = {flows[0], flows[1], flows[2]};
+    m.wheel_speed_rad_s = {flows[3], flows[4], flows[5]};
     return m;
   }
 
@@ -231,8 +232,9 @@ class BondGraphRobot final : public RobotModel {
     xdot[s_.p_theta] += torque_z_Nm;
   }
   Vec3 wheel_speeds(double t, std::span<const double> x) override {
-    plan_.evaluate_flows(*s_.wheels, t, x);
-    return {plan_.flow(s_.wheel_bond[0]), plan_.flow(s_.wheel_bond[1]), plan_.flow(s_.wheel_bond[2])};
+    Vec3 w;
+    plan_.evaluate_flows(*s_.wheels, t, x, w);
+    return w;
   }
 
   RobotObservation observe(double t, std::span<const double> x) override {

@@ -116,6 +116,8 @@ struct Simulation::Robot {
   bool closed_loop = false;            // a velocity or path command has been applied
   std::vector<Waypoint> waypoints;     // of every path command given, in order
   std::vector<ControlEvent> tick_events;     // scratch for control_tick
+  std::int64_t tick_k = -1;            // the tick whose time tick_s holds (-1: none yet)
+  double tick_s = 0;                   // the time of tick tick_k, snapped to a sample boundary
   SampleWindow samples;                // the recorded trajectory, or its latest window
   std::vector<double> sample_state;  // x at the last sample before the chunk, for roll-back
   std::vector<double> chunk_states;  // x at each sample of the chunk so far, one row per sample
@@ -396,12 +398,22 @@ void Simulation::advance_to(double t_end_s, ThreadPool* pool) {
 
 void Simulation::integrate_robot_to(Robot& r, double t_s) const {
   Integrator& integrator = *r.integrator;
+  // The next tick's time, worked out once per tick rather than at every pass of the loop below.
+  auto next_tick_s = [&] {
+    if (r.tick_k != r.control.next_tick) {
+      r.tick_k = r.control.next_tick;
+      r.tick_s = snap_to_sample(tick_time(r.law, r.tick_k));
+    }
+    return r.tick_s;
+  };
   // After a restart CVODE sizes its first step by the distance to the first output; the next
   // sample is that output whatever the caller's cut (in closed loop the next tick, if sooner).
+  // Between restarts the first output means nothing to CVODE, so it is not worked out.
   auto go_to = [&](double t_out_s) {
-    double first_output = next_sample_time(integrator.t());
-    if (r.control.mode != ControlMode::open_loop) {
-      first_output = std::min(first_output, snap_to_sample(tick_time(r.law, r.control.next_tick)));
+    double first_output = std::numeric_limits<double>::quiet_NaN();
+    if (integrator.at_restart()) {
+      first_output = next_sample_time(integrator.t());
+      if (r.control.mode != ControlMode::open_loop) first_output = std::min(first_output, next_tick_s());
     }
     integrator.interpolate_to(t_out_s, std::numeric_limits<double>::infinity(), first_output);
   };
@@ -413,9 +425,11 @@ void Simulation::integrate_robot_to(Robot& r, double t_s) const {
   // the tick changed the input. At equal times the tick comes first, then the commands, so a
   // velocity command given live at the current time (after the tick there) acts exactly as one
   // scheduled for that time: from the next tick.
+  // The commands do not change in here, only how far they are done: the next one is looked up
+  // again only when one has been applied.
+  auto next_command = r.commands.upper_bound(r.commands_done_s);
   for (;;) {
-    const double tick_s = snap_to_sample(tick_time(r.law, r.control.next_tick));
-    const auto next_command = r.commands.upper_bound(r.commands_done_s);
+    const double tick_s = next_tick_s();
     const bool command_due = next_command != r.commands.end() && next_command->first <= t_s;
     if (tick_s <= t_s && (!command_due || tick_s <= next_command->first)) {
       if (tick_s > integrator.t()) go_to(tick_s);
@@ -432,6 +446,7 @@ void Simulation::integrate_robot_to(Robot& r, double t_s) const {
       }
       if (r.apply(next_command->second, next_command->first)) integrator.reinit();
       r.commands_done_s = next_command->first;
+      next_command = r.commands.upper_bound(r.commands_done_s);
     } else {
       break;
     }

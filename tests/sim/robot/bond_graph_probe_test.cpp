@@ -58,6 +58,26 @@ TEST(FlowProbe, EveryBondAloneMatchesEvaluateBitForBit) {
   }
 }
 
+// The overload that writes the flows out gives them in the order the probe was asked for them.
+TEST(FlowProbe, FlowsWrittenOutAreThoseOfEvaluateInTheOrderAsked) {
+  CompiledBondGraph reference(load_all_kinds());
+  CompiledBondGraph probed(reference.plan());
+  const std::size_t bonds = reference.graph().bonds().size();
+  const std::vector<std::size_t> wanted = {bonds - 1, 0, bonds / 2};
+  const auto probe = probed.flow_probe(wanted);
+  for (const auto& x : test_states(reference.state_size())) {
+    reference.evaluate(0.3, x);
+    double flows[3];
+    probed.evaluate_flows(*probe, 0.3, x, flows);
+    for (std::size_t k = 0; k < wanted.size(); ++k) {
+      ASSERT_TRUE(same_bits(flows[k], reference.flow(wanted[k]))) << "bond " << wanted[k];
+    }
+  }
+  double too_few[2];
+  EXPECT_THROW(probed.evaluate_flows(*probe, 0.3, test_states(reference.state_size())[2], too_few),
+               std::invalid_argument);
+}
+
 TEST(FlowProbe, ABelongsToItsPlanOnly) {
   CompiledBondGraph a(load_all_kinds());
   CompiledBondGraph b(load_all_kinds());  // the same graph, another plan

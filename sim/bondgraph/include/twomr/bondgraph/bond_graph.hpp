@@ -283,6 +283,9 @@ class CompiledBondGraph : public OdeSystem {
   std::shared_ptr<const FlowProbe> flow_probe(std::span<const std::size_t> bonds) const;
   static std::size_t operation_count(const FlowProbe& probe);
   void evaluate_flows(const FlowProbe& probe, double t, std::span<const double> x);
+  // The same, with the flows of the probe's bonds, in the order flow_probe was given them, written
+  // to `flows` (its size: the number of bonds), for callers that read them at every step.
+  void evaluate_flows(const FlowProbe& probe, double t, std::span<const double> x, std::span<double> flows);
 
  private:
   struct Impl;

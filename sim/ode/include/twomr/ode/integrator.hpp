@@ -129,6 +129,9 @@ class Integrator {
   // Replace the state (e.g. a restored snapshot) and restart at it.
   void reset(double t_s, std::span<const double> x);
 
+  // Whether CVODE has taken no step since the last (re)start: only then does the next output's
+  // first_output_s mean anything (callers may skip computing it otherwise).
+  bool at_restart() const;
   double t() const;
   std::span<const double> x() const;
   IntegratorStats stats() const;
