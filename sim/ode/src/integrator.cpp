@@ -141,6 +141,8 @@ struct Integrator::Impl {
   std::size_t n;
   DenseOutput dense_output;
   NordsieckVectors nordsieck;  // the content of `recorder`
+  // The fixed-size kernels' sum for this state size, if there are such kernels.
+  void (*fixed_nordsieck_sum)(int q, const double* c, const double* const* zn, double* z) = nullptr;
   // The polynomial CVODE holds, as its getters report it after each step (read once a step rather
   // than at every output): its time tn, and the last step's size and order (0: none since the
   // last (re)start, when CVODE holds only the state at tn).
@@ -267,7 +269,11 @@ struct Integrator::Impl {
     std::array<double, kMaxBdfOrder + 1> c;
     c[0] = 1.0;
     for (std::size_t j = 1; j <= static_cast<std::size_t>(q); ++j) c[j] = c[j - 1] * s;
-    nordsieck_sum(q, c.data(), nordsieck.zn.data(), N_VGetArrayPointer(y.get()), n);
+    if (fixed_nordsieck_sum != nullptr) {
+      fixed_nordsieck_sum(q, c.data(), nordsieck.zn.data(), nordsieck.out);
+    } else {
+      nordsieck_sum(q, c.data(), nordsieck.zn.data(), nordsieck.out, n);
+    }
     return true;
   }
   [[noreturn]] void fail(int flag, double t_reached);
@@ -346,6 +352,7 @@ Integrator::Integrator(OdeSystem& system, double t0_s, std::span<const double> x
     s.recorder->content = &s.nordsieck;
     s.recorder->ops->nvlinearcombination = &record_and_combine;
     s.recorder->ops->nvdestroy = &N_VFreeEmpty;
+    if (fixed != nullptr) s.fixed_nordsieck_sum = fixed->nordsieck_sum;
   }
 
   s.abstol.reset(N_VNew_Serial(length, context));

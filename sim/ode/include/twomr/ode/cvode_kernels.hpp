@@ -46,6 +46,10 @@ struct FixedSizeKernels {
   void (*use_matrix_ops)(SUNMatrix a);
   // A direct SUNLinearSolver on a SUNDenseMatrix of this size; its pivots live in `state`.
   SUNLinearSolver (*make_lu_solver)(SUNContext context, DenseLuState& state);
+  // CVODE's interpolating polynomial at order q (1 to 5) from the data of its Nordsieck vectors
+  // zn[0..q] and the coefficients c[0..q]: z = c_q zn[q], then z = c_j zn[j] + z for j = q - 1, ...,
+  // 0, CVodeGetDky's sum (DenseOutput::nordsieck); z is none of zn.
+  void (*nordsieck_sum)(int q, const double* c, const double* const* zn, double* z);
 };
 
 // The row interchanges of `pivots` as one permutation: row i of P b is b[permutation[i]].
@@ -340,9 +344,29 @@ SUNLinearSolver make_dense_lu_solver(SUNContext context, DenseLuState& state) {
   return s;
 }
 
+template <sunindextype N, int Q>
+void nordsieck_sum_sized(const double* c, const double* const* zn, double* __restrict z) {
+  for (sunindextype i = 0; i < N; ++i) {
+    double sum = c[Q] * zn[Q][i];
+    for (int j = Q - 1; j >= 0; --j) sum = c[j] * zn[j][i] + sum;
+    z[i] = sum;
+  }
+}
+
+template <sunindextype N>
+void nordsieck_sum(int q, const double* c, const double* const* zn, double* z) {
+  switch (q) {
+    case 1: return nordsieck_sum_sized<N, 1>(c, zn, z);
+    case 2: return nordsieck_sum_sized<N, 2>(c, zn, z);
+    case 3: return nordsieck_sum_sized<N, 3>(c, zn, z);
+    case 4: return nordsieck_sum_sized<N, 4>(c, zn, z);
+    default: return nordsieck_sum_sized<N, 5>(c, zn, z);
+  }
+}
+
 template <sunindextype N>
 inline constexpr FixedSizeKernels fixed_size = {N, &use_vector_ops<N>, &use_matrix_ops<N>,
-                                                &make_dense_lu_solver<N>};
+                                                &make_dense_lu_solver<N>, &nordsieck_sum<N>};
 
 }  // namespace twomr::sim::kernels
 
