@@ -165,6 +165,7 @@ struct Integrator::Impl {
   // Creation order; members are destroyed in reverse, so CVODE memory goes first, the context last.
   ContextPtr context;
   VectorPtr y;
+  double* y_data = nullptr;  // y's entries
   VectorPtr recorder;  // what CVodeGetDky writes into under DenseOutput::nordsieck (into y's data)
   VectorPtr abstol;
   MatrixPtr matrix;
@@ -252,6 +253,8 @@ struct Integrator::Impl {
   }
 
   void integrate(const char* caller, double t_out_s, double stop_s, double first_output_s);
+  // y, now the state at t_out_s, becomes (t, x) once it has been checked.
+  void take_output(double t_out_s);
 
   // y = CVODE's interpolating polynomial at t_out_s, as CVodeGetDky computes it: s = (t - tn) / h,
   // c_j = s^j (j multiplications by s), the sum over j = q, ..., 0 of c_j zn[j]. After a step
@@ -340,6 +343,7 @@ Integrator::Integrator(OdeSystem& system, double t0_s, std::span<const double> x
   s.y.reset(N_VNew_Serial(length, context));
   s.check_pointer(s.y.get(), "N_VNew_Serial");
   if (fixed != nullptr) fixed->use_vector_ops(s.y.get());
+  s.y_data = N_VGetArrayPointer(s.y.get());
   std::copy(x0.begin(), x0.end(), s.view(s.y.get()).begin());
 
   if (dense_output == DenseOutput::nordsieck) {
@@ -347,7 +351,7 @@ Integrator::Integrator(OdeSystem& system, double t0_s, std::span<const double> x
     // it frees the vector and its operations, not the content (a member of Impl).
     s.recorder.reset(N_VNewEmpty(context));
     s.check_pointer(s.recorder.get(), "N_VNewEmpty");
-    s.nordsieck.out = N_VGetArrayPointer(s.y.get());
+    s.nordsieck.out = s.y_data;
     s.nordsieck.n = s.n;
     s.recorder->content = &s.nordsieck;
     s.recorder->ops->nvlinearcombination = &record_and_combine;
@@ -424,6 +428,14 @@ void Integrator::Impl::integrate(const char* caller, double t_out_s, double stop
                                 " s is before the current time " + format_time(t) + " s");
   }
   if (t_out_s == t) return;
+  // Within the step CVODE has taken already (a controller tick between two samples, say): only
+  // the polynomial to evaluate, no CVODE call.
+  if (dense_output == DenseOutput::nordsieck && t_out_s <= cvode_tn && evaluate_nordsieck(t_out_s)) {
+    last_error_message.clear();
+    last_warning_message.clear();
+    take_output(t_out_s);
+    return;
+  }
   void* mem = cvode.get();
   const realtype t_internal = cvode_tn;
   // An interval at round-off level right after a restart is below what CVODE can resolve (it
@@ -498,7 +510,11 @@ void Integrator::Impl::integrate(const char* caller, double t_out_s, double stop
     restart();
     throw SolverError(message, t_out_s, dky);
   }
-  const std::span<const double> y_out = view(y.get());
+  take_output(t_out_s);
+}
+
+void Integrator::Impl::take_output(double t_out_s) {
+  const std::span<const double> y_out{y_data, n};
   if (!std::all_of(y_out.begin(), y_out.end(), [](double v) { return std::isfinite(v); })) {
     std::string message = "CVode reported success at t = " + format_time(t_out_s) + " s but the state is not finite";
     if (!last_warning_message.empty()) message += " (" + last_warning_message + ")";
