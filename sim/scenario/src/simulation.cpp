@@ -118,6 +118,11 @@ struct Simulation::Robot {
   std::vector<ControlEvent> tick_events;     // scratch for control_tick
   std::int64_t tick_k = -1;            // the tick whose time tick_s holds (-1: none yet)
   double tick_s = 0;                   // the time of tick tick_k, snapped to a sample boundary
+  // The motion observed by the tick at the end of the last integrate_robot_to, when a trajectory
+  // is kept: that tick's wheel speeds are the observation's, so the sample there reuses it
+  // (NaN time: none, or the state or input changed since).
+  RobotMotion tick_motion;
+  double tick_motion_t_s = std::numeric_limits<double>::quiet_NaN();
   SampleWindow samples;                // the recorded trajectory, or its latest window
   std::vector<double> sample_state;  // x at the last sample before the chunk, for roll-back
   std::vector<double> chunk_states;  // x at each sample of the chunk so far, one row per sample
@@ -398,6 +403,7 @@ void Simulation::advance_to(double t_end_s, ThreadPool* pool) {
 
 void Simulation::integrate_robot_to(Robot& r, double t_s) const {
   Integrator& integrator = *r.integrator;
+  r.tick_motion_t_s = std::numeric_limits<double>::quiet_NaN();
   // The next tick's time, worked out once per tick rather than at every pass of the loop below.
   auto next_tick_s = [&] {
     if (r.tick_k != r.control.next_tick) {
@@ -433,11 +439,19 @@ void Simulation::integrate_robot_to(Robot& r, double t_s) const {
     const bool command_due = next_command != r.commands.end() && next_command->first <= t_s;
     if (tick_s <= t_s && (!command_due || tick_s <= next_command->first)) {
       if (tick_s > integrator.t()) go_to(tick_s);
-      const Vec3 wheels = r.model->wheel_speeds(tick_s, integrator.x());
+      Vec3 wheels;
+      if (config_.record_trajectory && tick_s == t_s) {
+        r.tick_motion = r.model->observe_motion(tick_s, integrator.x());
+        r.tick_motion_t_s = tick_s;
+        wheels = r.tick_motion.wheel_speed_rad_s;
+      } else {
+        wheels = r.model->wheel_speeds(tick_s, integrator.x());
+      }
       r.tick_events.clear();
       if (control_tick(r.law, r.control, tick_s, wheels, r.tick_events)) {
         r.model->set_input(r.control.input);
         integrator.reinit();
+        r.tick_motion_t_s = std::numeric_limits<double>::quiet_NaN();
       }
       for (const ControlEvent& e : r.tick_events) r.chunk_events.push_back(SimEvent{tick_s, r.spec.id, e.event, e.index, {}});
     } else if (command_due) {
@@ -447,6 +461,7 @@ void Simulation::integrate_robot_to(Robot& r, double t_s) const {
       if (r.apply(next_command->second, next_command->first)) integrator.reinit();
       r.commands_done_s = next_command->first;
       next_command = r.commands.upper_bound(r.commands_done_s);
+      r.tick_motion_t_s = std::numeric_limits<double>::quiet_NaN();
     } else {
       break;
     }
@@ -555,7 +570,9 @@ void Simulation::advance_robot(Robot& r, std::int64_t k_first, std::int64_t k_la
       const auto x = r.integrator->x();
       std::copy(x.begin(), x.end(), r.chunk_states.begin() + static_cast<std::ptrdiff_t>(r.chunk_samples * n));
       r.keep_control(r.chunk_samples);
-      if (config_.record_trajectory) r.record(t_k, r.model->observe_motion(t_k, x), true);
+      if (config_.record_trajectory) {
+        r.record(t_k, r.tick_motion_t_s == t_k ? r.tick_motion : r.model->observe_motion(t_k, x), true);
+      }
       ++r.chunk_samples;
       // The multistep history starts again here whether or not anyone restores, so a restore
       // from this sample's state is the same run (restore() re-initialises the same way).
