@@ -166,7 +166,8 @@ struct Integrator::Impl {
   ContextPtr context;
   VectorPtr y;
   double* y_data = nullptr;  // y's entries
-  VectorPtr recorder;  // what CVodeGetDky writes into under DenseOutput::nordsieck (into y's data)
+  VectorPtr recorder;  // what CVodeGetDky writes into under DenseOutput::nordsieck (into y's data),
+                       // until it has shown every zn
   VectorPtr abstol;
   MatrixPtr matrix;
   LinearSolverPtr linear_solver;
@@ -502,7 +503,10 @@ void Integrator::Impl::integrate(const char* caller, double t_out_s, double stop
   if (dense_output == DenseOutput::cvode) {
     dky = CVodeGetDky(mem, t_out_s, 0, y.get());
   } else if (!evaluate_nordsieck(t_out_s)) {
-    dky = CVodeGetDky(mem, t_out_s, 0, recorder.get());
+    dky = CVodeGetDky(mem, t_out_s, 0, recorder ? recorder.get() : y.get());
+    // Once every zn CVODE can use has been seen, the recorder has nothing left to show (and its
+    // table of operations is most of an integrator's memory beyond CVODE's own).
+    if (nordsieck.known == kMaxBdfOrder) recorder.reset();
   }
   if (dky < 0) {
     std::string message = "CVodeGetDky failed at t = " + format_time(t_out_s) + " s: " + flag_name(dky);
