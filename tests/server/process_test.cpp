@@ -176,7 +176,13 @@ TEST(Process, AnInFlightStepIsAnsweredBeforeTheServerExits) {
   ServerProcess process({"--port", "0", "--threads", "2"});
   const std::uint16_t port = port_of(process.first_line());
   TestClient c(port);
-  const std::string sim = sim_of(c.result("sim.create", {{"robots", {robot("r", "bond-graph", 0, 1, 1)}}}));
+  // 16 robots for 3,000 s: tens of CPU seconds, so the step is still running at the signal however
+  // fast the machine (one robot alone finished within the 200 ms on an idle one).
+  json robots = json::array();
+  for (const char* id : {"a", "b", "c", "d", "e", "f", "g", "h", "i", "j", "k", "l", "m", "n", "o", "p"}) {
+    robots.push_back(robot(id, "bond-graph", 0, 1, 1));
+  }
+  const std::string sim = sim_of(c.result("sim.create", {{"robots", robots}}));
   const json request = c.request("sim.step", {{"sim", sim}, {"dt", 3000}});
   c.send_line(request.dump());
   std::this_thread::sleep_for(200ms);
