@@ -209,8 +209,11 @@ json trajectories_result(const std::vector<sim::Trajectory>& trajectories) {
 }
 
 json trajectories_result(const std::vector<sim::Trajectory>& trajectories, const std::vector<sim::SimEvent>& events,
-                         double from_t_s) {
-  return json{{"robots", trajectory_array(trajectories)}, {"events", to_json(events)}, {"from_t", from_t_s}};
+                         double from_t_s, double events_from_s) {
+  return json{{"robots", trajectory_array(trajectories)},
+              {"events", to_json(events)},
+              {"from_t", from_t_s},
+              {"events_from", events_from_s}};
 }
 
 json interrupted_step_result(double t_s, const std::vector<sim::RobotState>& states) {

@@ -78,7 +78,7 @@ void run_scenario(ServerCore& core, protocol::ScenarioRunParams params, const Re
                                             std::move(held));
     // A kept scenario is a simulation like the others: its log starts at t = 0 and reaches the
     // state directory when it is kept.
-    if (kept) actor->keep_log(sim::SimLog(actor->simulation(), 1), nullptr, 0);
+    if (kept) actor->keep_log(sim::SimLog(actor->simulation(), 1), nullptr);
     const bool trajectory = params.trajectory;
     std::optional<PictureRequest> picture;
     if (params.render) {

@@ -42,16 +42,20 @@ Registry::Slot reserve_slot(ServerCore& core) {
   return std::move(*slot);
 }
 
-// What a simulation at t holds against the memory budget, counted as sim.step counts it.
-std::size_t bytes_at(std::size_t robots, double t_s, double sample_dt_s) {
-  return estimated_bytes(robots, static_cast<std::size_t>(std::floor(t_s / sample_dt_s)) + 1);
+// What a simulation at t holds against the memory budget, counted as sim.step counts it: the
+// samples up to t, but never more than the window of latest samples it keeps (SimActor), so that a
+// day-old simulation restores as cheaply as an hour-old one.
+std::size_t bytes_at(const ServerCore& core, std::size_t robots, double t_s, double sample_dt_s) {
+  const double window = static_cast<double>(std::max<std::size_t>(1, core.config.limits.max_samples / std::max<std::size_t>(1, robots)));
+  const double samples = std::min(std::floor(t_s / sample_dt_s) + 1, window);
+  return estimated_bytes(robots, static_cast<std::size_t>(samples));
 }
 
 // A log's simulation as an actor of this server, its log kept and written to the state directory.
 std::shared_ptr<SimActor> adopt(ServerCore& core, const std::string& id, sim::Replay replay, sim::SimLog log,
                                 MemoryBudget::Charge charge) {
   auto actor = std::make_shared<SimActor>(core, id, std::move(replay.simulation), true, std::move(charge));
-  actor->keep_log(std::move(log), nullptr, 0);
+  actor->keep_log(std::move(log), nullptr);
   actor->persist_log();
   return actor;
 }
@@ -65,7 +69,7 @@ std::string read_file(const std::string& path) {
 }  // namespace
 
 void start_log(SimActor& actor) {
-  actor.keep_log(sim::SimLog(actor.simulation(), kProtocolVersion), nullptr, 0);
+  actor.keep_log(sim::SimLog(actor.simulation(), kProtocolVersion), nullptr);
   actor.persist_log();
 }
 
@@ -73,7 +77,7 @@ void create_from_snapshot(ServerCore& core, sim::Snapshot snapshot, const Reply&
   Registry::Slot slot = reserve_slot(core);
   const sim::SimulationConfig config = snapshot.log.config();
   MemoryBudget::Charge charge =
-      core.memory.charge(bytes_at(config.robots.size(), snapshot.t_s, config.sample_dt_s),
+      core.memory.charge(bytes_at(core, config.robots.size(), snapshot.t_s, config.sample_dt_s),
                          "a simulation of " + std::to_string(config.robots.size()) + " robots from a snapshot");
   on_workers(core, reply, [&core, slot = std::move(slot), charge = std::move(charge),
                            snapshot = std::move(snapshot)](Reply& reply) mutable {
@@ -140,7 +144,7 @@ void fork(SimActor& actor, protocol::SimForkParams params, Reply reply) {
       }
       ServerCore& core = actor.core();
       Registry::Slot slot = reserve_slot(core);
-      MemoryBudget::Charge charge = core.memory.charge(bytes_at(actor.robot_ids().size(), t, sim.sample_dt()),
+      MemoryBudget::Charge charge = core.memory.charge(bytes_at(core, actor.robot_ids().size(), t, sim.sample_dt()),
                                                        "a fork of " + actor.id());
       // The replay (at most one checkpoint interval of simulated time) runs off the strand: the
       // original goes on meanwhile, from the copy of its log taken here.
@@ -195,18 +199,17 @@ std::vector<std::string> restore_state_dir(ServerCore& core) {
         report.push_back(file + ":" + std::to_string(text.lines.size() + 1) + ": dropped a torn last record (" +
                          std::to_string(text.torn_bytes) + " bytes)");
       }
-      const std::size_t lines = text.lines.size();
       sim::SimLog log = sim::SimLog::from_lines(std::move(text.lines));
       sim::Replay replay = sim::replay_log(log, sim::ReplayFrom::last_checkpoint);
       auto slot = core.registry.reserve_named(id);
       if (!slot) throw std::runtime_error("no place for it (max_simulations, or the id is taken)");
       const sim::Simulation& sim = *replay.simulation;
-      MemoryBudget::Charge charge = core.memory.charge(bytes_at(sim.robot_ids().size(), sim.t(), sim.sample_dt()),
+      MemoryBudget::Charge charge = core.memory.charge(bytes_at(core, sim.robot_ids().size(), sim.t(), sim.sample_dt()),
                                                        "simulation " + id + " from " + file);
       const double t = sim.t();
       const std::size_t robots = sim.robot_ids().size();
       auto actor = std::make_shared<SimActor>(core, id, std::move(replay.simulation), true, std::move(charge));
-      actor->keep_log(std::move(log), std::make_unique<LogFile>(file, false), lines);
+      actor->keep_log(std::move(log), std::make_unique<LogFile>(file, false));
       slot->commit(actor);
       report.push_back(file + ": restored " + id + " at t = " + format_number(t) + " s (" + std::to_string(robots) +
                        (robots == 1 ? " robot)" : " robots)"));

@@ -117,13 +117,42 @@ std::optional<RpcError> SimActor::over_sample_limit(double t_end_s) const {
                                                      std::to_string(core_.config.limits.max_samples));
 }
 
-std::optional<RpcError> SimActor::over_memory_budget(double t_end_s) {
-  if (!records_) return std::nullopt;  // the charge taken at creation covers it all
-  // What the window holds at most, not the whole history: older samples are dropped.
-  const double samples = std::min(samples_at(t_end_s, sim_->sample_dt()), static_cast<double>(sim_->max_samples_held()));
+std::size_t SimActor::log_allowance(double t_end_s, std::size_t more_bytes) const {
+  if (!log_) return 0;
+  std::size_t checkpoints = 0;
+  const double interval = sim_->checkpoint_interval();
+  if (sim_->checkpoint_every() > 0 && log_->checkpoint_record_bytes() > 0) {
+    const double crossed = std::floor(t_end_s / interval) - std::floor(sim_->t() / interval) + 1;
+    checkpoints = static_cast<std::size_t>(std::clamp(crossed, 0.0, static_cast<double>(kMaxCheckpointsInMemory)));
+  } else if (sim_->checkpoint_every() > 0) {
+    // Before the first checkpoint its size is not known: about a kilobyte per robot.
+    checkpoints = 1;
+  }
+  const std::size_t checkpoint_bytes = std::max(log_->checkpoint_record_bytes(), 1024 * robot_ids_.size());
+  constexpr std::size_t kAdvanceRecordBytes = 512;  // with the robots' hashes: checked by the log test
+  return log_->memory_bytes() + checkpoints * checkpoint_bytes + kAdvanceRecordBytes + 32 * robot_ids_.size() +
+         more_bytes;
+}
+
+std::optional<RpcError> SimActor::over_memory_budget(double t_end_s) { return charge_for(t_end_s, 0); }
+
+std::optional<RpcError> SimActor::admit_command() {
+  // A command record is under 100 bytes but for a path, whose waypoints are its own.
+  constexpr std::size_t kCommandRecordBytes = 4096;
+  return charge_for(sim_->t(), kCommandRecordBytes);
+}
+
+std::optional<RpcError> SimActor::charge_for(double t_end_s, std::size_t more_log_bytes) {
+  // What the window holds at most, not the whole history: older samples are dropped. A
+  // simulation that records nothing holds what its creation took.
+  const double samples = !records_ ? 0.0 :
+      std::min(samples_at(t_end_s, sim_->sample_dt()), static_cast<double>(sim_->max_samples_held()));
   const double limit = static_cast<double>(std::numeric_limits<std::size_t>::max() / 2);
   const std::size_t needed =
-      estimated_bytes(robot_ids_.size(), samples < limit ? static_cast<std::size_t>(samples) : static_cast<std::size_t>(limit));
+      (records_ ? estimated_bytes(robot_ids_.size(), samples < limit ? static_cast<std::size_t>(samples)
+                                                                      : static_cast<std::size_t>(limit))
+                : charge_.bytes()) +
+      log_allowance(t_end_s, more_log_bytes);
   if (needed <= charge_.bytes()) return std::nullopt;
   try {
     charge_.grow_to(needed, "simulation " + id_ + " at t = " + format_number(t_end_s) + " s");
@@ -270,18 +299,18 @@ void SimActor::destroy() {
   charge_.release();
 }
 
-void SimActor::keep_log(sim::SimLog log, std::unique_ptr<LogFile> file, std::size_t written) {
+void SimActor::keep_log(sim::SimLog log, std::unique_ptr<LogFile> file) {
   log_.emplace(std::move(log));
+  log_->bound_memory(kMaxCheckpointsInMemory);
   log_->attach(*sim_);
   file_ = std::move(file);
-  written_lines_ = written;
   last_sync_ = WorkClock::now();
 }
 
 void SimActor::persist_log() {
   if (!log_ || !core_.config.state_dir) return;
   file_ = std::make_unique<LogFile>(*core_.config.state_dir + "/" + id_ + ".log", true);
-  written_lines_ = 0;
+  log_->mark_unwritten();
   sync_log();
 }
 
@@ -292,9 +321,9 @@ void SimActor::before_change() {
 void SimActor::sync_log() {
   if (!log_ || !sim_) return;
   log_->flush(*sim_);
-  if (file_ && written_lines_ < log_->lines().size()) {
-    file_->append(log_->lines(), written_lines_);
-    written_lines_ = log_->lines().size();
+  if (file_ && log_->unwritten_from() < log_->lines().size()) {
+    file_->append(log_->lines(), log_->unwritten_from());
+    log_->mark_written();
   }
   last_sync_ = WorkClock::now();
 }

@@ -34,6 +34,10 @@ namespace twomr::server {
 struct ServerCore;
 class Session;
 
+// Checkpoints a simulation's log keeps in memory (SimLog::bound_memory): with 10 robots at 60 s,
+// about half a megabyte, and a fork up to 32 intervals back replays at most one interval.
+inline constexpr std::size_t kMaxCheckpointsInMemory = 64;
+
 class SimActor : public std::enable_shared_from_this<SimActor> {
  public:
   using Strand = boost::asio::strand<boost::asio::thread_pool::executor_type>;
@@ -90,9 +94,13 @@ class SimActor : public std::enable_shared_from_this<SimActor> {
   void destroy();
 
   // ---- Durability (docs/protocol.md "Durability"). ----
-  // Before the actor is shared: its log (which then hears the simulation's checkpoints) and the
-  // log's file in the state directory, if any, holding the log's first `written` lines.
-  void keep_log(sim::SimLog log, std::unique_ptr<LogFile> file, std::size_t written);
+  // Before the actor is shared: its log (which then hears the simulation's checkpoints, and is
+  // kept bounded: SimLog::bound_memory) and the log's file in the state directory, if any, which
+  // holds what the log does not mark unwritten.
+  void keep_log(sim::SimLog log, std::unique_ptr<LogFile> file);
+  // sim.command: the -32006 error if the log's record of one more command would take the memory
+  // budget past its end; otherwise the charge holds it.
+  std::optional<protocol::RpcError> admit_command();
   sim::SimLog* log() { return log_ ? &*log_ : nullptr; }
   // Records the advance not yet recorded and writes what the file lacks, fsynced: called before
   // the answer to every request that changed the simulation. Throws std::runtime_error on I/O.
@@ -145,7 +153,11 @@ class SimActor : public std::enable_shared_from_this<SimActor> {
 
   std::optional<sim::SimLog> log_;
   std::unique_ptr<LogFile> file_;
-  std::size_t written_lines_ = 0;
+  // The bytes the charge holds for the log beyond its samples and robots: the log as it is, plus
+  // the records an advance to t_end_s can add (its checkpoints, at most the bound's, and itself).
+  std::size_t log_allowance(double t_end_s, std::size_t more_bytes = 0) const;
+  // Grows the charge to the window's samples at t_end_s plus the log allowance.
+  std::optional<protocol::RpcError> charge_for(double t_end_s, std::size_t more_log_bytes);
   std::chrono::steady_clock::time_point last_sync_{};
   // The log's guarantee: a run's progress reaches the file at least this often.
   static constexpr std::chrono::milliseconds kRunSyncEvery{500};

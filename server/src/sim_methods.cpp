@@ -160,6 +160,10 @@ void command(SimActor& actor, protocol::SimCommandParams params, Reply reply) {
     // While running the simulation sits at a sample boundary between slices: "now" is that
     // boundary, the first one the integration has not passed.
     const double at = params.at_s.value_or(sim.t());
+    if (auto over = actor.admit_command()) {  // its log record must fit in the memory budget
+      reply.error(*over);
+      return true;
+    }
     actor.before_change();
     try {
       if (params.closed_loop) {
@@ -201,10 +205,12 @@ void trajectory(SimActor& actor, protocol::SimTrajectoryParams params, Reply rep
   enqueue_query(actor, std::move(reply), [params = std::move(params)](const sim::Simulation& sim, Reply& reply) {
     if (!params.robot) {
       reply.result(protocol::trajectories_result(sim.trajectories(params.since_s, params.stride),
-                                                 sim.events(params.since_s), sim.first_sample_time()));
+                                                 sim.events(params.since_s), sim.first_sample_time(),
+                                                 sim.events_from()));
     } else if (sim.has_robot(*params.robot)) {
       reply.result(protocol::trajectories_result({sim.trajectory(*params.robot, params.since_s, params.stride)},
-                                                 sim.events(params.since_s, *params.robot), sim.first_sample_time()));
+                                                 sim.events(params.since_s, *params.robot), sim.first_sample_time(),
+                                                 sim.events_from()));
     } else {
       reply.error(unknown_robot_in(sim, *params.robot));
     }

@@ -28,18 +28,22 @@ void Subscriptions::remove(const std::string& id) {
 }
 
 void Subscriptions::emit(const std::string& sim_id, const sim::Simulation& simulation) {
+  // Counted over every event found, not the ones held: the window drops old ones from the front.
   const std::vector<sim::SimEvent>& events = simulation.events();
+  const std::uint64_t dropped = simulation.events_dropped();
+  const std::uint64_t found = dropped + events.size();
   if (list_.empty()) {
-    events_sent_ = events.size();  // a subscription hears the events found after it, not before
+    events_sent_ = found;  // a subscription hears the events found after it, not before
     return;
   }
-  if (events_sent_ > events.size()) events_sent_ = events.size();
-  for (; events_sent_ < events.size(); ++events_sent_) {
+  if (events_sent_ > found) events_sent_ = found;
+  if (events_sent_ < dropped) events_sent_ = dropped;
+  for (; events_sent_ < found; ++events_sent_) {
     for (const Subscription& s : list_) {
       auto session = s.session.lock();
       if (!session || !session->is_open()) continue;
       session->send_event(protocol::serialize_notification(
-          "sim.event", protocol::event_notification(sim_id, s.id, events[events_sent_])));
+          "sim.event", protocol::event_notification(sim_id, s.id, events[events_sent_ - dropped])));
     }
   }
   const double t = simulation.t();

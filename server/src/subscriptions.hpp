@@ -34,7 +34,7 @@ class Subscriptions {
   std::vector<Subscription> list_;
   // Events of the simulation already sent (or found while nobody listened); a roll-back can
   // shorten the list, and then the cursor follows it.
-  std::size_t events_sent_ = 0;
+  std::uint64_t events_sent_ = 0;  // of every event the simulation found (Simulation::events_dropped)
 };
 
 }  // namespace twomr::server

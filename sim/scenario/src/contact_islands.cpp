@@ -6,6 +6,7 @@
 #include <limits>
 #include <numeric>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <utility>
 
@@ -196,6 +197,7 @@ void regroup(ContactIslands& contact, std::span<RobotModel* const> models, std::
     SolverOptions options = solver;
     const double step = kStepPerRadius * smallest_radius / (2 * top_speed + kSlackSpeed_m_s);
     options.max_step_s = options.max_step_s > 0 ? std::min(options.max_step_s, step) : step;
+    island.max_step_s = options.max_step_s;
     island.integrator = std::make_unique<Integrator>(*island.system, t_s, island.system->join(member_states, 0.0),
                                                      ValidSolverOptions::check(options));
     next.push_back(std::move(island));
@@ -267,6 +269,90 @@ void dissolve_all(ContactIslands& contact) {
   }
   contact.islands.clear();
   std::fill(contact.island_of.begin(), contact.island_of.end(), -1);
+}
+
+ContactCheckpoint save_contact(const ContactIslands& contact) {
+  ContactCheckpoint out;
+  out.grouped_at = contact.grouped_at;
+  out.regroup_after = contact.regroup_after;
+  out.retired_dissipated_J = contact.retired_dissipated_J;
+  for (const Island& island : contact.islands) {
+    out.islands.push_back(
+        {island.members, island.integrator->x()[island.system->dissipated_index()], island.max_step_s});
+  }
+  out.touching_robots = contact.touching_robots;
+  out.touching_elements = contact.touching_elements;
+  return out;
+}
+
+void check_contact_checkpoint(const ContactIslands& contact, const ContactCheckpoint& saved) {
+  const std::size_t n = contact.island_of.size();
+  if (saved.touching_robots.size() != n || saved.touching_elements.size() != n) {
+    throw std::invalid_argument("the checkpoint's touching sets are for " + std::to_string(saved.touching_robots.size()) +
+                                " robots, the simulation has " + std::to_string(n));
+  }
+  if (saved.grouped_at < -1 || saved.regroup_after < 1 || saved.regroup_after > kQuietSamples ||
+      !std::isfinite(saved.retired_dissipated_J)) {
+    throw std::invalid_argument("the checkpoint's regrouping schedule or dissipation is out of range");
+  }
+  std::vector<std::ptrdiff_t> island_of(n, -1);
+  for (std::size_t k = 0; k < saved.islands.size(); ++k) {
+    const IslandCheckpoint& island = saved.islands[k];
+    if (island.members.empty() || !std::isfinite(island.dissipated_J) ||
+        !(std::isfinite(island.max_step_s) && island.max_step_s > 0)) {
+      throw std::invalid_argument("the checkpoint's island " + std::to_string(k) + " is empty or not finite");
+    }
+    for (std::size_t m = 0; m < island.members.size(); ++m) {
+      const std::size_t i = island.members[m];
+      if (i >= n || island_of[i] >= 0 || (m > 0 && i <= island.members[m - 1])) {
+        throw std::invalid_argument("the checkpoint's island " + std::to_string(k) +
+                                    " has a member out of range, out of order or in another island");
+      }
+      island_of[i] = static_cast<std::ptrdiff_t>(k);
+    }
+  }
+  std::vector<std::string> names;
+  for (std::size_t e = 0; e < world_element_count(contact.world); ++e) names.push_back(world_element_name(contact.world, e));
+  for (std::size_t i = 0; i < n; ++i) {
+    for (std::size_t other : saved.touching_robots[i]) {
+      if (other >= n || other == i) throw std::invalid_argument("the checkpoint's touching set of robot " + std::to_string(i) + " is out of range");
+    }
+    for (const std::string& name : saved.touching_elements[i]) {
+      if (std::find(names.begin(), names.end(), name) == names.end()) {
+        throw std::invalid_argument("the checkpoint names world element '" + name + "', which the world has not");
+      }
+    }
+  }
+}
+
+void restore_contact(ContactIslands& contact, const ContactCheckpoint& saved, std::span<RobotModel* const> models,
+                     std::span<const std::span<const double>> states, double t_s, const ValidSolverOptions& solver) {
+  check_contact_checkpoint(contact, saved);
+  contact.islands.clear();
+  std::fill(contact.island_of.begin(), contact.island_of.end(), -1);
+  for (const IslandCheckpoint& kept : saved.islands) {
+    for (std::size_t i : kept.members) contact.island_of[i] = static_cast<std::ptrdiff_t>(contact.islands.size());
+    Island island;
+    std::vector<RobotModel*> member_models;
+    std::vector<std::span<const double>> member_states;
+    for (std::size_t i : kept.members) {
+      member_models.push_back(models[i]);
+      member_states.push_back(states[i]);
+    }
+    island.members = kept.members;
+    island.system = std::make_unique<ContactIsland>(contact.world, member_models);
+    SolverOptions options = solver;
+    options.max_step_s = kept.max_step_s;
+    island.max_step_s = kept.max_step_s;
+    island.integrator = std::make_unique<Integrator>(*island.system, t_s, island.system->join(member_states, kept.dissipated_J),
+                                                     ValidSolverOptions::check(options));
+    contact.islands.push_back(std::move(island));
+  }
+  contact.grouped_at = saved.grouped_at;
+  contact.regroup_after = saved.regroup_after;
+  contact.retired_dissipated_J = saved.retired_dissipated_J;
+  contact.touching_robots = saved.touching_robots;
+  contact.touching_elements = saved.touching_elements;
 }
 
 }  // namespace twomr::sim

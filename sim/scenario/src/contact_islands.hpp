@@ -39,6 +39,7 @@ struct Island {
   std::vector<std::size_t> members;  // robot indices, ascending
   std::unique_ptr<ContactIsland> system;
   std::unique_ptr<Integrator> integrator;  // destroyed before the system it integrates
+  double max_step_s = 0;                   // the integrator's largest step (kept for checkpoints)
   Island() = default;
   Island(Island&&) = default;
   Island& operator=(Island&&) = default;
@@ -103,5 +104,15 @@ void hand_back_states(ContactIslands& contact, std::span<Integrator* const> own)
 
 // Drops every island, handing its members' states back (after a roll-back, which resets them anyway).
 void dissolve_all(ContactIslands& contact);
+
+// The islands' part of a checkpoint, and back: restore_contact makes every island's integrator
+// anew at t_s from its members' states (`states`, by robot) and its saved dissipation, with the
+// largest step it had, which continues as the integrator re-initialised there would. Throws
+// std::invalid_argument for a checkpoint that does not fit (members out of range or shared,
+// unknown element names).
+ContactCheckpoint save_contact(const ContactIslands& contact);
+void check_contact_checkpoint(const ContactIslands& contact, const ContactCheckpoint& saved);
+void restore_contact(ContactIslands& contact, const ContactCheckpoint& saved, std::span<RobotModel* const> models,
+                     std::span<const std::span<const double>> states, double t_s, const ValidSolverOptions& solver);
 
 }  // namespace twomr::sim

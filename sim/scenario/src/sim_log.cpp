@@ -137,6 +137,30 @@ json controller_json(const ControllerConfig& c) {
   return j;
 }
 
+// The world in the shape parse_world reads (docs/protocol.md "World").
+json world_json(const World& world) {
+  json walls = json::array();
+  for (const Wall& w : world.walls) walls.push_back(json{{"name", w.name}, {"from", w.from}, {"to", w.to}});
+  json obstacles = json::array();
+  for (const Obstacle& o : world.obstacles) {
+    if (o.is_disc()) {
+      obstacles.push_back(json{{"name", o.name}, {"disc", json{{"center", o.center}, {"radius", o.radius_m}}}});
+    } else {
+      obstacles.push_back(json{{"name", o.name}, {"polygon", o.polygon}});
+    }
+  }
+  const ContactLaw& c = world.contact;
+  json out{{"walls", walls},
+           {"obstacles", obstacles},
+           {"contact", json{{"stiffness", c.stiffness},
+                            {"exponent", c.exponent},
+                            {"damping", c.damping_s_m},
+                            {"friction", c.friction},
+                            {"k_slip", c.k_slip_s_m}}}};
+  if (world.arena) out["arena"] = *world.arena;
+  return out;
+}
+
 // sim.create's params for the simulation as it was made, so that parse_simulation_config reads
 // them back into the same config.
 json config_json(const Simulation& sim) {
@@ -163,7 +187,9 @@ json config_json(const Simulation& sim) {
                    {"max_num_steps", solver.max_num_steps},
                    {"analytic_jacobian", solver.analytic_jacobian}};
   solver_json["max_step"] = solver.max_step_s > 0 ? json(solver.max_step_s) : json(nullptr);
-  return json{{"name", sim.name()}, {"sample_dt", sim.sample_dt()}, {"solver", solver_json}, {"robots", robots}};
+  json out{{"name", sim.name()}, {"sample_dt", sim.sample_dt()}, {"solver", solver_json}, {"robots", robots}};
+  if (sim.world()) out["world"] = world_json(*sim.world());
+  return out;
 }
 
 json robot_checkpoint_json(const RobotCheckpoint& robot, Drive drive) {
@@ -173,12 +199,41 @@ json robot_checkpoint_json(const RobotCheckpoint& robot, Drive drive) {
               {"control", control_json(robot.control)}};
 }
 
+json contact_checkpoint_json(const ContactCheckpoint& contact) {
+  json islands = json::array();
+  for (const IslandCheckpoint& island : contact.islands) {
+    islands.push_back(json{{"members", island.members}, {"dissipated", island.dissipated_J}, {"max_step", island.max_step_s}});
+  }
+  return json{{"grouped_at", contact.grouped_at},
+              {"regroup_after", contact.regroup_after},
+              {"retired_dissipated", contact.retired_dissipated_J},
+              {"islands", islands},
+              {"touching_robots", contact.touching_robots},
+              {"touching_elements", contact.touching_elements}};
+}
+
+ContactCheckpoint contact_checkpoint_from_json(const json& j) {
+  ContactCheckpoint out;
+  out.grouped_at = j.at("grouped_at").get<std::int64_t>();
+  out.regroup_after = j.at("regroup_after").get<std::int64_t>();
+  out.retired_dissipated_J = j.at("retired_dissipated").get<double>();
+  for (const json& island : j.at("islands")) {
+    out.islands.push_back(IslandCheckpoint{island.at("members").get<std::vector<std::size_t>>(),
+                                           island.at("dissipated").get<double>(), island.at("max_step").get<double>()});
+  }
+  out.touching_robots = j.at("touching_robots").get<std::vector<std::vector<std::size_t>>>();
+  out.touching_elements = j.at("touching_elements").get<std::vector<std::vector<std::string>>>();
+  return out;
+}
+
 json checkpoint_json(const Simulation& sim, const SimulationCheckpoint& checkpoint) {
   json robots = json::array();
   for (std::size_t i = 0; i < checkpoint.robots.size(); ++i) {
     robots.push_back(robot_checkpoint_json(checkpoint.robots[i], sim.drive(sim.robot_ids()[i])));
   }
-  return json{{"sample", checkpoint.sample}, {"robots", robots}};
+  json out{{"sample", checkpoint.sample}, {"robots", robots}};
+  if (checkpoint.contact) out["contact"] = contact_checkpoint_json(*checkpoint.contact);
+  return out;
 }
 
 SimulationCheckpoint parse_checkpoint(const Simulation& sim, const json& record, std::size_t line) {
@@ -203,6 +258,7 @@ SimulationCheckpoint parse_checkpoint(const Simulation& sim, const json& record,
       r.control = control_from_json(robot.at("control"));
       out.robots.push_back(std::move(r));
     }
+    if (body.contains("contact")) out.contact = contact_checkpoint_from_json(body.at("contact"));
     return out;
   } catch (const json::exception& e) {
     throw LogError(line, "a checkpoint that cannot be read: " + std::string(e.what()));
@@ -228,6 +284,10 @@ std::optional<double> tail_time(const std::string& line) {
   const double t = std::strtod(begin, &end);
   if (end == begin || *end != '}' || end + 1 != line.c_str() + line.size() || !std::isfinite(t)) return std::nullopt;
   return t;
+}
+
+bool is_successful_advance(const std::string& line) {
+  return line.rfind("{\"advance\":", 0) == 0 && line.find("\"failed\":") == std::string::npos;
 }
 
 json parse_line(const std::string& text, std::size_t line) {
@@ -278,6 +338,9 @@ StateHash hash_state(const Simulation& sim) {
     all.update(digest.data(), digest.size());
     out.robots.push_back(detail::to_hex(digest.data(), 8));
   }
+  // With a world, the islands (who integrates with whom, their dissipation and step limit) and
+  // the regrouping schedule act from t on too.
+  if (now.contact) all.update(contact_checkpoint_json(*now.contact).dump());
   const auto digest = all.finish();
   out.state = detail::to_hex(digest.data(), digest.size());
   return out;
@@ -294,7 +357,10 @@ SimLog::SimLog(const Simulation& sim, int protocol_version) {
                  {"checkpoint_interval", sim.checkpoint_interval()},
                  {"config", config_json(sim)}};
   lines_.push_back(header_.dump());
+  memory_bytes_ = line_bytes(lines_.back());
 }
+
+std::size_t SimLog::line_bytes(const std::string& line) { return sizeof(std::string) + line.capacity() + 1; }
 
 SimLog SimLog::from_lines(std::vector<std::string> lines) {
   if (lines.empty()) throw LogError(1, "the log is empty (no header)");
@@ -321,7 +387,12 @@ SimLog SimLog::from_lines(std::vector<std::string> lines) {
   } catch (const std::exception& e) {
     throw LogError(1, std::string("config: ") + e.what());
   }
-  for (std::size_t i = 1; i < log.lines_.size(); ++i) log.index_line(i);
+  log.memory_bytes_ = 0;
+  for (std::size_t i = 0; i < log.lines_.size(); ++i) {
+    if (i > 0) log.index_line(i);
+    log.memory_bytes_ += line_bytes(log.lines_[i]);
+  }
+  log.unwritten_from_ = log.lines_.size();
   return log;
 }
 
@@ -332,7 +403,66 @@ void SimLog::index_line(std::size_t index) {
   if (!known || !tail_time(line)) {
     throw LogError(index + 1, "not a log record (an advance, a command or a checkpoint ending with its time t)");
   }
-  if (line.rfind("{\"checkpoint\":", 0) == 0) checkpoints_.push_back(index);
+  if (line.rfind("{\"checkpoint\":", 0) == 0) {
+    checkpoints_.push_back(index);
+    checkpoint_bytes_ = std::max(checkpoint_bytes_, line_bytes(line));
+  }
+}
+
+void SimLog::bound_memory(std::size_t max_checkpoints) {
+  max_checkpoints_ = std::max<std::size_t>(2, max_checkpoints);
+  compact();
+}
+
+void SimLog::compact() {
+  // Consecutive successful advances: the last of each run of them stays.
+  std::vector<std::string> kept;
+  kept.reserve(lines_.size());
+  std::size_t unwritten = unwritten_from_;
+  for (std::size_t i = 0; i < lines_.size(); ++i) {
+    if (i > 0 && i + 1 < lines_.size() && is_successful_advance(lines_[i]) && is_successful_advance(lines_[i + 1])) {
+      if (i < unwritten_from_) --unwritten;
+      continue;
+    }
+    kept.push_back(std::move(lines_[i]));
+  }
+  lines_ = std::move(kept);
+  unwritten_from_ = std::min(unwritten, lines_.size());
+  checkpoints_.clear();
+  memory_bytes_ = 0;
+  for (std::size_t i = 0; i < lines_.size(); ++i) {
+    if (i > 0) index_line(i);
+    memory_bytes_ += line_bytes(lines_[i]);
+  }
+  thin_checkpoints();
+}
+
+void SimLog::thin_checkpoints() {
+  if (max_checkpoints_ == 0 || checkpoints_.size() <= max_checkpoints_) return;
+  // The newer half stays whole, and a snapshot's own first checkpoint (line 1: where its log
+  // starts); of the older ones every other goes, so their spacing doubles each time.
+  const std::size_t older = checkpoints_.size() - max_checkpoints_ / 2;
+  std::vector<bool> drop(lines_.size(), false);
+  for (std::size_t c = 0; c < older; ++c) {
+    if (c % 2 == 1 && !(checkpoints_[c] == 1 && starts_at_checkpoint())) drop[checkpoints_[c]] = true;
+  }
+  std::vector<std::string> kept;
+  kept.reserve(lines_.size());
+  std::size_t unwritten = unwritten_from_;
+  for (std::size_t i = 0; i < lines_.size(); ++i) {
+    if (drop[i]) {
+      memory_bytes_ -= line_bytes(lines_[i]);
+      if (i < unwritten_from_) --unwritten;
+      continue;
+    }
+    kept.push_back(std::move(lines_[i]));
+  }
+  lines_ = std::move(kept);
+  unwritten_from_ = unwritten;
+  checkpoints_.clear();
+  for (std::size_t i = 1; i < lines_.size(); ++i) {
+    if (lines_[i].rfind("{\"checkpoint\":", 0) == 0) checkpoints_.push_back(i);
+  }
 }
 
 SimulationConfig SimLog::config() const {
@@ -343,14 +473,25 @@ SimulationConfig SimLog::config() const {
 
 double SimLog::record_time(std::size_t index) const { return *tail_time(lines_.at(index)); }
 
-double SimLog::earliest_t() const {
-  if (lines_.size() > 1 && !checkpoints_.empty() && checkpoints_.front() == 1) return record_time(1);
-  return 0.0;
+bool SimLog::starts_at_checkpoint() const {
+  return header_.value("from_checkpoint", false) && !checkpoints_.empty() && checkpoints_.front() == 1;
 }
 
+double SimLog::earliest_t() const { return starts_at_checkpoint() ? record_time(1) : 0.0; }
+
 void SimLog::append(const json& record) {
-  lines_.push_back(record.dump());
+  std::string line = record.dump();
+  if (max_checkpoints_ > 0 && lines_.size() > 1 && is_successful_advance(line) && is_successful_advance(lines_.back())) {
+    memory_bytes_ -= line_bytes(lines_.back());
+    lines_.back() = std::move(line);
+    memory_bytes_ += line_bytes(lines_.back());
+    unwritten_from_ = std::min(unwritten_from_, lines_.size() - 1);
+    return;
+  }
+  lines_.push_back(std::move(line));
+  memory_bytes_ += line_bytes(lines_.back());
   index_line(lines_.size() - 1);
+  thin_checkpoints();
 }
 
 void SimLog::command(const Simulation& sim, const std::string& robot, double at_s, const Vec3& value) {
@@ -401,12 +542,16 @@ SimLog SimLog::prefix(std::size_t count) const {
   for (std::size_t index : checkpoints_) {
     if (index < out.lines_.size()) out.checkpoints_.push_back(index);
   }
+  for (const std::string& line : out.lines_) out.memory_bytes_ += line_bytes(line);
+  out.checkpoint_bytes_ = checkpoint_bytes_;
   return out;
 }
 
 json SimLog::snapshot(const Simulation& sim) const {
   json entries = json::array();
-  entries.push_back(header_);
+  json header = header_;
+  header["from_checkpoint"] = true;
+  entries.push_back(std::move(header));
   const std::size_t from = checkpoints_.empty() ? 1 : checkpoints_.back();
   for (std::size_t i = from; i < lines_.size(); ++i) entries.push_back(parse_line(lines_[i], i + 1));
   return json{{"format", "twomr-snapshot"},
@@ -435,6 +580,13 @@ Snapshot parse_snapshot(const json& j, const std::string& path) {
   }
   reader.finish();
   try {
+    // A snapshot's log starts at its checkpoint whatever its header says (its first record is
+    // not a checkpoint the simulation happened to reach in its first advance).
+    if (!lines.empty()) {
+      json header = parse_line(lines[0], 1);
+      header["from_checkpoint"] = true;
+      lines[0] = header.dump();
+    }
     out.log = SimLog::from_lines(std::move(lines));
   } catch (const LogError& e) {
     const std::string where = log.path() + "[" + std::to_string(e.line() - 1) + "]";
@@ -496,7 +648,7 @@ Replay replay_log(const SimLog& log, ReplayFrom from, double until_s, ThreadPool
   std::optional<std::size_t> start;
   for (std::size_t index : log.checkpoint_lines()) {
     if (log.record_time(index) > until_s) break;
-    if (from == ReplayFrom::last_checkpoint || index == 1) start = index;
+    if (from == ReplayFrom::last_checkpoint || (index == 1 && log.starts_at_checkpoint())) start = index;
   }
   if (start) {
     const json record = parse_line(lines[*start], *start + 1);
@@ -568,6 +720,13 @@ Replay replay_log(const SimLog& log, ReplayFrom from, double until_s, ThreadPool
                              "the state diverges at the checkpoint at t = " + format_number(logged.t_s) +
                                  " s, robot '" + sim.robot_ids()[r] + "'");
           }
+        }
+        const auto contact_text = [](const std::optional<ContactCheckpoint>& c) {
+          return c ? contact_checkpoint_json(*c).dump() : std::string();
+        };
+        if (contact_text(replayed.contact) != contact_text(logged.contact)) {
+          throw Divergence(line, logged.t_s, "", "the contact islands diverge at the checkpoint at t = " +
+                                                     format_number(logged.t_s) + " s");
         }
       }
     } catch (const LogError&) {

@@ -190,9 +190,7 @@ Simulation::Simulation(SimulationConfig config) : config_(std::move(config)) {
     throw InputError("checkpoint_interval", "checkpoint_interval must be finite and >= 0 (got " +
                                                 format_number(config_.checkpoint_interval_s) + ")");
   }
-  // The contact islands' integrators and touching sets are not part of a checkpoint yet, so a
-  // simulation with a world takes none: its log replays from t = 0 (docs/protocol.md "Durability").
-  if (config_.checkpoint_interval_s > 0 && !config_.world) {
+  if (config_.checkpoint_interval_s > 0) {
     checkpoint_every_ = std::max<std::int64_t>(
         1, std::llround(std::min(config_.checkpoint_interval_s / config_.sample_dt_s, 1e15)));
   }
@@ -277,6 +275,7 @@ const std::string& Simulation::name() const { return config_.name; }
 double Simulation::t() const { return t_s_; }
 double Simulation::sample_dt() const { return config_.sample_dt_s; }
 const SolverOptions& Simulation::solver() const { return config_.solver; }
+const std::optional<World>& Simulation::world() const { return config_.world; }
 const std::vector<std::string>& Simulation::robot_ids() const { return ids_; }
 bool Simulation::has_robot(const std::string& id) const { return index_.count(id) != 0; }
 
@@ -392,6 +391,18 @@ void Simulation::advance_to(double t_end_s, ThreadPool* pool) {
     advance_chunk(k_first, k_last, chunk_end, pool);
     if (at_checkpoint && checkpoint_listener_) checkpoint_listener_(*this);
   }
+  drop_old_events();
+}
+
+void Simulation::drop_old_events() {
+  if (!windowed_ || !config_.record_trajectory || robots_.empty()) return;
+  const double oldest = first_sample_time();
+  if (oldest <= events_from_s_) return;
+  events_from_s_ = oldest;
+  const auto first = std::lower_bound(events_.begin(), events_.end(), oldest,
+                                      [](const SimEvent& e, double t) { return e.t_s < t; });
+  events_dropped_ += static_cast<std::uint64_t>(first - events_.begin());
+  events_.erase(events_.begin(), first);
 }
 
 void Simulation::integrate_robot_to(Robot& r, double t_s) const {
@@ -518,6 +529,9 @@ void Simulation::advance_island(Island& island, std::int64_t k_first, std::int64
       for (ContactChange& change : contact_changes(*contact_, island, x, ids_)) {
         robots_[change.robot]->chunk_events.push_back(SimEvent{t_k, ids_[change.robot], change.event, {}, change.with});
       }
+      // As a lone robot's (advance_robot): the island's multistep history starts again at a
+      // checkpoint, so that one made anew there from the checkpoint (restore) is the same run.
+      if (checkpoint_every_ > 0 && k % checkpoint_every_ == 0) island.integrator->reinit();
     }
     integrate_island_to(island, t_end_s);
   } catch (...) {
@@ -714,7 +728,7 @@ std::vector<SimEvent> Simulation::events(double since_s, const std::string& robo
   if (!std::isfinite(since_s)) throw InputError("since", "since must be finite");
   if (!robot_id.empty()) robot(robot_id);  // UnknownRobot for a robot there is not
   std::vector<SimEvent> out;
-  const double from = since_s - time_tolerance(since_s);
+  const double from = since_s - time_tolerance(since_s);  // events_ starts at events_from_s_
   const auto first = std::lower_bound(events_.begin(), events_.end(), from,
                                       [](const SimEvent& e, double t) { return e.t_s < t; });
   for (auto it = first; it != events_.end(); ++it) {
@@ -735,6 +749,8 @@ void Simulation::merge_events(std::vector<SimEvent> found) {
 void Simulation::keep_latest_samples(std::size_t samples_per_robot) {
   // A chunk records up to kChunkSamples before its trim: the ring has room for them.
   for (auto& robot : robots_) robot->samples.set_window(samples_per_robot, static_cast<std::size_t>(kChunkSamples));
+  windowed_ = true;
+  drop_old_events();
 }
 
 std::size_t Simulation::max_samples_held() const {
@@ -763,6 +779,7 @@ SimulationCheckpoint Simulation::checkpoint() const {
     r.control = robot->control;
     out.robots.push_back(std::move(r));
   }
+  if (contact_) out.contact = save_contact(*contact_);
   return out;
 }
 
@@ -791,6 +808,11 @@ void Simulation::restore(const SimulationCheckpoint& checkpoint) {
       validate_command(command, "commands", to_string(robots_[i]->spec.drive));
     }
   }
+  if (checkpoint.contact.has_value() != (contact_ != nullptr)) {
+    throw std::invalid_argument(contact_ ? "the checkpoint has no contact islands, the simulation has a world"
+                                         : "the checkpoint has contact islands, the simulation has no world");
+  }
+  if (contact_) check_contact_checkpoint(*contact_, *checkpoint.contact);
   for (std::size_t i = 0; i < robots_.size(); ++i) {
     Robot& r = *robots_[i];
     const RobotCheckpoint& saved = checkpoint.robots[i];
@@ -815,9 +837,20 @@ void Simulation::restore(const SimulationCheckpoint& checkpoint) {
       r.record(t_sample, r.model->observe_motion(t_sample, saved.x), true);
     }
   }
+  if (contact_) {
+    std::vector<RobotModel*> models;
+    std::vector<std::span<const double>> states;
+    for (std::size_t i = 0; i < robots_.size(); ++i) {
+      models.push_back(robots_[i]->model.get());
+      states.push_back(checkpoint.robots[i].x);
+    }
+    restore_contact(*contact_, *checkpoint.contact, models, states, checkpoint.t_s, solver_);
+  }
   t_s_ = checkpoint.t_s;
   last_sample_ = checkpoint.sample;
+  events_dropped_ += events_.size();
   events_.clear();
+  events_from_s_ = checkpoint.t_s;
 }
 
 void Simulation::on_checkpoint(std::function<void(const Simulation&)> listener) {

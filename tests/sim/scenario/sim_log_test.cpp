@@ -309,5 +309,151 @@ TEST(Snapshot, HoldsTheLastCheckpointOnAndReplaysToTheSameHash) {
   }
 }
 
+// Two robots driven at each other across an arena with walls and obstacles (none of which they
+// reach), checkpoints every 0.5 s: they start far apart (regrouped every kQuietSamples = 32
+// samples, so a checkpoint at 50 samples falls inside a skip), then meet at t = 2.8 s and push
+// each other across the checkpoints after it.
+SimulationConfig world_config() {
+  SimulationConfig config;
+  config.sample_dt_s = 0.01;
+  config.checkpoint_interval_s = 0.5;
+  World world;
+  world.arena = {-4, -3, 4, 3};
+  world.walls.push_back({"north", {-3, 2.2}, {3, 2.2}});
+  world.obstacles.push_back({"rock", {3, -2}, 0.3, {}});
+  world.obstacles.push_back({"crate", {}, 0, {{-3.2, -2.2}, {-2.8, -2.2}, {-2.8, -1.8}, {-3.2, -1.8}}});
+  world.contact.damping_s_m = 5;  // bounces die out within a few, so the pusher comes to rest on the wall
+  config.world = world;
+  RobotSpec left = robot("left", ModelKind::bond_graph, Drive::torque, {{0.0, {0, 1, -1}}});
+  left.pose = {-1.2, 0, 1.5707963267948966};
+  RobotSpec right = robot("right", ModelKind::newton_euler, Drive::torque, {{0.0, {0, 1, -1}}});
+  right.pose = {1.2, 0, -1.5707963267948966};
+  RobotSpec pusher = robot("pusher", ModelKind::bond_graph, Drive::torque, {{0.0, {0, 1, -1}}});
+  pusher.pose = {0, 1.2, 3.141592653589793};  // drives up into the north wall and stays against it
+  config.robots = {left, right, pusher};
+  return config;
+}
+
+void drive_world(Simulation& sim, SimLog* log) {
+  auto advance = [&](double t) {
+    sim.advance_to(t);
+    if (log) log->advanced(sim, t, false);
+  };
+  advance(0.73);
+  advance(1.5);
+  advance(2.2);
+  if (log) log->flush(sim);
+  sim.command("right", 2.2, {0, 0.5, -0.5});
+  if (log) log->command(sim, "right", 2.2, Vec3{0, 0.5, -0.5});
+  advance(2.61);
+  advance(3.0);
+  advance(3.77);
+  advance(4.3);
+  if (log) log->flush(sim);
+}
+
+TEST(WorldCheckpoints, IslandsAreInTheCheckpointAndARestoreGoesOnBitForBit) {
+  Simulation original(world_config());
+  SimLog log(original, 1);
+  log.attach(original);
+  drive_world(original, &log);
+  ASSERT_EQ(log.checkpoint_lines().size(), 8u);  // 0.5, 1.0, ..., 4.0
+  // The checkpoints cover every kind of moment: a regrouping skipped (nothing near), a robot
+  // pressed against a wall, and the two robots in one island, pushing each other.
+  bool in_skip = false, pressed = false, pushing = false;
+  double pair_island_at = -1;
+  for (std::size_t index : log.checkpoint_lines()) {
+    const nlohmann::json record = nlohmann::json::parse(log.lines()[index]);
+    const nlohmann::json& contact = record.at("checkpoint").at("contact");
+    in_skip = in_skip || (contact.at("regroup_after") == 32 && contact.at("grouped_at") != record.at("checkpoint").at("sample"));
+    pressed = pressed || contact.at("touching_elements")[2] == nlohmann::json::array({"north"});
+    for (const nlohmann::json& island : contact.at("islands")) {
+      if (island.at("members") == nlohmann::json::array({0, 1})) {
+        pair_island_at = record.at("t");
+        pushing = pushing || contact.at("touching_robots")[0] == nlohmann::json::array({1});
+      }
+    }
+  }
+  EXPECT_TRUE(in_skip);
+  EXPECT_TRUE(pressed);
+  EXPECT_TRUE(pushing);
+  ASSERT_GT(pair_island_at, 0);
+
+  // Replayed from its last checkpoint (4.0 s) and from the start: the original's bits.
+  const SimLog read = SimLog::from_lines(log.lines());
+  ASSERT_TRUE(read.config().world.has_value());
+  Replay from_checkpoint = replay_log(read, ReplayFrom::last_checkpoint);
+  EXPECT_EQ(from_checkpoint.simulation->first_sample_time(), 4.0);  // not replayed from 0
+  EXPECT_EQ(state_hash(*from_checkpoint.simulation), state_hash(original));
+  EXPECT_EQ(bits_of(*from_checkpoint.simulation, 4.0), bits_of(original, 4.0));
+  Replay from_start = replay_log(read, ReplayFrom::start);
+  EXPECT_EQ(bits_of(*from_start.simulation, 0), bits_of(original, 0));
+
+  // Every checkpoint, restored, goes on as the original went on from it.
+  for (std::size_t c = 0; c < log.checkpoint_lines().size(); ++c) {
+    const std::size_t index = log.checkpoint_lines()[c];
+    Replay replay = replay_log(log.prefix(index + 1), ReplayFrom::last_checkpoint);
+    Simulation& restored = *replay.simulation;
+    EXPECT_EQ(restored.t(), 0.5 * static_cast<double>(c + 1));
+    if (restored.t() < 2.2) {
+      restored.advance_to(2.2);
+      restored.command("right", 2.2, {0, 0.5, -0.5});
+    }
+    restored.advance_to(4.3);
+    EXPECT_EQ(bits_of(restored, restored.first_sample_time()), bits_of(original, restored.first_sample_time()))
+        << "from the checkpoint at " << 0.5 * static_cast<double>(c + 1) << " s";
+    EXPECT_EQ(state_hash(restored), state_hash(original));
+  }
+}
+
+TEST(WorldCheckpoints, AForkInThePastAndASnapshotOfAWorldAreTheOriginalsBits) {
+  Simulation original(world_config());
+  SimLog log(original, 1);
+  log.attach(original);
+  drive_world(original, &log);
+
+  // A fork at 3.13 s (while the robots push, after the command at 2.2 s) starts from the
+  // checkpoint at 3.0 s and continues as the original did.
+  Replay fork = replay_log(log, ReplayFrom::last_checkpoint, 3.13);
+  EXPECT_EQ(fork.simulation->t(), 3.13);
+  EXPECT_EQ(fork.simulation->first_sample_time(), 3.0);
+  fork.simulation->advance_to(4.3);
+  EXPECT_EQ(bits_of(*fork.simulation, 3.0), bits_of(original, 3.0));
+  EXPECT_EQ(state_hash(*fork.simulation), state_hash(original));
+
+  // A snapshot (its log holds the header, the checkpoint at 4.0 s and what follows), read back.
+  const Snapshot read = parse_snapshot(nlohmann::json::parse(log.snapshot(original).dump()));
+  EXPECT_EQ(read.log.earliest_t(), 4.0);
+  Replay replay = replay_log(read.log, ReplayFrom::last_checkpoint);
+  EXPECT_EQ(state_hash(*replay.simulation), read.state_hash);
+  // Both go on alike, commands and contacts included.
+  for (Simulation* sim : {replay.simulation.get(), &original}) {
+    sim->command("left", 4.3, {0, -1, 1});
+    sim->advance_to(4.9);
+  }
+  EXPECT_EQ(bits_of(*replay.simulation, 4.0), bits_of(original, 4.0));
+  EXPECT_EQ(state_hash(*replay.simulation), state_hash(original));
+}
+
+TEST(WorldCheckpoints, ACheckpointThatDoesNotFitTheWorldIsRefused) {
+  Simulation original(world_config());
+  original.advance_to(0.5);
+  SimulationCheckpoint checkpoint = original.checkpoint();
+  ASSERT_TRUE(checkpoint.contact.has_value());
+  Simulation other(world_config());
+  SimulationCheckpoint shared = checkpoint;
+  shared.contact->islands = {{{0, 1}, 0.0, 0.001}, {{1, 2}, 0.0, 0.001}};
+  EXPECT_THROW(other.restore(shared), std::invalid_argument);
+  SimulationCheckpoint unknown = checkpoint;
+  unknown.contact->touching_elements[2] = {"boulder"};
+  EXPECT_THROW(other.restore(unknown), std::invalid_argument);
+  SimulationCheckpoint none = checkpoint;
+  none.contact.reset();
+  EXPECT_THROW(other.restore(none), std::invalid_argument);
+  EXPECT_EQ(other.t(), 0.0);  // nothing restored
+  other.restore(checkpoint);
+  EXPECT_EQ(state_hash(other), state_hash(original));
+}
+
 }  // namespace
 }  // namespace twomr::sim

@@ -57,10 +57,11 @@ nlohmann::json states_result(double t_s, const std::vector<sim::RobotState>& sta
 // with it many thousand times a second, and the json tree was most of their cost.
 std::string states_result_text(double t_s, const std::vector<sim::RobotState>& states);
 nlohmann::json trajectories_result(const std::vector<sim::Trajectory>& trajectories);   // {robots}
-// sim.trajectory's result: {robots, events, from_t}, from_t (s) the time of the oldest sample the
-// simulation still holds (extension: older ones were dropped from its window).
+// sim.trajectory's result: {robots, events, from_t, events_from}, from_t (s) the time of the
+// oldest sample the simulation still holds, events_from (s) the time from which it holds events
+// (extensions: older ones were dropped from its window, or precede the checkpoint it was restored from).
 nlohmann::json trajectories_result(const std::vector<sim::Trajectory>& trajectories,
-                                   const std::vector<sim::SimEvent>& events, double from_t_s);
+                                   const std::vector<sim::SimEvent>& events, double from_t_s, double events_from_s);
 // A sim.step that a sim.pause or sim.destroy interrupted: {interrupted: true, robots, t}, t the
 // time it reached (extension).
 nlohmann::json interrupted_step_result(double t_s, const std::vector<sim::RobotState>& states);

@@ -8,7 +8,10 @@
 // whatever the simulation's age.
 //
 // Format, version kLogFormat: JSON Lines. Line 1 is the header
-//   {"twomr_log": 1, "program": "0.1.0", "protocol": 1, "checkpoint_interval": 60, "config": {sim.create's params}}
+//   {"twomr_log": 1, "program": "0.1.0", "protocol": 1, "checkpoint_interval": 60, "config": {sim.create's params},
+//    "from_checkpoint"?: true}
+// ("from_checkpoint": the log of a snapshot, or of a simulation made from one, whose line 2 is the
+// checkpoint it starts at, not t = 0)
 // and every later line one record, with "t" the sim time it applies at:
 //   {"command": {"robot", "at", "torque" | "voltage" | "velocity", "frame" | "waypoints", ...}, "t"}
 //   {"advance": target, "t": reached, "failed"?: true, "hash", "robots": [robot hash]}
@@ -97,6 +100,24 @@ class SimLog {
   // Listens to the simulation's checkpoints (the log must outlive it, or be detached by another).
   void attach(Simulation& sim);
 
+  // ---- Memory (docs/protocol.md "Durability", "Memory of the log"). ----
+  // From now on (and over the lines held now) the log is kept bounded for a long-lived
+  // simulation: a successful advance that follows another replaces it (a run cut anywhere gives
+  // the same bits, so the intermediate hashes are all the records lose), and once more than
+  // max_checkpoints checkpoints are held, every other one of the older half goes (a fork far back
+  // then replays from the checkpoint before it). What grows is the commands, one record each.
+  // A log read for verification (twomr-sim replay) is never bounded.
+  void bound_memory(std::size_t max_checkpoints);
+  // The bytes the log's lines hold (their text, the strings and the index), for the memory budget.
+  std::size_t memory_bytes() const { return memory_bytes_; }
+  // The bytes the largest checkpoint record held so far takes (0 before the first).
+  std::size_t checkpoint_record_bytes() const { return checkpoint_bytes_; }
+  // For a writer that appends the log to a file: lines from this index on are new or changed since
+  // mark_written() (a changed line is a compacted advance: appending it again is a valid log).
+  std::size_t unwritten_from() const { return unwritten_from_; }
+  void mark_written() { unwritten_from_ = lines_.size(); }
+  void mark_unwritten() { unwritten_from_ = 0; }  // a new file: all of it
+
   const std::vector<std::string>& lines() const { return lines_; }
   const nlohmann::json& header() const { return header_; }
   // The config the simulation was made from (validated, as sim.create would).
@@ -105,9 +126,10 @@ class SimLog {
   const std::vector<std::size_t>& checkpoint_lines() const { return checkpoints_; }
   // The time of a line's record (line index 0-based, not the header).
   double record_time(std::size_t index) const;
-  // The earliest time a replay can start from: 0, or the first record's when it is a checkpoint
-  // (a snapshot's log).
+  // The earliest time a replay can start from: 0, or the first record's when the log starts at a
+  // checkpoint (a snapshot's log, or one made from a snapshot: its header says "from_checkpoint").
   double earliest_t() const;
+  bool starts_at_checkpoint() const;
 
   // The first `count` lines (the header included): the log of a fork up to a point.
   SimLog prefix(std::size_t count) const;
@@ -119,11 +141,19 @@ class SimLog {
  private:
   void append(const nlohmann::json& record);
   void index_line(std::size_t index);
+  // The bounds of bound_memory over every line (after it is turned on or a log is loaded).
+  void compact();
+  void thin_checkpoints();
+  static std::size_t line_bytes(const std::string& line);
 
   nlohmann::json header_;
   std::vector<std::string> lines_;
   std::vector<std::size_t> checkpoints_;
   std::optional<double> pending_target_s_;
+  std::size_t max_checkpoints_ = 0;  // 0: unbounded
+  std::size_t memory_bytes_ = 0;
+  std::size_t checkpoint_bytes_ = 0;
+  std::size_t unwritten_from_ = 0;
 };
 
 // A snapshot read and checked at the boundary (sim.create {snapshot}): field errors are

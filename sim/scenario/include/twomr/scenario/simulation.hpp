@@ -138,10 +138,28 @@ struct RobotCheckpoint {
   ControlState control;           // the firmware's whole state (docs/model.md "Control")
 };
 
+// With a world: what the contact islands hold besides their members' states (which are the
+// robots' x). An island's integrator is made anew from these at a restore, as if it had gone on.
+struct IslandCheckpoint {
+  std::vector<std::size_t> members;  // robot indices, ascending
+  double dissipated_J = 0;           // the island's last state: what its contacts dissipated so far
+  double max_step_s = 0;             // its integrator's largest step, fixed when the island was made
+};
+
+struct ContactCheckpoint {
+  std::int64_t grouped_at = -1;    // sample index of the last regrouping (-1: none yet)
+  std::int64_t regroup_after = 1;  // samples from it to the next (kQuietSamples when nothing is near)
+  double retired_dissipated_J = 0; // what islands gone had dissipated
+  std::vector<IslandCheckpoint> islands;                    // in island order
+  std::vector<std::vector<std::size_t>> touching_robots;    // per robot, as of its island's last sample
+  std::vector<std::vector<std::string>> touching_elements;  // per robot, world element names
+};
+
 struct SimulationCheckpoint {
   double t_s = 0;
   std::int64_t sample = 0;               // k of the last sample (at k * sample_dt)
   std::vector<RobotCheckpoint> robots;   // in robot_ids() order
+  std::optional<ContactCheckpoint> contact;  // with a world only
 };
 
 class Simulation {
@@ -157,6 +175,7 @@ class Simulation {
   double t() const;               // current sim time (s)
   double sample_dt() const;
   const SolverOptions& solver() const;
+  const std::optional<World>& world() const;  // as validated (polygons counter-clockwise)
   const std::vector<std::string>& robot_ids() const;
   bool has_robot(const std::string& id) const;
   // The spec the robot was created with (commands sorted); later command() calls are not in it.
@@ -208,14 +227,21 @@ class Simulation {
   // Samples between checkpoints (0: none).
   std::int64_t checkpoint_every() const { return checkpoint_every_; }
   double checkpoint_interval() const { return config_.checkpoint_interval_s; }
-  // Every event so far, in order (see SimEvent).
+  // Every event held, in order (see SimEvent): all of them, unless keep_latest_samples set a
+  // window, in which case those from events_from() on.
   const std::vector<SimEvent>& events() const;
+  // The time (s) from which events are held: 0, the checkpoint a restored simulation started
+  // from, or, with a window, the time of the oldest sample held (older events go with the samples).
+  double events_from() const { return events_from_s_; }
+  // How many events were dropped so far (events()[i] is the (events_dropped() + i)-th found).
+  std::uint64_t events_dropped() const { return events_dropped_; }
   // The events with t >= since_s, of one robot (as `robot` or as `with`) or of all (empty id).
   std::vector<SimEvent> events(double since_s, const std::string& robot_id = "") const;
 
   // From now on each robot keeps only its latest `samples_per_robot` samples (at least 1; the
   // default keeps all): older ones are dropped as time advances, each in constant time. What is
   // held after an advance is the latest samples whatever the cuts, and no sample's value changes.
+  // Events older than the oldest sample held are dropped with them (events_from()).
   void keep_latest_samples(std::size_t samples_per_robot);
   // The most samples one robot holds at any moment (the window and the samples of one advance's
   // chunk before the oldest go); SIZE_MAX when it keeps them all.
@@ -257,7 +283,12 @@ class Simulation {
   std::unique_ptr<ContactIslands> contact_;  // with a world only; destroyed before the robots
   std::int64_t checkpoint_every_ = 0;  // samples between checkpoints; 0: none
   std::function<void(const Simulation&)> checkpoint_listener_;
-  std::vector<SimEvent> events_;  // in time order
+  std::vector<SimEvent> events_;  // in time order, those from events_from_s_ on
+  double events_from_s_ = 0;
+  std::uint64_t events_dropped_ = 0;
+  bool windowed_ = false;  // keep_latest_samples was called: events follow the samples' window
+  // With a window: drops the events older than the oldest sample held.
+  void drop_old_events();
 };
 
 // A scenario file (docs/protocol.md "Scenario"): a simulation config plus a duration.
