@@ -7,8 +7,8 @@
 interval: CPU time of twomr-sim on the 10 robots of scenarios/multi-robot.json for --duration s
   with checkpoints every 1, 10, 60, 600 s and off (the extra cost of the re-inits), and the CPU
   time per simulated second (what a restore replays, at most one interval).
-server: a simulation of the 10 robots run for --hours of sim time on a server with a state
-  directory (sim.step of 60 s each, then one of --extra s: 59 puts the simulation just before its
+server: a simulation of the 10 robots run for --hours of sim time (24: a day-old one) on a server
+  with a state directory (--keep-state DIR keeps it, to profile a restart) (sim.step of 60 s each, then one of --extra s: 59 puts the simulation just before its
   next checkpoint, a restore's worst case); then the time of sim.snapshot, sim.fork (now, and 30 min
   back), sim.create {snapshot}, and a restart (server start to ready line, the log replayed from
   its last checkpoint); log bytes per simulated second and snapshot bytes.
@@ -98,7 +98,8 @@ def timed(fn):
 def server_bench(args):
     with open(os.path.join(ROOT, "scenarios", "multi-robot.json")) as f:
         robots = json.load(f)["robots"]
-    state_dir = tempfile.mkdtemp(prefix="twomr_bench_state_")
+    state_dir = args.keep_state or tempfile.mkdtemp(prefix="twomr_bench_state_")
+    os.makedirs(state_dir, exist_ok=True)
     try:
         server = ServerProcess(args.server, state_dir)
         c = Client("127.0.0.1", server.port, timeout=3600)
@@ -142,7 +143,8 @@ def server_bench(args):
         print("sim.create {snapshot} %.3f s" % t_create)
         print("restart to ready line %.3f s (an empty state dir: %.3f s)" % (restart_s, bare_s))
     finally:
-        shutil.rmtree(state_dir, ignore_errors=True)
+        if not args.keep_state:
+            shutil.rmtree(state_dir, ignore_errors=True)
 
 
 def fsync_bench(args):
@@ -179,6 +181,7 @@ def main():
     p.add_argument("--duration", type=float, default=600.0)
     p.add_argument("--repeat", type=int, default=2)
     p.add_argument("--hours", type=float, default=1.0)
+    p.add_argument("--keep-state", default=None, help="server: use this state directory and keep it (to profile a restart)")
     p.add_argument("--extra", type=float, default=59.0, help="sim s past the last whole minute")
     p.add_argument("--commands", type=int, default=400)
     args = p.parse_args()

@@ -366,9 +366,10 @@ class Client:
         return self.call("sim.state", _params(sim=sim, robot=robot))
 
     def sim_trajectory(self, sim, robot=None, since=None, stride=None):
-        """{robots: [trajectory], events, from_t} (columnar: t, x, y, theta, vx, vy, omega,
-        wheel_speed, ...); from_t (s) is the oldest sample the server still holds (it keeps a
-        window of the latest max_samples robot-samples)."""
+        """{robots: [trajectory], events, from_t, events_from} (columnar: t, x, y, theta, vx,
+        vy, omega, wheel_speed, ...); from_t (s) is the oldest sample the server still holds (it
+        keeps a window of the latest max_samples robot-samples), events_from (s) the time from
+        which it holds events (older ones are dropped with the samples)."""
         return self.call("sim.trajectory", _params(sim=sim, robot=robot, since=since,
                                                    stride=stride))
 

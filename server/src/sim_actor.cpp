@@ -123,7 +123,7 @@ std::size_t SimActor::log_allowance(double t_end_s, std::size_t more_bytes) cons
   const double interval = sim_->checkpoint_interval();
   if (sim_->checkpoint_every() > 0 && log_->checkpoint_record_bytes() > 0) {
     const double crossed = std::floor(t_end_s / interval) - std::floor(sim_->t() / interval) + 1;
-    checkpoints = static_cast<std::size_t>(std::clamp(crossed, 0.0, static_cast<double>(kMaxCheckpointsInMemory)));
+    checkpoints = static_cast<std::size_t>(std::clamp(crossed, 0.0, static_cast<double>(kCheckpointsPerAdvanceAllowance)));
   } else if (sim_->checkpoint_every() > 0) {
     // Before the first checkpoint its size is not known: about a kilobyte per robot.
     checkpoints = 1;
@@ -301,7 +301,7 @@ void SimActor::destroy() {
 
 void SimActor::keep_log(sim::SimLog log, std::unique_ptr<LogFile> file) {
   log_.emplace(std::move(log));
-  log_->bound_memory(kMaxCheckpointsInMemory);
+  log_->bound_memory(kRecentCheckpoints);
   log_->attach(*sim_);
   file_ = std::move(file);
   last_sync_ = WorkClock::now();

@@ -34,9 +34,13 @@ namespace twomr::server {
 struct ServerCore;
 class Session;
 
-// Checkpoints a simulation's log keeps in memory (SimLog::bound_memory): with 10 robots at 60 s,
-// about half a megabyte, and a fork up to 32 intervals back replays at most one interval.
-inline constexpr std::size_t kMaxCheckpointsInMemory = 64;
+// The newest checkpoints a simulation's log keeps in memory (SimLog::bound_memory); older ones
+// thin out with age: about 70 checkpoints for a day-old simulation at 60 s (0.6 MB for 10 robots),
+// and a fork up to 16 intervals back replays at most one interval, further back at most about an
+// eighth of the way.
+inline constexpr std::size_t kRecentCheckpoints = 16;
+// What an advance can add to the log before thinning (it thins as each checkpoint comes).
+inline constexpr std::size_t kCheckpointsPerAdvanceAllowance = 2 * kRecentCheckpoints;
 
 class SimActor : public std::enable_shared_from_this<SimActor> {
  public:

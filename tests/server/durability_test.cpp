@@ -30,11 +30,13 @@ void drive(TestClient& c, const std::string& sim, double first_dt) {
 }
 
 json state_of(TestClient& c, const std::string& sim) { return c.result("sim.state", {{"sim", sim}}); }
-// The samples since `since`; without from_t, which differs on purpose: a fork or a restored
-// snapshot holds samples from the checkpoint it was replayed from on, the original from t = 0.
+// The samples since `since`; without from_t and events_from, which differ on purpose: a fork or a
+// restored snapshot holds samples and events from the checkpoint it was replayed from on, the
+// original from t = 0.
 json trajectory_of(TestClient& c, const std::string& sim, double since) {
   json answer = c.result("sim.trajectory", {{"sim", sim}, {"since", since}});
   answer.erase("from_t");
+  answer.erase("events_from");
   return answer;
 }
 
@@ -171,6 +173,36 @@ TEST_F(DurabilityTest, EditedAndForeignSnapshotsAreRefusedSayingSo) {
   EXPECT_NE(other_build.at("message").get<std::string>().find("0.0.0-elsewhere"), std::string::npos);
   // Nothing was kept of the refused ones.
   EXPECT_EQ(c->result("sim.list").at("simulations").size(), 1u);
+}
+
+// The log is held against the memory budget (docs/protocol.md "Memory of the log"): commands,
+// the one record that grows without bound, are refused with -32006 once the log would not fit,
+// and the simulation goes on answering; a long stepping loop does not grow it (advances compact).
+TEST_F(DurabilityTest, TheLogCountsInTheMemoryBudget) {
+  ServerConfig config = quiet_config();
+  config.limits.memory_budget_mb = 1;
+  start(config);
+  auto c = connect();
+  const std::string sim = sim_of(c->result("sim.create", {{"sample_dt", 0.01}, {"robots", json::array({robot("r", "newton-euler", 0, 0, 0)})}}));
+  for (int k = 0; k < 200; ++k) c->result("sim.step", {{"sim", sim}, {"dt", 0.01}});
+  json path = json::array();
+  for (int i = 0; i < 200; ++i) path.push_back({0.001 * i, 1.0});
+  int accepted = 0;
+  json refusal;
+  for (; accepted < 1000; ++accepted) {
+    const json answer = c->call("sim.command", {{"sim", sim}, {"robot", "r"}, {"waypoints", path}});
+    if (answer.contains("error")) {
+      refusal = answer.at("error");
+      break;
+    }
+  }
+  ASSERT_FALSE(refusal.is_null()) << "1,000 paths of 200 waypoints fit in a budget of 1 MB";
+  EXPECT_EQ(refusal.at("code"), -32006) << refusal.dump();
+  EXPECT_EQ(refusal.at("data"), "memory_budget_mb") << refusal.dump();
+  // About 5 kB of log per path (and the 200 steps took none of it): a megabyte holds under 250.
+  EXPECT_GT(accepted, 50);
+  EXPECT_LT(accepted, 250);
+  EXPECT_EQ(c->result("sim.state", {{"sim", sim}}).at("t"), 2.0);
 }
 
 TEST(DurabilityStateDir, RestartRestoresEverySimulationPausedUnderItsIdAndReportsBrokenLogs) {

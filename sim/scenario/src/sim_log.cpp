@@ -290,6 +290,14 @@ bool is_successful_advance(const std::string& line) {
   return line.rfind("{\"advance\":", 0) == 0 && line.find("\"failed\":") == std::string::npos;
 }
 
+// A successful advance is needed in a replay only to reach its time: a later advance, command or
+// checkpoint record names its own time, which the replay advances to first (a run cut anywhere
+// gives the same bits). Before a failed advance it stays, so that the failure is replayed from
+// where it was met.
+bool replaces_an_advance(const std::string& next) {
+  return is_successful_advance(next) || next.rfind("{\"command\":", 0) == 0 || next.rfind("{\"checkpoint\":", 0) == 0;
+}
+
 json parse_line(const std::string& text, std::size_t line) {
   try {
     json record = json::parse(text);
@@ -409,18 +417,18 @@ void SimLog::index_line(std::size_t index) {
   }
 }
 
-void SimLog::bound_memory(std::size_t max_checkpoints) {
-  max_checkpoints_ = std::max<std::size_t>(2, max_checkpoints);
+void SimLog::bound_memory(std::size_t recent_checkpoints) {
+  max_checkpoints_ = std::max<std::size_t>(2, recent_checkpoints);
   compact();
 }
 
 void SimLog::compact() {
-  // Consecutive successful advances: the last of each run of them stays.
+  // A successful advance followed by another record goes (replaces_an_advance).
   std::vector<std::string> kept;
   kept.reserve(lines_.size());
   std::size_t unwritten = unwritten_from_;
   for (std::size_t i = 0; i < lines_.size(); ++i) {
-    if (i > 0 && i + 1 < lines_.size() && is_successful_advance(lines_[i]) && is_successful_advance(lines_[i + 1])) {
+    if (i > 0 && i + 1 < lines_.size() && is_successful_advance(lines_[i]) && replaces_an_advance(lines_[i + 1])) {
       if (i < unwritten_from_) --unwritten;
       continue;
     }
@@ -439,13 +447,27 @@ void SimLog::compact() {
 
 void SimLog::thin_checkpoints() {
   if (max_checkpoints_ == 0 || checkpoints_.size() <= max_checkpoints_) return;
-  // The newer half stays whole, and a snapshot's own first checkpoint (line 1: where its log
-  // starts); of the older ones every other goes, so their spacing doubles each time.
-  const std::size_t older = checkpoints_.size() - max_checkpoints_ / 2;
+  // Checkpoint n (the n-th multiple of the interval) at age a = newest - n (in intervals) stays
+  // while a < B (= max_checkpoints_), then while n is a multiple of 2^(floor(log2(a / B)) + 1):
+  // the spacing of old checkpoints doubles with their age, a checkpoint once dropped is never
+  // wanted again, and B / 2 checkpoints are kept per doubling of age (about 70 for a day at the
+  // default, 120 for a year). A fork a intervals back replays at most about 2 a / B of them.
+  // A snapshot's own first checkpoint (where its log starts) always stays.
+  const double interval = header_.at("checkpoint_interval").get<double>();
+  if (!(interval > 0)) return;
+  auto number = [&](std::size_t index) { return std::llround(record_time(index) / interval); };
+  const long long newest = number(checkpoints_.back());
+  const auto band = static_cast<long long>(max_checkpoints_);
   std::vector<bool> drop(lines_.size(), false);
-  for (std::size_t c = 0; c < older; ++c) {
-    if (c % 2 == 1 && !(checkpoints_[c] == 1 && starts_at_checkpoint())) drop[checkpoints_[c]] = true;
+  bool any = false;
+  for (std::size_t index : checkpoints_) {
+    const long long n = number(index), age = newest - n;
+    if (age < band || (index == 1 && starts_at_checkpoint())) continue;
+    long long step = 2;
+    while (step <= age / band) step *= 2;  // 2^(floor(log2(age / band)) + 1)
+    if (n % step != 0) drop[index] = any = true;
   }
+  if (!any) return;
   std::vector<std::string> kept;
   kept.reserve(lines_.size());
   std::size_t unwritten = unwritten_from_;
@@ -481,12 +503,11 @@ double SimLog::earliest_t() const { return starts_at_checkpoint() ? record_time(
 
 void SimLog::append(const json& record) {
   std::string line = record.dump();
-  if (max_checkpoints_ > 0 && lines_.size() > 1 && is_successful_advance(line) && is_successful_advance(lines_.back())) {
+  if (max_checkpoints_ > 0 && lines_.size() > 1 && is_successful_advance(lines_.back()) && replaces_an_advance(line)) {
+    // The advance goes from memory (a file that has it keeps it: a valid log either way).
     memory_bytes_ -= line_bytes(lines_.back());
-    lines_.back() = std::move(line);
-    memory_bytes_ += line_bytes(lines_.back());
-    unwritten_from_ = std::min(unwritten_from_, lines_.size() - 1);
-    return;
+    lines_.pop_back();
+    unwritten_from_ = std::min(unwritten_from_, lines_.size());
   }
   lines_.push_back(std::move(line));
   memory_bytes_ += line_bytes(lines_.back());

@@ -4,7 +4,9 @@
 // record that diverges.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <bit>
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -453,6 +455,139 @@ TEST(WorldCheckpoints, ACheckpointThatDoesNotFitTheWorldIsRefused) {
   EXPECT_EQ(other.t(), 0.0);  // nothing restored
   other.restore(checkpoint);
   EXPECT_EQ(state_hash(other), state_hash(original));
+}
+
+// A client stepping sample by sample (an RL loop): 300 advances of 0.01 s, a command every 50,
+// checkpoints every 0.1 s; each advance recorded at once, as the server does before answering.
+// An unbounded log and a bounded one hear the same records; a writer appends what the bounded
+// one marks unwritten to its "file" after every record, as the server's state directory does.
+struct TwoLogs {
+  Simulation sim{mixed_config(0.1)};
+  SimLog full{sim, 1}, bounded{sim, 1};
+  std::vector<std::string> file;
+  std::size_t bounded_peak_bytes = 0;
+  TwoLogs() {
+    bounded.bound_memory(4);
+    sim.on_checkpoint([this](const Simulation& s) {
+      full.checkpoint(s);
+      bounded.checkpoint(s);
+    });
+  }
+  void write() {
+    file.insert(file.end(), bounded.lines().begin() + static_cast<std::ptrdiff_t>(bounded.unwritten_from()),
+                bounded.lines().end());
+    bounded.mark_written();
+    bounded_peak_bytes = std::max(bounded_peak_bytes, bounded.memory_bytes());
+  }
+  void run() {
+    write();
+    for (int k = 1; k <= 300; ++k) {
+      const double t = 0.01 * k;
+      sim.advance_to(t);
+      for (SimLog* log : {&full, &bounded}) {
+        log->advanced(sim, t, false);
+        log->flush(sim);
+      }
+      write();
+      if (k % 50 == 0) {
+        const Vec3 torque{0.1 * k / 50.0, -1, 1};
+        sim.command("bg-t", t, torque);
+        for (SimLog* log : {&full, &bounded}) log->command(sim, "bg-t", t, torque);
+        write();
+      }
+    }
+  }
+};
+
+TEST(SimLogMemory, ABoundedLogKeepsTheLastAdvanceOfARunAndFewCheckpointsAndReplaysToTheSameBits) {
+  TwoLogs logs;
+  logs.run();
+  EXPECT_EQ(logs.full.checkpoint_lines().size(), 30u);
+  // The newest 4 (2.7 to 3.0 s) and, older, the even ones of ages 4-7, multiples of 4 of ages
+  // 8-15, of 8 of ages 16-31: 3.0 s is checkpoint 30, so 2.6, 2.4, 2.0, 1.6, 0.8.
+  std::vector<long long> kept;
+  for (std::size_t index : logs.bounded.checkpoint_lines()) kept.push_back(std::llround(logs.bounded.record_time(index) / 0.1));
+  EXPECT_EQ(kept, (std::vector<long long>{8, 16, 20, 24, 26, 27, 28, 29, 30}));
+  // The header, the commands and the checkpoints kept (the last record is the command at 3.0 s,
+  // which names its time): the log grows with the commands only.
+  EXPECT_EQ(logs.bounded.lines().size(), 1 + 6 + logs.bounded.checkpoint_lines().size());
+  EXPECT_LT(logs.bounded.memory_bytes() * 5, logs.full.memory_bytes());
+  EXPECT_LE(logs.bounded_peak_bytes, logs.bounded.memory_bytes() + 2 * logs.bounded.checkpoint_record_bytes());
+  // The newest checkpoint is always there.
+  EXPECT_EQ(logs.bounded.lines()[logs.bounded.checkpoint_lines().back()],
+            logs.full.lines()[logs.full.checkpoint_lines().back()]);
+
+  // From the start, from its last checkpoint, and back in the past: the same as the full log.
+  for (ReplayFrom from : {ReplayFrom::start, ReplayFrom::last_checkpoint}) {
+    Replay replay = replay_log(logs.bounded, from);
+    EXPECT_EQ(state_hash(*replay.simulation), state_hash(logs.sim));
+    EXPECT_EQ(bits_of(*replay.simulation, 3.0), bits_of(logs.sim, 3.0));
+  }
+  for (double t : {0.05, 1.234, 2.95}) {
+    EXPECT_EQ(state_hash(*replay_log(logs.bounded, ReplayFrom::last_checkpoint, t).simulation),
+              state_hash(*replay_log(logs.full, ReplayFrom::last_checkpoint, t).simulation));
+  }
+  // The file got every record, in order, exactly once: what the full log holds (a compacted
+  // advance was written before the next replaced it in memory).
+  EXPECT_EQ(logs.file, logs.full.lines());
+  // Loaded back (a restart) and bounded, it compacts alike.
+  SimLog loaded = SimLog::from_lines(logs.file);
+  loaded.bound_memory(4);
+  EXPECT_EQ(loaded.lines(), logs.bounded.lines());
+  EXPECT_EQ(loaded.unwritten_from(), loaded.lines().size());  // all on disk already
+  EXPECT_EQ(state_hash(*replay_log(loaded, ReplayFrom::last_checkpoint).simulation), state_hash(logs.sim));
+}
+
+TEST(SimLogMemory, AFirstAdvancePastACheckpointStillReplaysFromZero) {
+  // The first record is a checkpoint the simulation reached in its first advance, not the start
+  // of a snapshot's log: the log goes back to t = 0.
+  Simulation sim(mixed_config());
+  SimLog log(sim, 1);
+  log.attach(sim);
+  sim.advance_to(0.7);
+  log.advanced(sim, 0.7, false);
+  log.flush(sim);
+  ASSERT_EQ(log.checkpoint_lines().front(), 1u);
+  EXPECT_EQ(log.earliest_t(), 0.0);
+  Replay replay = replay_log(log, ReplayFrom::start, 0.2);
+  EXPECT_EQ(replay.simulation->first_sample_time(), 0.0);
+  Simulation then(mixed_config());
+  then.advance_to(0.2);
+  EXPECT_EQ(state_hash(*replay.simulation), state_hash(then));
+}
+
+// Path followers report each waypoint: with a window of 0.5 s of samples, the events older than
+// the oldest sample held go with the samples, and the ones held are the unwindowed run's latest.
+TEST(EventWindow, EventsOlderThanTheSampleWindowAreDroppedWithIt) {
+  auto config = [] {
+    SimulationConfig c;
+    c.sample_dt_s = 0.01;
+    Command path;
+    path.kind = CommandKind::waypoints;
+    for (int i = 1; i <= 12; ++i) path.waypoints.push_back({0.05 * i, 0.0, 0.0, 0});
+    path.speed_m_s = 0.3;
+    path.tolerance_m = 0.01;
+    c.robots = {robot("r", ModelKind::newton_euler, Drive::torque, {path})};
+    return c;
+  };
+  Simulation whole(config()), windowed(config());
+  windowed.keep_latest_samples(50);
+  for (double t = 0.37; t < 3.0; t += 0.37) {
+    whole.advance_to(t);
+    windowed.advance_to(t);
+  }
+  ASSERT_GT(whole.events().size(), 6u);
+  EXPECT_EQ(windowed.events_from(), windowed.first_sample_time());
+  EXPECT_GT(windowed.events_from(), 2.0);
+  EXPECT_EQ(windowed.events_dropped() + windowed.events().size(), whole.events().size());
+  const std::vector<SimEvent> expected = whole.events(windowed.events_from());
+  ASSERT_EQ(windowed.events().size(), expected.size());
+  for (std::size_t i = 0; i < expected.size(); ++i) {
+    EXPECT_EQ(windowed.events()[i].t_s, expected[i].t_s);
+    EXPECT_EQ(windowed.events()[i].index, expected[i].index);
+  }
+  EXPECT_LT(windowed.events().size(), whole.events().size());
+  EXPECT_EQ(whole.events_from(), 0.0);
 }
 
 }  // namespace

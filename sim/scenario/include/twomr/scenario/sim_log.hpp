@@ -102,12 +102,15 @@ class SimLog {
 
   // ---- Memory (docs/protocol.md "Durability", "Memory of the log"). ----
   // From now on (and over the lines held now) the log is kept bounded for a long-lived
-  // simulation: a successful advance that follows another replaces it (a run cut anywhere gives
-  // the same bits, so the intermediate hashes are all the records lose), and once more than
-  // max_checkpoints checkpoints are held, every other one of the older half goes (a fork far back
-  // then replays from the checkpoint before it). What grows is the commands, one record each.
-  // A log read for verification (twomr-sim replay) is never bounded.
-  void bound_memory(std::size_t max_checkpoints);
+  // simulation: a successful advance followed by another record (an advance, a command or a
+  // checkpoint, each of which names its own time) goes, since a run cut anywhere gives the same
+  // bits (its hash is all a replay loses: the state directory's file keeps it); the newest
+  // `recent_checkpoints` checkpoints stay, and older ones thin out with their age, their spacing
+  // doubling every time their age doubles (a fork far back replays from the checkpoint before it,
+  // at most about 2 / recent_checkpoints of the way back). What grows is the commands, one record
+  // each, and the checkpoints as the logarithm of the age. A log read for verification
+  // (twomr-sim replay) is never bounded.
+  void bound_memory(std::size_t recent_checkpoints);
   // The bytes the log's lines hold (their text, the strings and the index), for the memory budget.
   std::size_t memory_bytes() const { return memory_bytes_; }
   // The bytes the largest checkpoint record held so far takes (0 before the first).
@@ -150,7 +153,7 @@ class SimLog {
   std::vector<std::string> lines_;
   std::vector<std::size_t> checkpoints_;
   std::optional<double> pending_target_s_;
-  std::size_t max_checkpoints_ = 0;  // 0: unbounded
+  std::size_t max_checkpoints_ = 0;  // the newest kept whole (bound_memory); 0: unbounded
   std::size_t memory_bytes_ = 0;
   std::size_t checkpoint_bytes_ = 0;
   std::size_t unwritten_from_ = 0;
