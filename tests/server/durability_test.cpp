@@ -199,9 +199,11 @@ TEST_F(DurabilityTest, TheLogCountsInTheMemoryBudget) {
   ASSERT_FALSE(refusal.is_null()) << "1,000 paths of 200 waypoints fit in a budget of 1 MB";
   EXPECT_EQ(refusal.at("code"), -32006) << refusal.dump();
   EXPECT_EQ(refusal.at("data"), "memory_budget_mb") << refusal.dump();
-  // About 5 kB of log per path (and the 200 steps took none of it): a megabyte holds under 250.
-  EXPECT_GT(accepted, 50);
-  EXPECT_LT(accepted, 250);
+  // Each path's record is a little more than its waypoints' text, and the 200 steps left one
+  // advance record: a megabyte holds fewer paths than that many texts, and more than half.
+  const double path_bytes = static_cast<double>(path.dump().size());
+  EXPECT_LT(accepted, 1048576 / path_bytes);
+  EXPECT_GT(accepted, 0.5 * 1048576 / path_bytes);
   EXPECT_EQ(c->result("sim.state", {{"sim", sim}}).at("t"), 2.0);
 }
 
