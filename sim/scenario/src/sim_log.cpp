@@ -150,14 +150,14 @@ json world_json(const World& world) {
     }
   }
   const ContactLaw& c = world.contact;
-  json out{{"walls", walls},
-           {"obstacles", obstacles},
-           {"contact", json{{"stiffness", c.stiffness},
+  json out{{"contact", json{{"stiffness", c.stiffness},
                             {"exponent", c.exponent},
                             {"damping", c.damping_s_m},
                             {"friction", c.friction},
                             {"k_slip", c.k_slip_s_m}}}};
   if (world.arena) out["arena"] = *world.arena;
+  if (!walls.empty()) out["walls"] = std::move(walls);
+  if (!obstacles.empty()) out["obstacles"] = std::move(obstacles);
   return out;
 }
 
