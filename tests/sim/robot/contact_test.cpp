@@ -12,20 +12,29 @@
 //   sign), so the tangential impulse is mu times the normal one and the yaw impulse is the lever arm
 //   (the radius, within the overlap) times it: Iz d(omega) = r m d(v_t).
 // - Energy: sum over the robots of (stored - supplied + dissipated), plus the contacts' stored and
-//   dissipated energy, stays at zero to the solver tolerance at every sample.
+//   dissipated energy, stays at zero to the solver tolerance at every sample. For bond-graph robots
+//   the contact's energies are the engine's audit of the contact graph (the C's stored energy, the
+//   energy states): its own balance (stored - supplied + dissipated) closes too, and what the
+//   bodies supplied it is what the robots' balances miss (the work through the body ports). For
+//   Newton-Euler robots they come from the overlaps and the contact's own accumulator.
 // - Bond graph and Newton-Euler agree through a collision (commanded robots, friction on), with the
 //   bound of twomr_agreement_test (kAgreementFactor (rtol scale + atol)), and the difference
-//   shrinks when the tolerance is tightened.
+//   shrinks when the tolerance is tightened. The two run the law in two implementations (the
+//   engine's contact graph, newton_euler_contact.cpp), so this compares them.
+// - An island watches the pairs it is given: its contact graph has one overlap state per pair.
 #include <algorithm>
 #include <cmath>
 #include <memory>
 #include <numbers>
+#include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
 
 #include "test_util.hpp"
+#include "twomr/bondgraph/bond_graph.hpp"
 #include "twomr/robot/contact.hpp"
 
 namespace twomr::sim {
@@ -193,10 +202,11 @@ struct Collision {
   std::unique_ptr<ContactIsland> island;
   std::unique_ptr<Integrator> integrator;
 
-  Collision(ModelKind kind, const SolverOptions& solver) {
+  Collision(ModelKind kind, const SolverOptions& solver) : Collision(kind, kind, solver) {}
+  Collision(ModelKind kind_a, ModelKind kind_b, const SolverOptions& solver) {
     world.walls.push_back({"north", {-1, 0.13}, {1, 0.13}});
-    a = make_robot_model(kind, Drive::torque, RobotParams{});
-    b = make_robot_model(kind, Drive::torque, RobotParams{});
+    a = make_robot_model(kind_a, Drive::torque, RobotParams{});
+    b = make_robot_model(kind_b, Drive::torque, RobotParams{});
     a->set_input({0.2, 1, -1});
     b->set_input({0, 1, -0.8});
     island = std::make_unique<ContactIsland>(world, std::vector<RobotModel*>{a.get(), b.get()});
@@ -206,14 +216,19 @@ struct Collision {
   }
 
   // sum (stored - supplied + dissipated) of the robots, plus the contact's stored and dissipated.
-  double EnergyResidual() {
+  double EnergyResidual() { return RobotsResidual() + ContactStoredAndDissipated(); }
+  double RobotsResidual() {
     const auto x = integrator->x();
-    double residual = island->stored_energy_J(x) + x[island->dissipated_index()];
+    double residual = 0;
     for (std::size_t i = 0; i < 2; ++i) {
       const EnergyState e = island->member(i).observe(integrator->t(), island->member_state(x, i)).energy;
       residual += e.stored_J - e.supplied_J + e.dissipated_J;
     }
     return residual;
+  }
+  double ContactStoredAndDissipated() {
+    const EnergyState c = island->contact_energy(integrator->x());
+    return c.stored_J + c.dissipated_J;
   }
 };
 
@@ -221,7 +236,14 @@ class ContactEnergy : public testing::TestWithParam<ModelKind> {};
 
 TEST_P(ContactEnergy, BalanceClosesWithTheContactsDissipation) {
   Collision run(GetParam(), TightSolver());
-  double scale = 0, worst = 0, contact_dissipated = 0;
+  const bool bond_graph = GetParam() == ModelKind::bond_graph;
+  // Bond-graph robots' contact is a graph the engine compiled; Newton-Euler robots' is their own code.
+  const CompiledBondGraph* graph = run.island->contact_bond_graph();
+  ASSERT_EQ(graph != nullptr, bond_graph);
+  if (bond_graph) {
+    EXPECT_EQ(run.island->state_names()[run.island->dissipated_index()], "contact.energy.dissipated");
+  }
+  double scale = 0, worst = 0, worst_contact = 0, worst_ports = 0, contact_dissipated = 0;
   int touching_samples = 0;
   for (int k = 1; k <= 300; ++k) {
     run.integrator->advance_to(k * kSampleDt);
@@ -230,14 +252,24 @@ TEST_P(ContactEnergy, BalanceClosesWithTheContactsDissipation) {
     for (std::size_t i = 0; i < 2; ++i) {
       scale = std::max(scale, run.island->member(i).observe(0, run.island->member_state(x, i)).energy.supplied_J);
     }
-    contact_dissipated = x[run.island->dissipated_index()];
+    const EnergyState contact = run.island->contact_energy(x);
+    contact_dissipated = contact.dissipated_J;
     worst = std::max(worst, std::abs(run.EnergyResidual()));
+    if (bond_graph) {
+      // The engine's audit of the contact graph, and the work through the ports.
+      EXPECT_EQ(contact.stored_J, graph->stored_energy(x.subspan(run.island->contact_offset())));
+      worst_contact = std::max(worst_contact, std::abs(contact.stored_J - contact.supplied_J + contact.dissipated_J));
+      worst_ports = std::max(worst_ports, std::abs(run.RobotsResidual() + contact.supplied_J));
+    }
   }
   ASSERT_GT(touching_samples, 10);
   EXPECT_GT(contact_dissipated, 1e-3) << "the contact dissipated nothing: the test would not see the term";
   const SolverOptions solver = TightSolver();
   // As twomr_energy_test: a multiple of the accumulators' tolerance over the run.
-  EXPECT_LT(worst, 200 * (solver.rtol * scale + 1e3 * solver.atol)) << "scale " << scale;
+  const double bound = 200 * (solver.rtol * scale + 1e3 * solver.atol);
+  EXPECT_LT(worst, bound) << "scale " << scale;
+  EXPECT_LT(worst_contact, bound);
+  EXPECT_LT(worst_ports, bound);
 }
 
 INSTANTIATE_TEST_SUITE_P(Models, ContactEnergy, testing::Values(ModelKind::bond_graph, ModelKind::newton_euler),
@@ -245,6 +277,26 @@ INSTANTIATE_TEST_SUITE_P(Models, ContactEnergy, testing::Values(ModelKind::bond_
                            return info.param == ModelKind::bond_graph ? std::string("bond_graph")
                                                                       : std::string("newton_euler");
                          });
+
+// A bond-graph robot meeting a Newton-Euler one: the island runs the contact graph (the engine's
+// audit), and the balance over both robots closes as it does for two of a kind.
+TEST(ContactEnergyMixed, BalanceClosesWithTheContactGraphsAudit) {
+  Collision run(ModelKind::bond_graph, ModelKind::newton_euler, TightSolver());
+  ASSERT_NE(run.island->contact_bond_graph(), nullptr);
+  double scale = 0, worst = 0, dissipated = 0;
+  for (int k = 1; k <= 300; ++k) {
+    run.integrator->advance_to(k * kSampleDt);
+    const auto x = run.integrator->x();
+    for (std::size_t i = 0; i < 2; ++i) {
+      scale = std::max(scale, run.island->member(i).observe(0, run.island->member_state(x, i)).energy.supplied_J);
+    }
+    worst = std::max(worst, std::abs(run.EnergyResidual()));
+    dissipated = run.island->contact_energy(x).dissipated_J;
+  }
+  EXPECT_GT(dissipated, 1e-3);
+  const SolverOptions solver = TightSolver();
+  EXPECT_LT(worst, 200 * (solver.rtol * scale + 1e3 * solver.atol)) << "scale " << scale;
+}
 
 // Largest |BG - NE| of the poses over the run, relative to the agreement bound.
 double WorstPoseDisagreement(const SolverOptions& solver, double* scale_out = nullptr) {
@@ -276,6 +328,36 @@ TEST(ContactAgreement, BondGraphAndNewtonEulerAgreeThroughCollisions) {
   loose.atol = 1e-8;
   const double loose_worst = WorstPoseDisagreement(loose);
   EXPECT_GT(loose_worst, 10 * worst) << "the difference does not shrink with the tolerance: a model differs";
+}
+
+TEST(ContactIslandPairs, TheContactGraphHasAStatePerPairWatched) {
+  World world;
+  world.walls.push_back({"south", {-1.0, -0.25}, {1.0, -0.25}});
+  std::vector<std::unique_ptr<RobotModel>> robots;
+  std::vector<RobotModel*> members;
+  for (int i = 0; i < 3; ++i) {
+    robots.push_back(make_robot_model(ModelKind::bond_graph, Drive::torque, RobotParams{}));
+    members.push_back(robots.back().get());
+  }
+  const std::vector<ContactPair> watched = {{0, 1, 0}, {0, std::nullopt, 0}};
+  const ContactIsland island(world, members, watched);
+  const CompiledBondGraph& graph = *island.contact_bond_graph();
+  EXPECT_EQ(graph.state_size(), 2 + 2);  // two overlaps, then the supplied and dissipated energies
+  EXPECT_EQ(island.state_size(), 3 * robots[0]->state_size() + 4);
+  EXPECT_TRUE(island.watches(watched));
+  const std::vector<ContactPair> other = {{1, 2, 0}};
+  EXPECT_FALSE(island.watches(other));
+  // Every pair of 3 members and every member with the wall: 3 + 3.
+  EXPECT_EQ(ContactIsland(world, members).contact_bond_graph()->state_size(), 6 + 2);
+  EXPECT_THROW(ContactIsland(world, members, {{0, 3, 0}}), std::invalid_argument);
+  EXPECT_THROW(ContactIsland(world, members, {{1, std::nullopt, 1}}), std::invalid_argument);
+  // Newton-Euler robots' contact sees every pair, whatever it is told.
+  auto a = make_robot_model(ModelKind::newton_euler, Drive::torque, RobotParams{});
+  auto b = make_robot_model(ModelKind::newton_euler, Drive::torque, RobotParams{});
+  const ContactIsland ne(world, {a.get(), b.get()}, {});
+  EXPECT_EQ(ne.contact_bond_graph(), nullptr);
+  const std::vector<ContactPair> pair_and_wall = {{0, 1, 0}, {1, std::nullopt, 0}};
+  EXPECT_TRUE(ne.watches(pair_and_wall));
 }
 
 TEST(ContactLaw, NeverPullsAndDissipates) {
