@@ -311,8 +311,10 @@ ContactCheckpoint save_contact(const ContactIslands& contact) {
   out.regroup_after = contact.regroup_after;
   out.retired_dissipated_J = contact.retired_dissipated_J;
   for (const Island& island : contact.islands) {
-    out.islands.push_back(
-        {island.members, island.integrator->x()[island.system->dissipated_index()], island.max_step_s});
+    const auto x = island.integrator->x();
+    out.islands.push_back({island.members,
+                           std::vector<double>(x.begin() + static_cast<std::ptrdiff_t>(island.system->contact_offset()), x.end()),
+                           island.system->watched_pairs(), island.max_step_s});
   }
   out.touching_robots = contact.touching_robots;
   out.touching_elements = contact.touching_elements;
@@ -332,9 +334,18 @@ void check_contact_checkpoint(const ContactIslands& contact, const ContactCheckp
   std::vector<std::ptrdiff_t> island_of(n, -1);
   for (std::size_t k = 0; k < saved.islands.size(); ++k) {
     const IslandCheckpoint& island = saved.islands[k];
-    if (island.members.empty() || !std::isfinite(island.dissipated_J) ||
+    const bool finite = std::all_of(island.contact_state.begin(), island.contact_state.end(),
+                                    [](double v) { return std::isfinite(v); });
+    if (island.members.empty() || island.contact_state.empty() || !finite ||
         !(std::isfinite(island.max_step_s) && island.max_step_s > 0)) {
       throw std::invalid_argument("the checkpoint's island " + std::to_string(k) + " is empty or not finite");
+    }
+    const std::size_t members = island.members.size(), elements = world_element_count(contact.world);
+    for (const ContactPair& p : island.pairs) {
+      const bool bad_robot = p.robot >= members || (p.other_robot && (*p.other_robot <= p.robot || *p.other_robot >= members));
+      if (bad_robot || (!p.other_robot && p.element >= elements)) {
+        throw std::invalid_argument("the checkpoint's island " + std::to_string(k) + " watches a pair it has not");
+      }
     }
     for (std::size_t m = 0; m < island.members.size(); ++m) {
       const std::size_t i = island.members[m];
@@ -374,12 +385,18 @@ void restore_contact(ContactIslands& contact, const ContactCheckpoint& saved, st
       member_states.push_back(states[i]);
     }
     island.members = kept.members;
-    island.system = std::make_unique<ContactIsland>(contact.world, member_models);
+    island.system = std::make_unique<ContactIsland>(contact.world, member_models, kept.pairs);
+    std::vector<double> x = island.system->join(member_states, 0.0);
+    const std::size_t offset = island.system->contact_offset();
+    if (x.size() - offset != kept.contact_state.size()) {
+      throw std::invalid_argument("the checkpoint's island has " + std::to_string(kept.contact_state.size()) +
+                                  " contact states, its law " + std::to_string(x.size() - offset));
+    }
+    std::copy(kept.contact_state.begin(), kept.contact_state.end(), x.begin() + static_cast<std::ptrdiff_t>(offset));
     SolverOptions options = solver;
     options.max_step_s = kept.max_step_s;
     island.max_step_s = kept.max_step_s;
-    island.integrator = std::make_unique<Integrator>(*island.system, t_s, island.system->join(member_states, kept.dissipated_J),
-                                                     ValidSolverOptions::check(options));
+    island.integrator = std::make_unique<Integrator>(*island.system, t_s, x, ValidSolverOptions::check(options));
     contact.islands.push_back(std::move(island));
   }
   contact.grouped_at = saved.grouped_at;

@@ -207,7 +207,14 @@ json robot_checkpoint_json(const RobotCheckpoint& robot, Drive drive) {
 json contact_checkpoint_json(const ContactCheckpoint& contact) {
   json islands = json::array();
   for (const IslandCheckpoint& island : contact.islands) {
-    islands.push_back(json{{"members", island.members}, {"dissipated", island.dissipated_J}, {"max_step", island.max_step_s}});
+    json pairs = json::array();
+    for (const ContactPair& p : island.pairs) {
+      pairs.push_back(json{p.robot, p.other_robot ? json(*p.other_robot) : json(nullptr), p.element});
+    }
+    islands.push_back(json{{"members", island.members},
+                           {"contact_state", island.contact_state},
+                           {"pairs", pairs},
+                           {"max_step", island.max_step_s}});
   }
   return json{{"grouped_at", contact.grouped_at},
               {"regroup_after", contact.regroup_after},
@@ -223,8 +230,18 @@ ContactCheckpoint contact_checkpoint_from_json(const json& j) {
   out.regroup_after = j.at("regroup_after").get<std::int64_t>();
   out.retired_dissipated_J = j.at("retired_dissipated").get<double>();
   for (const json& island : j.at("islands")) {
-    out.islands.push_back(IslandCheckpoint{island.at("members").get<std::vector<std::size_t>>(),
-                                           island.at("dissipated").get<double>(), island.at("max_step").get<double>()});
+    IslandCheckpoint one;
+    one.members = island.at("members").get<std::vector<std::size_t>>();
+    one.contact_state = island.at("contact_state").get<std::vector<double>>();
+    for (const json& p : island.at("pairs")) {
+      ContactPair pair;
+      pair.robot = p.at(0).get<std::size_t>();
+      if (!p.at(1).is_null()) pair.other_robot = p.at(1).get<std::size_t>();
+      pair.element = p.at(2).get<std::size_t>();
+      one.pairs.push_back(pair);
+    }
+    one.max_step_s = island.at("max_step").get<double>();
+    out.islands.push_back(std::move(one));
   }
   out.touching_robots = j.at("touching_robots").get<std::vector<std::vector<std::size_t>>>();
   out.touching_elements = j.at("touching_elements").get<std::vector<std::vector<std::string>>>();

@@ -444,7 +444,7 @@ TEST(WorldCheckpoints, ACheckpointThatDoesNotFitTheWorldIsRefused) {
   ASSERT_TRUE(checkpoint.contact.has_value());
   Simulation other(world_config());
   SimulationCheckpoint shared = checkpoint;
-  shared.contact->islands = {{{0, 1}, 0.0, 0.001}, {{1, 2}, 0.0, 0.001}};
+  shared.contact->islands = {{{0, 1}, {0.0}, {}, 0.001}, {{1, 2}, {0.0}, {}, 0.001}};
   EXPECT_THROW(other.restore(shared), std::invalid_argument);
   SimulationCheckpoint unknown = checkpoint;
   unknown.contact->touching_elements[2] = {"boulder"};

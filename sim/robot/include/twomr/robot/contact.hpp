@@ -131,6 +131,9 @@ class ContactIsland final : public OdeSystem {
   const CompiledBondGraph* contact_bond_graph() const;
   // Whether the island's law sees every one of `pairs` (member indices).
   bool watches(std::span<const ContactPair> pairs) const;
+  // The pairs it was made to watch (empty for a Newton-Euler island, which watches every pair):
+  // what a checkpoint keeps to make the same island again.
+  const std::vector<ContactPair>& watched_pairs() const { return pairs_; }
 
  private:
   struct Member {

@@ -19,6 +19,7 @@
 
 #include "twomr/core/format.hpp"
 #include "twomr/ode/integrator.hpp"
+#include "twomr/robot/contact.hpp"
 #include "twomr/robot/controller.hpp"
 #include "twomr/robot/robot.hpp"
 #include "twomr/robot/world.hpp"
@@ -141,9 +142,10 @@ struct RobotCheckpoint {
 // With a world: what the contact islands hold besides their members' states (which are the
 // robots' x). An island's integrator is made anew from these at a restore, as if it had gone on.
 struct IslandCheckpoint {
-  std::vector<std::size_t> members;  // robot indices, ascending
-  double dissipated_J = 0;           // the island's last state: what its contacts dissipated so far
-  double max_step_s = 0;             // its integrator's largest step, fixed when the island was made
+  std::vector<std::size_t> members;   // robot indices, ascending
+  std::vector<double> contact_state;  // the island's states after its members' (overlaps, energies)
+  std::vector<ContactPair> pairs;     // the pairs its law watches (member indices; empty: all)
+  double max_step_s = 0;              // its integrator's largest step, fixed when the island was made
 };
 
 struct ContactCheckpoint {
