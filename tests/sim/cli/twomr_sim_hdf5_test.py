@@ -69,6 +69,7 @@ class TwomrSimHdf5(unittest.TestCase):
 
     def check_against_json(self, scenario, layout):
         extra = [] if layout is None else ["--h5-layout", layout]
+        layout = layout or "columns"  # the default
         expected = self.json_result(scenario)
         out_h5 = self.path("r.h5")
         self.run_to(scenario, out_h5, *extra)
@@ -81,7 +82,7 @@ class TwomrSimHdf5(unittest.TestCase):
             self.assertEqual(f.attrs["duration"], spec["duration"])
             self.assertEqual(f.attrs["program"], "twomr-sim")
             self.assertRegex(f.attrs["version"], r"^\d+\.\d+\.\d+$")
-            self.assertEqual(f.attrs["layout"], layout or "robots")
+            self.assertEqual(f.attrs["layout"], layout)
 
             ids = [i.decode() if isinstance(i, bytes) else i for i in f["ids"][()]]
             self.assertEqual(ids, [r["id"] for r in expected["robots"]])
@@ -139,10 +140,22 @@ class TwomrSimHdf5(unittest.TestCase):
         scenarios.append(self.path_scenario())
         events = 0
         for scenario in scenarios:
-            for layout in (None, "columns"):  # None: the default, robots
+            for layout in (None, "robots"):  # None: the default, columns
                 with self.subTest(scenario=os.path.basename(scenario), layout=layout):
                     events += self.check_against_json(scenario, layout)
         self.assertGreater(events, 0)  # the events' columns were compared with something
+
+    def test_many_robots_are_written_in_several_slabs_bit_for_bit(self):
+        # The columns writer writes whole robots' rows of at most 32768 numbers at a time: 40
+        # robots x 1001 samples is a slab of 32 robots and a short one of 8 for each quantity,
+        # and four of 10 robots for the wheel speeds (three numbers per sample); every number must
+        # still be where its robot and sample say.
+        path = self.path("many.json")
+        with open(path, "w") as f:
+            json.dump({"name": "many", "duration": 10, "sample_dt": 0.01, "robots": [
+                {"id": "r%d" % i, "pose": [i, 0, 0], "commands": [{"t": 0, "torque": [0.01 * i, 1, -1]}]}
+                for i in range(40)]}, f)
+        self.check_against_json(path, None)
 
     def path_scenario(self):
         # A path follower, so that the result has events (waypoints, arrival), odometry and
@@ -253,13 +266,22 @@ class TwomrSimHdf5(unittest.TestCase):
     def test_an_id_that_cannot_name_a_group_is_refused_before_the_run(self):
         scenario = self.long_scenario(ids=("a", "left/front"))
         out = self.path("r.h5")
-        p = run("run", scenario, "--out", out)
+        p = run("run", scenario, "--out", out, "--h5-layout", "robots")
         self.assertEqual(p.returncode, 2)
         message = p.stderr.decode()
         self.assertEqual(len(message.splitlines()), 1, message)
         self.assertIn("robots[1].id", message)
         self.assertIn("'/'", message)
         self.assertFalse(os.path.exists(out))
+        # The default layout names no group after a robot: the id is a string of /ids, and the
+        # robot's row is found by it, as docs/protocol.md reads a robot.
+        p = run("run", scenario, "--out", out)
+        self.assertEqual(p.returncode, 0, p.stderr.decode())
+        with h5py.File(out, "r") as f:
+            row = {robot: i for i, robot in enumerate(f["ids"].asstr()[()])}["left/front"]
+            self.assertEqual(row, 1)
+            self.assertEqual(f["trajectories"]["y"][row].shape, f["trajectories"]["t"].shape)
+            self.assertLess(f["trajectories"]["y"][row][-1], 0)  # torques [0, 1, -1]: along -Y
 
     def test_an_existing_file_is_replaced_only_by_a_run_that_succeeds(self):
         out = self.path("r.h5")

@@ -84,6 +84,16 @@ struct IntegratorStats {
   std::int64_t reinits = 0;
 };
 
+// How an Integrator evaluates CVODE's interpolating polynomial at an output time. Both give the
+// same bits (the same products and sums in the same order); `cvode` is the stock path, kept as the
+// reference the other is checked against (tests/sim/ode/integrator_test.cpp).
+enum class DenseOutput {
+  cvode,      // CVodeGetDky at every output
+  nordsieck,  // the polynomial evaluated here from CVODE's Nordsieck array, once CVodeGetDky has
+              // shown where its vectors are (SUNDIALS' packaged library is built without
+              // optimisation, and CVodeGetDky's checks and set-up cost five times the sum itself)
+};
+
 class Integrator;
 
 // Sees every internal step CVODE takes, for whoever wants to know what happened between outputs
@@ -106,10 +116,10 @@ class Integrator {
  public:
   // kernels: the fixed-size CVODE kernels to use if the system's state size is among them.
   Integrator(OdeSystem& system, double t0_s, std::span<const double> x0, const ValidSolverOptions& options,
-             const CvodeKernels& kernels = CvodeKernels());
+             const CvodeKernels& kernels = CvodeKernels(), DenseOutput dense_output = DenseOutput::nordsieck);
   // Checks the options first (ValidSolverOptions::check: InputError naming the option).
   Integrator(OdeSystem& system, double t0_s, std::span<const double> x0, const SolverOptions& options,
-             const CvodeKernels& kernels = CvodeKernels());
+             const CvodeKernels& kernels = CvodeKernels(), DenseOutput dense_output = DenseOutput::nordsieck);
   ~Integrator();
   Integrator(const Integrator&) = delete;
   Integrator& operator=(const Integrator&) = delete;
@@ -137,6 +147,9 @@ class Integrator {
   // Replace the state (e.g. a restored snapshot) and restart at it.
   void reset(double t_s, std::span<const double> x);
 
+  // Whether CVODE has taken no step since the last (re)start: only then does the next output's
+  // first_output_s mean anything (callers may skip computing it otherwise).
+  bool at_restart() const;
   // Calls the observer after every step and restart from now on (null: none); the observer must
   // outlive the integrator or be detached first. Its on_restart hears the current (t, x) at once.
   void set_step_observer(StepObserver* observer);
