@@ -152,8 +152,9 @@ def test_bad_forks_and_snapshots_name_the_field():
 
 
 def test_a_simulation_with_a_world_forks_and_restores_too():
-    # Robots that may touch run together and take no checkpoints (docs/protocol.md "Durability"):
-    # a fork or a snapshot replays from t = 0, and still gives the original's bits.
+    # Robots that may touch run together; at the default interval (60 s) half a second has no
+    # checkpoint yet, so a fork or a snapshot replays from t = 0 and still gives the original's
+    # bits (world checkpoints themselves: tests/sim/scenario/sim_log_test.cpp WorldCheckpoints).
     from conftest import SOURCE_DIR, load_scenario
     scenario = load_scenario(SOURCE_DIR / "scenarios" / "head-on.json")
     def make():
