@@ -19,6 +19,7 @@
 
 #include <gtest/gtest.h>
 
+#include "../hunt_crossley_closed_form.hpp"
 #include "test_util.hpp"
 #include "twomr/bondgraph/bond_graph.hpp"
 #include "twomr/ode/integrator.hpp"
@@ -27,6 +28,7 @@ namespace twomr::sim {
 namespace {
 
 using test::TightSolver;
+using test::RestitutionClosedForm;
 
 constexpr double kMass = 2.0, kStiffness = 1e4, kExponent = 1.5, kSpeed = 1.0, kGap = 0.01;
 
@@ -44,17 +46,6 @@ BondGraph Impact(double damping, bool friction = false) {
     g.r("fr", ResistorLaw::atan(0.3, 50).modulated_by(Signal::effort("b_wall"))).bond("b_fr", "j", "fr");
   }
   return g;
-}
-
-double RestitutionClosedForm(double c, double v_in) {
-  auto g = [&](double v) { return v - std::log1p(c * v) / c; };
-  const double target = g(v_in);
-  double lo = -1 / c * (1 - 1e-15), hi = 0;  // g decreases from +inf to 0 on (-1/c, 0)
-  for (int i = 0; i < 200; ++i) {
-    const double mid = 0.5 * (lo + hi);
-    (g(mid) > target ? lo : hi) = mid;
-  }
-  return -0.5 * (lo + hi) / v_in;
 }
 
 struct Bounce {

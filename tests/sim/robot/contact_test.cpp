@@ -33,6 +33,7 @@
 
 #include <gtest/gtest.h>
 
+#include "../hunt_crossley_closed_form.hpp"
 #include "test_util.hpp"
 #include "twomr/bondgraph/bond_graph.hpp"
 #include "twomr/robot/contact.hpp"
@@ -42,6 +43,7 @@ namespace {
 
 using test::kSampleDt;
 using test::TightSolver;
+using test::RestitutionClosedForm;
 
 constexpr double kHalfPi = std::numbers::pi / 2;
 
@@ -76,17 +78,6 @@ RobotParams FreeBody() {
 SolverOptions IslandSolver(SolverOptions options = TightSolver()) {
   options.max_step_s = 1e-3;
   return options;
-}
-
-double RestitutionClosedForm(double c, double v_in) {
-  auto g = [&](double v) { return v - std::log1p(c * v) / c; };
-  const double target = g(v_in);
-  double lo = -1 / c * (1 - 1e-15), hi = 0;  // g decreases from +inf to 0 on (-1/c, 0)
-  for (int i = 0; i < 200; ++i) {
-    const double mid = 0.5 * (lo + hi);
-    (g(mid) > target ? lo : hi) = mid;
-  }
-  return -0.5 * (lo + hi) / v_in;
 }
 
 struct Pair {
